@@ -168,7 +168,7 @@ class Agent:
         body_after = pose.yaw_rad + nav_turn_rad(nav, self.config.body.turn_deg)
         start = tuple(int(v) for v in grid.world_to_cell(pose.x_m, pose.y_m))
         max_path_m = cfg.max_path_factor * cfg.radius_cells * grid.resolution_m
-        path = window_path_length(self.mapper.obstacle, self.mapper.explored, start, max_path_m, grid.resolution_m,
+        path = window_path_length(self.mapper.obstacle, start, max_path_m, grid.resolution_m,
                                   self.planner)
         return heuristic_direction(self.mapper.explored, grid, (pose.x_m, pose.y_m), pose.camera_yaw_rad,
                                    body_after, path, cfg)

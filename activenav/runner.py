@@ -6,7 +6,7 @@ import argparse
 import logging
 
 import numpy as np
-import torch
+from threadpoolctl import threadpool_limits
 
 from activenav.agent import Agent
 from activenav.camera import make_camera_policy
@@ -34,10 +34,15 @@ def camera_policy_from_args(args: argparse.Namespace, rng: np.random.Generator):
 def build_agent(planner: str, camera: str, checkpoint, rng: np.random.Generator) -> Agent:
     """The agent of one episode (`run` and `eval` build it the same way, so their results agree).
 
-    The per-step networks (EXPO, OccAnt) see one frame at a time: one torch thread each is faster
-    than several (measured 10 ms -> 2.5 ms per OccAnt window) and keeps parallel workers from
-    oversubscribing the cores."""
-    torch.set_num_threads(1)
+    The per-step networks (EXPO in numpy, OccAnt in torch) see one frame at a time: one BLAS /
+    torch thread each is faster than several (measured 10 ms -> 2.5 ms per OccAnt window, 15 ms
+    -> 0.65 ms per EXPO step on a loaded machine) and keeps parallel workers from oversubscribing
+    the cores. torch is imported only by the planner that needs it."""
+    threadpool_limits(1)
+    if planner == "occant":
+        import torch
+
+        torch.set_num_threads(1)
     camera_args = argparse.Namespace(camera=camera, checkpoint=checkpoint)
     return Agent(nav_policy_factory(planner), camera_policy_from_args(camera_args, rng))
 

@@ -182,3 +182,32 @@ def inflation_pad_cells(resolution_m: float, config: CostmapConfig) -> int:
     chamfer distance of a cell to an obstacle is realised by a path inside their bounding box,
     so obstacles farther than this cannot change a cost below the inflation radius."""
     return int(np.ceil(max(config.inflation_radius_m, config.robot_radius_m + resolution_m) / resolution_m)) + 2
+
+
+def passability_costmap(occ: np.ndarray, resolution_m: float, config: CostmapConfig, offset=(0, 0),
+                        full_shape=None) -> Costmap:
+    """`build_costmap` of a window that is its own known region, for plain shortest paths:
+    with proximity_weight 0 and unknown cells free, the weights are 1 on passable cells and inf
+    on the others, and a cell is impassable when its distance to an obstacle cell is below the
+    inscribed radius. That set is the dilation of `occ` by the cells whose chamfer distance
+    from a single obstacle is below the inscribed radius (the chamfer distance to a set is the
+    minimum over its cells of a translation-invariant metric), computed by the same
+    cv2.distanceTransform on a small image: the same costmap without the full distance
+    transform. The costs are LETHAL, INSCRIBED or FREE_SPACE (no unknown marks: with unknown
+    cells free they change no search)."""
+    if config.proximity_weight != 0 or not config.unknown_is_free:
+        raise ValueError("passability_costmap needs proximity_weight 0 and unknown_is_free")
+    inscribed = (config.robot_radius_m + 0.5 * resolution_m) / resolution_m
+    cost = np.where(occ, np.uint8(LETHAL), np.uint8(FREE_SPACE))
+    blocked = cv2.dilate(occ.view(np.uint8), _inscribed_element(inscribed)) != 0
+    cost[blocked & ~occ] = INSCRIBED
+    weights = np.where(blocked, np.float32(np.inf), np.float32(1.0))
+    return Costmap(cost, weights, tuple(offset), tuple(full_shape) if full_shape is not None else occ.shape, True)
+
+
+def _inscribed_element(inscribed_cells: float) -> np.ndarray:
+    """uint8 structuring element: offsets whose cv2 chamfer (5x5 mask) distance is below the radius."""
+    half = int(np.ceil(inscribed_cells)) + 1
+    image = np.ones((2 * half + 1, 2 * half + 1), np.uint8)
+    image[half, half] = 0
+    return (cv2.distanceTransform(image, cv2.DIST_L2, 5) < inscribed_cells).astype(np.uint8)

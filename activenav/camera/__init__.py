@@ -33,7 +33,7 @@ SHIPPED_EXPO_CHECKPOINT = Path(__file__).resolve().parents[1] / "data" / "expo_f
 
 def _make_expo(checkpoint=None, greedy: bool = True, rng=None) -> CameraPolicy:
     """EXPO from `checkpoint`, or from the shipped one when None."""
-    from activenav.camera.expo import ExpoCameraPolicy  # torch is imported only when needed
+    from activenav.camera.expo_policy import ExpoCameraPolicy
 
     path = SHIPPED_EXPO_CHECKPOINT if checkpoint is None else checkpoint
     return ExpoCameraPolicy.from_checkpoint(path, greedy=greedy, rng=rng)

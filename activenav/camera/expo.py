@@ -1,4 +1,5 @@
-"""The EXPO camera-policy network and the policy object that runs it (DESIGN.md section 4).
+"""The EXPO camera-policy network in torch, as PPO trains it (DESIGN.md section 4); episodes run
+the same function in numpy (activenav.camera.expo_policy, which also holds its configuration).
 
 Architecture (what follows the paper, what follows the official code):
 - map encoder — after the official code where it is CPU-cheap, after the paper where the official
@@ -23,54 +24,15 @@ from zero at every episode boundary.
 from __future__ import annotations
 
 import os
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
-import numpy as np
 import torch
 from torch import nn
 
-from activenav.camera.base import CameraObservation, CameraPolicy
+from activenav.camera.expo_policy import (CHECKPOINT_FORMAT, KERNELS, NUM_CATEGORIES, ExpoNetConfig,
+                                          resize_index)
 from activenav.errors import CheckpointError
-from activenav.sim.actions import CameraAction
-
-CHECKPOINT_FORMAT = "activenav-expo-v1"
-"""Value of the "format" key of every checkpoint holding an EXPO network."""
-
-
-@dataclass(frozen=True)
-class ExpoNetConfig:
-    crop_size: int = 125
-    """Side of the input crop (cells)."""
-    resized: int = 50
-    """Side the crop is resized to before the encoder (official code)."""
-    obstacle_channel: int = 0
-    """Crop channel whose nonzero cells are obstacles."""
-    explored_channel: int = 1
-    """Crop channel whose nonzero cells are explored."""
-    goal_channel: int = 2
-    """Crop channel whose nonzero cells hold a goal object (any bit of the goal bitmask)."""
-    conv_channels: tuple[int, int, int] = (32, 64, 32)
-    """Output channels of the three convolutions."""
-    conv_strides: tuple[int, int, int] = (2, 2, 1)
-    """Strides of the three convolutions (kernels 4, 3, 2); paper 2, 2, 1, official code 2, 1, 1."""
-    map_features: int = 256
-    """Width of the map encoder's FC output (official 256, paper 512)."""
-    num_heading_bins: int = 36
-    """Bins of the heuristic direction."""
-    heading_embedding: int = 32
-    """Width of the heuristic-direction embedding."""
-    num_nav_actions: int = 4
-    """Navigation actions (FOUND, FORWARD, TURN_LEFT, TURN_RIGHT)."""
-    nav_embedding: int = 32
-    """Width of the nav-action embedding."""
-    hidden: int = 256
-    """GRU hidden size."""
-    num_actions: int = 3
-    """Camera actions (NONE, LEFT, RIGHT)."""
-
-
-NUM_CATEGORIES = 4
 
 
 class ExpoNet(nn.Module):
@@ -78,10 +40,9 @@ class ExpoNet(nn.Module):
         super().__init__()
         self.config = config
         c = config
-        idx = np.floor((np.arange(c.resized) + 0.5) * c.crop_size / c.resized).astype(np.int64)
-        self.register_buffer("resize_index", torch.from_numpy(idx), persistent=False)
+        self.register_buffer("resize_index", torch.from_numpy(resize_index(c)), persistent=False)
         layers, size, ch = [], c.resized, NUM_CATEGORIES
-        for kernel, stride, out in zip((4, 3, 2), c.conv_strides, c.conv_channels):
+        for kernel, stride, out in zip(KERNELS, c.conv_strides, c.conv_channels):
             layers += [nn.Conv2d(ch, out, kernel, stride), nn.ReLU()]
             size, ch = (size - kernel) // stride + 1, out
         self.convs = nn.Sequential(*layers)
@@ -174,52 +135,14 @@ def read_checkpoint(path: str | Path) -> dict:
 def load_expo_net(path: str | Path) -> ExpoNet:
     """The network stored in a checkpoint written by save_expo_checkpoint (or the PPO trainer)."""
     payload = read_checkpoint(path)
+    net = ExpoNet(ExpoNetConfig.from_dict(payload.get("net_config"), path))
     try:
-        raw = dict(payload["net_config"])
-        for key in ("conv_channels", "conv_strides"):
-            raw[key] = tuple(raw[key])
-        net = ExpoNet(ExpoNetConfig(**raw))
         net.load_state_dict(payload["model"])
     except (KeyError, TypeError, RuntimeError) as err:
         problem = str(err).splitlines()[0][:200]
         raise CheckpointError(path, f"model does not match the EXPO network: {problem}") from None
     net.eval()
     return net
-
-
-class ExpoCameraPolicy(CameraPolicy):
-    """The learned camera policy: the EXPO network with its GRU state kept across steps.
-
-    greedy=True takes the most likely action; otherwise actions are sampled from `rng`.
-    """
-
-    needs_heuristic = True
-
-    def __init__(self, net: ExpoNet, greedy: bool = True, rng: np.random.Generator | None = None):
-        if not greedy and rng is None:
-            raise ValueError("a sampling ExpoCameraPolicy needs an rng")
-        self.net = net.eval()
-        self.greedy = greedy
-        self._rng = rng
-        self._hidden = net.initial_state(1)
-
-    @classmethod
-    def from_checkpoint(cls, path: str | Path, greedy: bool = True, rng: np.random.Generator | None = None):
-        return cls(load_expo_net(path), greedy=greedy, rng=rng)
-
-    def reset(self) -> None:
-        self._hidden = self.net.initial_state(1)
-
-    @torch.no_grad()
-    def act(self, obs: CameraObservation) -> CameraAction:
-        crop = torch.from_numpy(np.ascontiguousarray(obs.crop))[None, None]
-        hb = torch.tensor([[obs.heuristic_bin]], dtype=torch.int64)
-        nav = torch.tensor([[int(obs.nav_action)]], dtype=torch.int64)
-        logits, _, self._hidden = self.net(crop, hb, nav, self._hidden, torch.ones(1, 1))
-        if self.greedy:
-            return CameraAction(int(torch.argmax(logits[0, 0])))
-        probs = torch.softmax(logits[0, 0].double(), 0).numpy()
-        return CameraAction(int(self._rng.choice(len(probs), p=probs / probs.sum())))
 
 
 def count_parameters(net: nn.Module) -> int:

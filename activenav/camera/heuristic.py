@@ -41,7 +41,7 @@ from mapping.grid import wrap_angle
 from activenav.sim.actions import NavAction
 from mapping.grid import GridSpec
 from planners.astar import AStarPlanner
-from planners.costmap import Costmap, CostmapConfig, build_costmap
+from planners.costmap import Costmap, CostmapConfig, passability_costmap
 from planners.errors import PlanningError
 
 Cell = tuple[int, int]
@@ -120,7 +120,6 @@ def astar_path_length(planner: AStarPlanner, costmap: Costmap, resolution_m: flo
 
 def window_path_length(
     obstacle: np.ndarray,
-    explored: np.ndarray,
     start_cell: Cell,
     max_path_m: float,
     resolution_m: float,
@@ -147,9 +146,7 @@ def window_path_length(
 
     def length(start: Cell, goal: Cell) -> float:
         if "field" not in state:
-            obs_w, exp_w = obstacle[rows, cols] > 0, explored[rows, cols] > 0
-            corners = [[0, 0], [obs_w.shape[0] - 1, obs_w.shape[1] - 1]]
-            cm = build_costmap(obs_w, exp_w, resolution_m, costmap_config, include=corners)
+            cm = passability_costmap(obstacle[rows, cols] > 0, resolution_m, costmap_config)
             try:
                 state["field"] = planner.distance_field((start[0] - r0, start[1] - c0), cm, max_cost=max_cells)
             except PlanningError:

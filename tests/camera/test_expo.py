@@ -4,14 +4,8 @@ import torch
 
 from activenav.camera import make_camera_policy
 from activenav.camera.base import CameraObservation
-from activenav.camera.expo import (
-    ExpoCameraPolicy,
-    ExpoNet,
-    ExpoNetConfig,
-    count_parameters,
-    load_expo_net,
-    save_expo_checkpoint,
-)
+from activenav.camera.expo import ExpoNet, ExpoNetConfig, count_parameters, load_expo_net, save_expo_checkpoint
+from activenav.camera.expo_policy import ExpoCameraPolicy, ExpoInference
 from activenav.errors import CheckpointError
 from activenav.sim.actions import CameraAction, NavAction
 
@@ -85,7 +79,8 @@ def test_checkpoint_roundtrip_and_policy(tmp_path, net):
     policy.reset()
     assert [policy.act(o) for _ in range(3)] == first
     assert all(isinstance(a, CameraAction) for a in first)
-    sampler = ExpoCameraPolicy(loaded, greedy=False, rng=np.random.default_rng(0))
+    weights = {k: v.numpy() for k, v in loaded.state_dict().items()}
+    sampler = ExpoCameraPolicy(ExpoInference(loaded.config, weights), greedy=False, rng=np.random.default_rng(0))
     assert set(sampler.act(o) for _ in range(40)) == set(CameraAction)  # near-uniform at init
 
 
@@ -119,7 +114,12 @@ def test_the_shipped_checkpoint_is_the_default():
 
     assert SHIPPED_EXPO_CHECKPOINT.is_file() and SHIPPED_EXPO_CHECKPOINT.stat().st_size <= 20e6
     policy = make_camera_policy("expo")  # checkpoint=None -> the shipped file
-    crop = np.zeros((3, 125, 125), dtype=np.uint8)
-    obs = CameraObservation(crop=crop, heuristic_angle_rad=0.0, heuristic_bin=0, nav_action=NavAction.FORWARD,
-                            body_yaw_rad=0.0, camera_yaw_rad=0.0)
-    assert policy.act(obs) in tuple(CameraAction)
+    net = load_expo_net(SHIPPED_EXPO_CHECKPOINT)
+    crop, hb, nav = batch(30, 1, seed=3)
+    hidden = net.initial_state(1)
+    for t in range(30):
+        obs = CameraObservation(crop=crop[t, 0].numpy(), heuristic_angle_rad=0.0, heuristic_bin=int(hb[t, 0]),
+                                nav_action=NavAction(int(nav[t, 0])), body_yaw_rad=0.0, camera_yaw_rad=0.0)
+        with torch.no_grad():
+            logits, _, hidden = net(crop[t : t + 1], hb[t : t + 1], nav[t : t + 1], hidden, torch.ones(1, 1))
+        assert policy.act(obs) == CameraAction(int(torch.argmax(logits[0, 0])))

@@ -182,7 +182,7 @@ def test_with_the_planners_astar():
     # The windowed search gives the same answers without touching the rest of the map.
     from activenav.camera.heuristic import window_path_length
 
-    win = window_path_length(obstacle, explored, (50, 50), 2.88, SPEC.resolution_m, AStarPlanner())
+    win = window_path_length(obstacle, (50, 50), 2.88, SPEC.resolution_m, AStarPlanner())
     for goal in CANDIDATES.values():
         full, local = length((50, 50), goal), win((50, 50), goal)
         assert (full < 2.88) == (local < 2.88)

@@ -1,0 +1,88 @@
+"""The numpy EXPO forward pass against the torch network it must equal, and the torch-free
+checkpoint reader against torch.load."""
+
+import os
+
+import numpy as np
+import pytest
+import torch
+
+from activenav.camera.expo import ExpoNet, ExpoNetConfig, save_expo_checkpoint
+from activenav.camera.expo_policy import ExpoInference, load_expo_inference
+from activenav.errors import CheckpointError
+from activenav.tensorfile import read_torch_file
+
+
+def _net(seed: int, config: ExpoNetConfig = ExpoNetConfig()) -> ExpoNet:
+    torch.manual_seed(seed)
+    net = ExpoNet(config)
+    with torch.no_grad():  # untrained heads give near-equal logits; spread them so argmax means something
+        net.actor.weight.mul_(300.0)
+    return net.eval()
+
+
+@pytest.mark.parametrize("side", [125, 50])
+@pytest.mark.parametrize("strides", [(2, 2, 1), (2, 1, 1)])
+def test_numpy_forward_equals_the_torch_network(side, strides):
+    net = _net(1, ExpoNetConfig(conv_strides=strides))
+    model = ExpoInference(net.config, {k: v.numpy() for k, v in net.state_dict().items()})
+    g = torch.Generator().manual_seed(2)
+    crop = (torch.rand(25, 1, 3, side, side, generator=g) < 0.3).to(torch.uint8) * 3
+    hb, nav = torch.randint(0, 36, (25, 1), generator=g), torch.randint(0, 4, (25, 1), generator=g)
+    with torch.no_grad():
+        logits, _, _ = net(crop, hb, nav, net.initial_state(1), torch.ones(25, 1))
+    hidden = model.initial_state()
+    actions = set()
+    for t in range(25):
+        got, hidden = model.step(crop[t, 0].numpy(), int(hb[t, 0]), int(nav[t, 0]), hidden)
+        np.testing.assert_allclose(got, logits[t, 0].numpy(), rtol=1e-5, atol=1e-5)
+        assert int(np.argmax(got)) == int(torch.argmax(logits[t, 0]))
+        actions.add(int(np.argmax(got)))
+    assert len(actions) > 1  # the comparison covered more than one decision
+
+
+def test_reader_equals_torch_load_on_a_training_checkpoint(tmp_path):
+    net = _net(4)
+    opt = torch.optim.Adam(net.parameters(), lr=1e-3)
+    net(torch.zeros(1, 1, 3, 50, 50, dtype=torch.uint8), torch.zeros(1, 1, dtype=torch.int64),
+        torch.zeros(1, 1, dtype=torch.int64), net.initial_state(1), torch.ones(1, 1))[1].sum().backward()
+    opt.step()
+    path = tmp_path / "checkpoint.pt"
+    save_expo_checkpoint(path, net, optimizer=opt.state_dict(), update=3, rng={"torch": torch.get_rng_state()},
+                         hidden=torch.randn(2, 256)[:, ::2], done=torch.ones(2))
+    ours, ref = read_torch_file(path), torch.load(path, weights_only=True)
+    for key, tensor in ref["model"].items():
+        assert ours["model"][key].dtype == tensor.numpy().dtype and np.array_equal(ours["model"][key], tensor.numpy())
+    assert np.array_equal(ours["hidden"], ref["hidden"].numpy())  # a strided view is rebuilt as such
+    assert np.array_equal(ours["rng"]["torch"], ref["rng"]["torch"].numpy())
+    assert ours["optimizer"]["param_groups"][0]["lr"] == 1e-3 and ours["update"] == 3
+    assert load_expo_inference(path).config == net.config
+
+
+def test_reader_refuses_code_and_garbage(tmp_path):
+    evil = tmp_path / "evil.pt"
+    torch.save({"format": "activenav-expo-v1", "x": os.system}, evil)  # a global outside the allow-list
+    with pytest.raises(CheckpointError, match="evil.pt: not a readable checkpoint"):
+        read_torch_file(evil)
+    garbage = tmp_path / "garbage.pt"
+    garbage.write_bytes(b"PK\x03\x04" + b"\x00" * 64)
+    with pytest.raises(CheckpointError, match="not a readable checkpoint"):
+        read_torch_file(garbage)
+    with pytest.raises(CheckpointError, match="no such checkpoint file"):
+        load_expo_inference(tmp_path / "missing.pt")
+
+
+def test_inference_refuses_nan_weights_and_a_bad_config(tmp_path):
+    net = _net(5)
+    with torch.no_grad():
+        net.map_fc[1].weight[0, 0] = float("nan")
+    nan_path = tmp_path / "nan.pt"
+    save_expo_checkpoint(nan_path, net)
+    with pytest.raises(CheckpointError, match="map_fc.1.weight holds NaN"):
+        load_expo_inference(nan_path)
+    payload = torch.load(nan_path, weights_only=True)
+    payload["net_config"] = "hidden=256"
+    bad = tmp_path / "bad_config.pt"
+    torch.save(payload, bad)
+    with pytest.raises(CheckpointError, match="net_config is not an EXPO network configuration"):
+        load_expo_inference(bad)
