@@ -12,8 +12,6 @@ from activenav.ground_truth import occupancy_on_grid
 from activenav.sim.camera import mapping_sensor
 from activenav.sim.config import GOAL_COLOURS
 from planners.fbe import FrontierExplorer
-from planners.occant import OccAntModel, load_occant
-from planners.occant_nav import OccAntExplorer
 from planners.oracle import OracleAgent
 
 
@@ -42,8 +40,12 @@ DEFAULT_OCCANT_CHECKPOINT = Path(__file__).resolve().parent / "data" / "occant.p
 
 
 @lru_cache(maxsize=4)
-def load_occant_checkpoint(path: Path = DEFAULT_OCCANT_CHECKPOINT) -> OccAntModel:
-    """The anticipation model in `path`; CheckpointError (one line) when missing or corrupt."""
+def load_occant_checkpoint(path: Path = DEFAULT_OCCANT_CHECKPOINT):
+    """The anticipation model (planners.occant.OccAntModel) in `path`; CheckpointError (one line)
+    when missing or corrupt. torch is imported here, by the planner that needs it, not by every
+    process that runs episodes."""
+    from planners.occant import load_occant
+
     try:
         return load_occant(path)
     except (OSError, ValueError) as err:
@@ -52,6 +54,8 @@ def load_occant_checkpoint(path: Path = DEFAULT_OCCANT_CHECKPOINT) -> OccAntMode
 
 def occant_factory() -> NavPolicyFactory:
     """OccAnt-style: FBE on the depth map plus the shipped model's confident predicted obstacles."""
+    from planners.occant_nav import OccAntExplorer
+
     model = load_occant_checkpoint(DEFAULT_OCCANT_CHECKPOINT)
 
     def make(task, grid, rng):
