@@ -27,7 +27,7 @@ from activenav.camera.heuristic import (
     angle_in_camera_frame,
     heuristic_direction,
     nav_turn_rad,
-    window_path_length,
+    WindowPathLength,
 )
 from activenav.sim.actions import CameraAction, NavAction
 from activenav.sim.camera import mapping_sensor
@@ -77,7 +77,9 @@ class Agent:
         self.camera_policy = camera_policy
         self.config = config
         self.mapper = mapper if mapper is not None else Mapper(sensor=mapping_sensor(CameraConfig()))
-        self.planner = AStarPlanner()
+        res_m = self.mapper.projector.local.resolution_m  # the global grid's (Mapper checks they agree)
+        self._window_path_length = WindowPathLength(
+            AStarPlanner(), res_m, config.heuristic.max_path_factor * config.heuristic.radius_cells * res_m)
         self.always_heuristic = always_heuristic
         self.nav_policy: NavigationPolicy | None = None
         self.decision: Decision | None = None
@@ -89,6 +91,7 @@ class Agent:
 
     def reset(self, task: MultiONTask, observation, rng: np.random.Generator) -> None:
         self.mapper.reset()
+        self._window_path_length.reset()
         self._steps = 0
         self.nav_policy = None
         frames = self._map_frame(task, observation)
@@ -163,15 +166,12 @@ class Agent:
         return GOAL_COLOURS.index(category)
 
     def _heuristic(self, pose, nav: NavAction) -> HeuristicDirection:
-        cfg = self.config.heuristic
         grid = self.mapper.grid
         body_after = pose.yaw_rad + nav_turn_rad(nav, self.config.body.turn_deg)
         start = tuple(int(v) for v in grid.world_to_cell(pose.x_m, pose.y_m))
-        max_path_m = cfg.max_path_factor * cfg.radius_cells * grid.resolution_m
-        path = window_path_length(self.mapper.obstacle, start, max_path_m, grid.resolution_m,
-                                  self.planner)
+        path = self._window_path_length(self.mapper.obstacle, start)
         return heuristic_direction(self.mapper.explored, grid, (pose.x_m, pose.y_m), pose.camera_yaw_rad,
-                                   body_after, path, cfg)
+                                   body_after, path, self.config.heuristic)
 
 
 def heuristic_theta_after(decision: Decision, pose) -> float:

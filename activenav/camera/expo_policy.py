@@ -87,13 +87,14 @@ def resize_index(config: ExpoNetConfig) -> np.ndarray:
     return np.floor((np.arange(config.resized) + 0.5) * config.crop_size / config.resized).astype(np.int64)
 
 
-def _patches(x: np.ndarray, kernel: int, stride: int) -> np.ndarray:
-    """(C, H, W) -> (out_h * out_w, C * kernel * kernel) matrix of the convolution's input patches."""
-    c, h, w = x.shape
+def _patches(x: np.ndarray, kernel: int, stride: int):
+    """(H, W, C) activations -> ((out_h * out_w, kernel * kernel * C) patch matrix, out_h, out_w);
+    channels last, so each patch row is copied in kernel runs of kernel * C contiguous values."""
+    h, w, c = x.shape
     out_h, out_w = (h - kernel) // stride + 1, (w - kernel) // stride + 1
-    sc, sh, sw = x.strides
-    view = np.lib.stride_tricks.as_strided(x, (out_h, out_w, c, kernel, kernel), (sh * stride, sw * stride, sc, sh, sw))
-    return view.reshape(out_h * out_w, c * kernel * kernel), out_h, out_w
+    sh, sw, sc = x.strides
+    view = np.lib.stride_tricks.as_strided(x, (out_h, out_w, kernel, kernel, c), (sh * stride, sw * stride, sh, sw, sc))
+    return view.reshape(out_h * out_w, kernel * kernel * c), out_h, out_w
 
 
 def _sigmoid(x: np.ndarray) -> np.ndarray:
@@ -127,9 +128,14 @@ class ExpoInference:
             if not np.all(np.isfinite(array)):
                 raise CheckpointError(source, f"model weight {key} holds NaN or infinite values")
             w[key] = np.ascontiguousarray(array, dtype=np.float32)
-        # Convolutions as matrices over (channel, ky, kx) patches; transposed once here.
-        self._conv_mats = [(w[f"{name}.weight"].reshape(len(w[f"{name}.bias"]), -1).T.copy(), w[f"{name}.bias"], k, s)
-                           for name, k, s in convs]
+        # Activations are kept channels last (H, W, C): each convolution is its patch matrix times
+        # the weights reordered to (ky, kx, C) rows, and the FC layer's columns, which torch
+        # flattens as (C, H, W), are reordered to (H, W, C) once here.
+        self._conv_mats = [(np.ascontiguousarray(w[f"{name}.weight"].transpose(2, 3, 1, 0).reshape(-1, len(w[f"{name}.bias"]))),
+                            w[f"{name}.bias"], k, s) for name, k, s in convs]
+        fc = w["map_fc.1.weight"]
+        self._fc = np.ascontiguousarray(fc.reshape(len(fc), ch, size, size).transpose(0, 2, 3, 1).reshape(len(fc), -1))
+        self._one_hot = np.eye(NUM_CATEGORIES, dtype=np.float32)
         self.w = w
         self.index = resize_index(c)
 
@@ -137,26 +143,24 @@ class ExpoInference:
         return np.zeros(self.config.hidden, dtype=np.float32)
 
     def categories(self, crop: np.ndarray) -> np.ndarray:
-        """(C, S, S) uint8 crop -> (resized, resized) int categories (as ExpoNet.categories)."""
+        """(C, S, S) uint8 crop -> (resized, resized) uint8 categories (as ExpoNet.categories)."""
         c = self.config
         small = crop
         if crop.shape[-1] != c.resized:
-            small = crop[:, self.index[:, None], self.index[None, :]]
-        cat = (small[c.explored_channel] > 0).astype(np.int64)
-        cat[small[c.obstacle_channel] > 0] = 2
-        cat[small[c.goal_channel] > 0] = 3
+            small = crop.take(self.index, axis=1).take(self.index, axis=2)
+        cat = (small[c.explored_channel] != 0).view(np.uint8).copy()
+        cat[small[c.obstacle_channel] != 0] = 2
+        cat[small[c.goal_channel] != 0] = 3
         return cat
 
     def step(self, crop: np.ndarray, heading_bin: int, nav_action: int, hidden: np.ndarray):
         """(logits (num_actions,), hidden after the step (hidden,)) for one observation."""
         w, h = self.w, hidden
-        cat = self.categories(crop)
-        x = np.zeros((NUM_CATEGORIES, *cat.shape), dtype=np.float32)
-        np.put_along_axis(x, cat[None], 1.0, axis=0)
+        x = self._one_hot.take(self.categories(crop), axis=0)  # (resized, resized, NUM_CATEGORIES)
         for mat, bias, kernel, stride in self._conv_mats:
             patches, out_h, out_w = _patches(x, kernel, stride)
-            x = np.ascontiguousarray(np.maximum(patches @ mat + bias, 0.0).T).reshape(len(bias), out_h, out_w)
-        feat = np.maximum(w["map_fc.1.weight"] @ x.reshape(-1) + w["map_fc.1.bias"], 0.0)
+            x = np.maximum(patches @ mat + bias, 0.0).reshape(out_h, out_w, len(bias))
+        feat = np.maximum(self._fc @ x.reshape(-1) + w["map_fc.1.bias"], 0.0)
         inp = np.concatenate([feat, w["heading_embed.weight"][heading_bin], w["nav_embed.weight"][nav_action]])
         gi = w["gru.weight_ih"] @ inp + w["gru.bias_ih"]
         gh = w["gru.weight_hh"] @ h + w["gru.bias_hh"]

@@ -118,15 +118,9 @@ def astar_path_length(planner: AStarPlanner, costmap: Costmap, resolution_m: flo
     return length
 
 
-def window_path_length(
-    obstacle: np.ndarray,
-    start_cell: Cell,
-    max_path_m: float,
-    resolution_m: float,
-    planner: AStarPlanner,
-    costmap_config: CostmapConfig = CostmapConfig(unknown_is_free=True, proximity_weight=0.0),
-) -> PathLengthFn:
-    """PathLengthFn exact for paths shorter than `max_path_m`, searching only a window around the start.
+class WindowPathLength:
+    """PathLengthFn factory, exact for paths shorter than `max_path_m`, searching only a window
+    around the start; one instance per episode (`reset` between episodes).
 
     A path shorter than L cells never leaves the square of half-side L around its start, so a
     search on that window (plus the inflation radius, so costs at its edge see the obstacles
@@ -136,29 +130,55 @@ def window_path_length(
     candidate: one search per step instead of one A* per candidate. Built on the first query only
     (none when every candidate is already explored), and bounded at `max_path_m` of cost-to-come
     (cells farther read inf, which answers "not shorter" just the same).
+
+    With unknown cells free and no proximity cost, the field depends only on the start cell and
+    the obstacle cells of the window, so the last field is kept and reused while both are the
+    same (about a third of the steps of FBE + EXPO episodes: a turn in place whose frame showed no
+    new obstacle near the agent).
     """
-    max_cells = max_path_m / resolution_m
-    half = int(math.ceil(max_cells)) + int(math.ceil(costmap_config.inflation_radius_m / resolution_m)) + 1
-    r, c = start_cell
-    r0, c0 = max(r - half, 0), max(c - half, 0)
-    rows, cols = slice(r0, r + half + 1), slice(c0, c + half + 1)
-    state: dict = {}
 
-    def length(start: Cell, goal: Cell) -> float:
-        if "field" not in state:
-            cm = passability_costmap(obstacle[rows, cols] > 0, resolution_m, costmap_config)
+    def __init__(self, planner: AStarPlanner, resolution_m: float, max_path_m: float,
+                 costmap_config: CostmapConfig = CostmapConfig(unknown_is_free=True, proximity_weight=0.0)):
+        self.planner = planner
+        self.resolution_m = resolution_m
+        self.max_cells = max_path_m / resolution_m
+        self.half = int(math.ceil(self.max_cells)) + int(math.ceil(costmap_config.inflation_radius_m / resolution_m)) + 1
+        self.costmap_config = costmap_config
+        self.reset()
+
+    def reset(self) -> None:
+        self._last: tuple | None = None
+        """(start cell, obstacle window, costmap, field or None) of the last search."""
+
+    def __call__(self, obstacle: np.ndarray, start_cell: Cell) -> PathLengthFn:
+        r, c = start_cell
+        r0, c0 = max(r - self.half, 0), max(c - self.half, 0)
+        rows, cols = slice(r0, r + self.half + 1), slice(c0, c + self.half + 1)
+        state: dict = {}
+
+        def search(start: Cell):
+            occ = obstacle[rows, cols] > 0
+            last = self._last
+            if last is not None and last[0] == tuple(start) and np.array_equal(last[1], occ):
+                return last[2], last[3]
+            cm = passability_costmap(occ, self.resolution_m, self.costmap_config)
             try:
-                state["field"] = planner.distance_field((start[0] - r0, start[1] - c0), cm, max_cost=max_cells)
+                fld = self.planner.distance_field((start[0] - r0, start[1] - c0), cm, max_cost=self.max_cells)
             except PlanningError:
-                state["field"] = None
-            state["cm"] = cm
-        fld, cm = state["field"], state["cm"]
-        local = (goal[0] - r0, goal[1] - c0)
-        if fld is None or not cm.passable(local):
-            return math.inf
-        return float(fld.at(local)) * resolution_m
+                fld = None
+            self._last = (tuple(start), occ, cm, fld)
+            return cm, fld
 
-    return length
+        def length(start: Cell, goal: Cell) -> float:
+            if "field" not in state:
+                state["cm"], state["field"] = search(start)
+            fld, cm = state["field"], state["cm"]
+            local = (goal[0] - r0, goal[1] - c0)
+            if fld is None or not cm.passable(local):
+                return math.inf
+            return float(fld.at(local)) * self.resolution_m
+
+        return length
 
 
 def heuristic_direction(

@@ -180,11 +180,29 @@ def test_with_the_planners_astar():
     d = direction(explored.astype(np.uint8), length)
     assert d.index == 2
     # The windowed search gives the same answers without touching the rest of the map.
-    from activenav.camera.heuristic import window_path_length
+    from activenav.camera.heuristic import WindowPathLength
 
-    win = window_path_length(obstacle, (50, 50), 2.88, SPEC.resolution_m, AStarPlanner())
+    win = WindowPathLength(AStarPlanner(), SPEC.resolution_m, 2.88)(obstacle, (50, 50))
     for goal in CANDIDATES.values():
         full, local = length((50, 50), goal), win((50, 50), goal)
         assert (full < 2.88) == (local < 2.88)
         if full < 2.88:
             assert local == pytest.approx(full)
+
+
+def test_window_path_length_reuses_a_search_only_for_the_same_obstacles():
+    from activenav.camera.heuristic import WindowPathLength
+    from planners.astar import AStarPlanner
+
+    obstacle = np.zeros(SPEC.shape, np.uint8)
+    obstacle[45:61, 53] = 1  # a wall 3 cells east of the agent, its north end nearer
+    kept = WindowPathLength(AStarPlanner(), SPEC.resolution_m, 2.88)
+    east = (50, 62)
+    before = kept(obstacle, (50, 50))((50, 50), east)
+    assert kept(obstacle, (50, 50))((50, 50), east) == before  # same start, same obstacles: reused
+    obstacle[35:45, 53] = 1  # the wall grows north: the detour goes south, longer
+    after = kept(obstacle, (50, 50))((50, 50), east)
+    fresh = WindowPathLength(AStarPlanner(), SPEC.resolution_m, 2.88)(obstacle, (50, 50))((50, 50), east)
+    assert after == fresh and after > before
+    moved = kept(obstacle, (51, 50))((51, 50), east)
+    assert moved == WindowPathLength(AStarPlanner(), SPEC.resolution_m, 2.88)(obstacle, (51, 50))((51, 50), east)
