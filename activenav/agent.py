@@ -132,7 +132,7 @@ class Agent:
             nav = NavAction.TURN_LEFT
         else:
             nav = NavAction(self.nav_policy.act(self.mapper.maps, (pose.x_m, pose.y_m, pose.yaw_rad),
-                                                self._goal_category(task)))
+                                                self._goal_category(task), self.mapper.take_changed_window()))
         direction = None
         theta = 0.0
         if self.needs_heuristic:

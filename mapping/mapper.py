@@ -37,6 +37,7 @@ class Mapper:
         self._gain_cells = 0
         self._pose: tuple[float, float, float] | None = None
         self._window: tuple[slice, slice] | None = None
+        self._changed: tuple[slice, slice] | None = None
 
     def reset(self) -> None:
         """Forget everything (a new episode); an automatic grid re-centres on the next first pose."""
@@ -45,6 +46,7 @@ class Mapper:
         self._explored_cells = self._gain_cells = 0
         self._pose = None
         self._window = None
+        self._changed = None
 
     def _grid_for(self, pose: Sequence[float]) -> GridSpec:
         if self._grid is None:
@@ -79,12 +81,25 @@ class Mapper:
         self._explored_cells += self._gain_cells
         self._pose = (float(pose[0]), float(pose[1]), float(pose[2]))
         self._window = (plan.rows, plan.cols)
+        if self._changed is None:
+            self._changed = self._window
+        else:
+            rows, cols = self._changed
+            self._changed = (slice(min(rows.start, plan.rows.start), max(rows.stop, plan.rows.stop)),
+                             slice(min(cols.start, plan.cols.start), max(cols.stop, plan.cols.stop)))
 
     @property
     def last_window(self) -> tuple[slice, slice] | None:
         """(rows, cols) slices of the global window the last registration could change (None before
         the first); consumers that keep derived layers (planners.fbe) update only this window."""
         return self._window
+
+    def take_changed_window(self) -> tuple[slice, slice] | None:
+        """(rows, cols) slices holding every cell the registrations since the last call (or the
+        reset) could change, None if there was none; the next call starts over. A consumer that
+        keeps derived layers (planners.fbe, one call per planning step) updates only this window."""
+        window, self._changed = self._changed, None
+        return window
 
     @property
     def grid(self) -> GridSpec | None:

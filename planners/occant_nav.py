@@ -60,9 +60,10 @@ class OccAntExplorer:
         anticipated[0][(local_maps[OBSTACLE] != 0) | (local_maps[EXPLORED] != 0)] = 0
         self.mapper.register_local(anticipated, camera_pose, channels=ANTICIPATED_CHANNELS)
 
-    def act(self, maps: np.ndarray, pose: Sequence[float], goal: int) -> int:
-        """Next action; `maps` (the caller's depth-only map) is not used: the anticipated one is."""
-        return self.explorer.act(self.mapper.maps, pose, goal)
+    def act(self, maps: np.ndarray, pose: Sequence[float], goal: int, window=None) -> int:
+        """Next action; `maps` (the caller's depth-only map) and its `window` are not used: the
+        anticipated map is, with the window its own registrations changed."""
+        return self.explorer.act(self.mapper.maps, pose, goal, self.mapper.take_changed_window())
 
     def observe_result(self, collided: bool, moved_m: float) -> None:
         self.explorer.observe_result(collided, moved_m)

@@ -69,8 +69,9 @@ class OracleAgent:
     def reset(self) -> None:
         self.navigator.reset()
 
-    def act(self, maps, pose: Sequence[float], goal: int) -> int:
-        """Next action toward goal `goal`; STOP (FOUND) once within reach of it. `maps` is unused."""
+    def act(self, maps, pose: Sequence[float], goal: int, window=None) -> int:
+        """Next action toward goal `goal`; STOP (FOUND) once within reach of it. `maps` and
+        `window` are unused."""
         x_m, y_m, yaw_rad = pose
         pos = np.array(self.spec.world_to_cell_float(x_m, y_m))
         return int(self.navigator.act(self.occupancy, self.free, pos, yaw_rad, self.goal_cells[goal], static=True))

@@ -109,3 +109,22 @@ def test_register_local_for_anticipated_windows():
 def test_resolution_mismatch_is_rejected():
     with pytest.raises(ValueError, match="resolution"):
         Mapper(GridSpec(resolution_m=0.05))
+
+
+def test_changed_window_holds_every_change_since_it_was_taken():
+    m = Mapper(GridSpec(rows=400, cols=400))
+    walls = room()
+    assert m.take_changed_window() is None
+    before = m.maps.copy()
+    poses = [(0.0, 0.0, 0.0), (0.3, 0.1, 2.0), (0.5, -0.2, -2.5)]  # three views before one take
+    for pose in poses:
+        depth, sem = render(pose, walls, [])
+        m.update(depth, sem, pose)
+    rows, cols = m.take_changed_window()
+    changed = np.argwhere((m.maps != before).any(axis=0))
+    assert len(changed) > 500
+    assert (changed[:, 0] >= rows.start).all() and (changed[:, 0] < rows.stop).all()
+    assert (changed[:, 1] >= cols.start).all() and (changed[:, 1] < cols.stop).all()
+    # The union of the three 61-cell windows, not one of them: the views look three ways.
+    assert rows.stop - rows.start > 80 and cols.stop - cols.start > 80
+    assert m.take_changed_window() is None  # taken: starts over

@@ -33,7 +33,9 @@ def test_a_hand_checked_wall():
     cm = passability_costmap(occ, 0.08, CONFIG)  # inscribed radius 1.75 cells: the 3x3 block
     assert np.isinf(cm.weights).sum() == 9 and np.isinf(cm.weights[3:6, 3:6]).all()
     field = AStarPlanner().distance_field((4, 0), cm)
-    assert field.at((4, 8)) == pytest.approx(6 + 2 * np.sqrt(2))  # around the block: 2 diagonals
+    # Around the block by row 2: two diagonals up to (2, 2), four steps along row 2 to (2, 6),
+    # two diagonals down to (4, 8); a diagonal may not cut a blocked corner.
+    assert field.at((4, 8)) == pytest.approx(4 + 4 * np.sqrt(2))
 
 
 def test_refuses_a_weighted_config():
