@@ -38,15 +38,22 @@ class Mapper:
         self._pose: tuple[float, float, float] | None = None
         self._window: tuple[slice, slice] | None = None
         self._changed: tuple[slice, slice] | None = None
+        self._dirty: tuple[slice, slice] | None = None
+        """Union of every registration window since the reset: the only cells reset must clear."""
 
     def reset(self) -> None:
-        """Forget everything (a new episode); an automatic grid re-centres on the next first pose."""
-        self._maps.fill(0)
+        """Forget everything (a new episode); an automatic grid re-centres on the next first pose.
+
+        Only the cells registrations touched are cleared: the rest of the 27 MB maps stays as it
+        was allocated (zero pages the process never wrote, which cost no memory)."""
+        if self._dirty is not None:
+            self._maps[:, self._dirty[0], self._dirty[1]] = 0
         self._grid = self._fixed_grid
         self._explored_cells = self._gain_cells = 0
         self._pose = None
         self._window = None
         self._changed = None
+        self._dirty = None
 
     def _grid_for(self, pose: Sequence[float]) -> GridSpec:
         if self._grid is None:
@@ -81,12 +88,8 @@ class Mapper:
         self._explored_cells += self._gain_cells
         self._pose = (float(pose[0]), float(pose[1]), float(pose[2]))
         self._window = (plan.rows, plan.cols)
-        if self._changed is None:
-            self._changed = self._window
-        else:
-            rows, cols = self._changed
-            self._changed = (slice(min(rows.start, plan.rows.start), max(rows.stop, plan.rows.stop)),
-                             slice(min(cols.start, plan.cols.start), max(cols.stop, plan.cols.stop)))
+        self._changed = _union(self._changed, self._window)
+        self._dirty = _union(self._dirty, self._window)
 
     @property
     def last_window(self) -> tuple[slice, slice] | None:
@@ -153,3 +156,11 @@ class Mapper:
         if pose is None or self._grid is None:
             raise ValueError("crop: no pose yet (call update first or pass a pose)")
         return egocentric_crop(self._maps, self._grid, pose, self.crop_cells, out)
+
+
+def _union(a: tuple[slice, slice] | None, b: tuple[slice, slice]) -> tuple[slice, slice]:
+    """Smallest (rows, cols) slices holding both windows (a may be None)."""
+    if a is None:
+        return b
+    return (slice(min(a[0].start, b[0].start), max(a[0].stop, b[0].stop)),
+            slice(min(a[1].start, b[1].start), max(a[1].stop, b[1].stop)))

@@ -176,6 +176,22 @@ class AStarPlanner:
             g[g > max_cost] = np.inf
         return DistanceField(g, costmap.offset)
 
+    def path_cost(self, start_cell, goal_cell, costmap: Costmap, max_cost: float = np.inf) -> float:
+        """Cost of the cheapest path from `start_cell` to `goal_cell` (full-map cells), inf when
+        the goal is not passable or no path costs at most `max_cost`. A* bounded by `max_cost`
+        expands only cells with g + h <= max_cost: for a nearby goal far fewer than the
+        Dijkstra field of the same bound. Raises StartOccupied as `plan` does."""
+        goal = np.asarray(goal_cell, dtype=np.int64).reshape(2)
+        if not costmap.passable(goal):
+            return np.inf
+        weights, start = self._start(start_cell, costmap)
+        local_goal = costmap.to_local(goal)
+        mask = np.zeros(costmap.shape, dtype=np.bool_)
+        mask[local_goal[0], local_goal[1]] = True
+        box = np.array([*local_goal, *local_goal], dtype=np.int64)
+        found, g, _ = self._search(weights, mask, start, box, _DR, _DC, _STEP, float(max_cost))
+        return float(g[found]) if found >= 0 and g[found] <= max_cost else np.inf
+
     def _start(self, start_cell, costmap: Costmap) -> tuple[np.ndarray, int]:
         """Weights to search (escape cells opened if needed) and the flat local start index."""
         start = np.asarray(start_cell, dtype=np.int64).reshape(2)

@@ -156,27 +156,24 @@ class WindowPathLength:
         rows, cols = slice(r0, r + self.half + 1), slice(c0, c + self.half + 1)
         state: dict = {}
 
-        def search(start: Cell):
+        def costmap(start: Cell) -> Costmap:
             occ = obstacle[rows, cols] > 0
             last = self._last
             if last is not None and last[0] == tuple(start) and np.array_equal(last[1], occ):
-                return last[2], last[3]
+                return last[2]
             cm = passability_costmap(occ, self.resolution_m, self.costmap_config)
-            try:
-                fld = self.planner.distance_field((start[0] - r0, start[1] - c0), cm, max_cost=self.max_cells)
-            except PlanningError:
-                fld = None
-            self._last = (tuple(start), occ, cm, fld)
-            return cm, fld
+            self._last = (tuple(start), occ, cm)
+            return cm
 
         def length(start: Cell, goal: Cell) -> float:
-            if "field" not in state:
-                state["cm"], state["field"] = search(start)
-            fld, cm = state["field"], state["cm"]
-            local = (goal[0] - r0, goal[1] - c0)
-            if fld is None or not cm.passable(local):
+            if "cm" not in state:
+                state["cm"] = costmap(start)
+            try:
+                cost = self.planner.path_cost((start[0] - r0, start[1] - c0), (goal[0] - r0, goal[1] - c0),
+                                              state["cm"], max_cost=self.max_cells)
+            except PlanningError:
                 return math.inf
-            return float(fld.at(local)) * self.resolution_m
+            return cost * self.resolution_m
 
         return length
 
