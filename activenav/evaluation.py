@@ -143,25 +143,14 @@ class ResultLog:
 
     def open(self, run_config: dict) -> dict[int, dict]:
         """Read the finished episodes {index: record}, cut off a torn last line, open for appending."""
-        records: dict[int, dict] = {}
-        if self.path.exists():
-            data = self.path.read_bytes()
-            *lines, tail = data.split(b"\n")
-            for number, line in enumerate(lines, start=1):
-                if not line.strip():
-                    continue
-                try:
-                    record = json.loads(line)
-                    index = int(record["episode_index"])
-                except (ValueError, KeyError, TypeError):
-                    raise InputError(self.path, f"line {number} is not a result record; remove it or use another --out") from None
-                if record.get("run") != run_config:
-                    raise InputError(self.path, f"holds episodes run with other settings ({record.get('run')} vs "
-                                                f"{run_config}); use another --out or delete the file")
-                records.setdefault(index, record)
-            if tail:
-                log.warning("%s: ignoring a torn last line (%d bytes) left by an interrupted run", self.path, len(tail))
-                os.truncate(self.path, len(data) - len(tail))
+        records, torn = read_records(self.path)
+        for record in records.values():
+            if record.get("run") != run_config:
+                raise InputError(self.path, f"holds episodes run with other settings ({record.get('run')} vs "
+                                            f"{run_config}); use another --out or delete the file")
+        if torn:
+            log.warning("%s: ignoring a torn last line (%d bytes) left by an interrupted run", self.path, torn)
+            os.truncate(self.path, self.path.stat().st_size - torn)
         self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
         return records
 
@@ -176,6 +165,63 @@ class ResultLog:
         if self._fd is not None:
             os.close(self._fd)
             self._fd = None
+
+
+RECORD_KEYS = ("episode_index", "planner", "camera", "num_goals", "success", "progress", "spl", "ppl", "steps",
+               "walked_m", "collisions", "max_steps", "found_steps", "explored_curve_m2")
+"""Fields every result record has (record_from_result)."""
+
+
+def read_records(path: Path) -> tuple[dict[int, dict], int]:
+    """({episode_index: record} of a results JSONL (the first record of an index wins), length in
+    bytes of a torn last line (0 if none)); InputError naming the line that is not a record."""
+    records: dict[int, dict] = {}
+    if not path.exists():
+        return records, 0
+    *lines, tail = path.read_bytes().split(b"\n")
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+            missing = [k for k in RECORD_KEYS if k not in record]
+            index = int(record["episode_index"])
+        except (ValueError, KeyError, TypeError):
+            missing = ["a JSON object"]
+        if missing:
+            raise InputError(path, f"line {number} is not a result record (no {missing[0]}); remove it or use "
+                                   "another --out")
+        records.setdefault(index, record)
+    return records, len(tail)
+
+
+def report_command(args: argparse.Namespace) -> int:
+    """`activenav report RUN_DIR`: the paired-difference tables of the runs in a folder."""
+    from activenav.paired import paired_table
+
+    run_dir: Path = args.run_dir
+    if not run_dir.is_dir():
+        raise InputError(run_dir, "not a folder of eval results")
+    files = sorted(run_dir.glob("*.jsonl"))
+    if not files:
+        raise InputError(run_dir, "holds no <planner>-<camera>.jsonl results of activenav eval")
+    records, runs = [], {}
+    for path in files:
+        found, _ = read_records(path)
+        for record in found.values():
+            runs.setdefault(json.dumps(record.get("run"), sort_keys=True), path)
+        records.extend(found.values())
+    if len(runs) > 1:
+        first, second = list(runs.values())[:2]
+        raise InputError(run_dir, f"{first.name} and {second.name} hold runs with other settings: "
+                                  "paired differences need the same episodes")
+    text = paired_table(records, args.against, args.reference_camera, args.reference_planner,
+                        BootstrapConfig(seed=args.seed))
+    print(text)
+    out = run_dir / f"paired_{args.against}.md"
+    write_atomic(out, f"# Paired differences: {run_dir.name}\n\n{text}\n")
+    print(f"wrote {out}")
+    return 0
 
 
 def write_atomic(path: Path, text: str) -> None:

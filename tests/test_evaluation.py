@@ -27,7 +27,8 @@ def record(index, planner="oracle", camera="fixed", num_goals=3, found_steps=(),
     base = {"episode_index": index, "episode_id": str(index), "planner": planner, "camera": camera,
             "num_goals": num_goals, "success": float(found == num_goals), "progress": found / num_goals,
             "spl": 0.5 * (found == num_goals), "ppl": 0.5 * found / num_goals, "found_steps": list(found_steps),
-            "max_steps": max_steps, "explored_curve_m2": list(curve), "run": RUN}
+            "max_steps": max_steps, "explored_curve_m2": list(curve), "steps": 100, "walked_m": 10.0,
+            "collisions": 0, "run": RUN}
     base.update(kw)
     return base
 

@@ -1,0 +1,82 @@
+"""Paired-difference report: numbers checked by hand, pairing by episode, the command's errors."""
+
+import argparse
+import json
+
+import pytest
+
+from activenav.errors import InputError
+from activenav.evaluation import report_command
+from activenav.paired import explored_at, paired_difference, paired_table
+from activenav.report import BootstrapConfig
+
+RUN = {"source": "procedural", "split": None, "goals": 3, "seed": 0, "max_steps": 500, "checkpoint": None}
+
+
+def rec(index, planner, camera, spl, success=1.0, collisions=0, walked_m=10.0, curve=(0.0, 1.0), run=RUN):
+    return {"episode_index": index, "planner": planner, "camera": camera, "num_goals": 3, "success": success,
+            "progress": 1.0, "spl": spl, "ppl": spl, "steps": 100, "walked_m": walked_m, "collisions": collisions,
+            "max_steps": 500, "found_steps": [10, 20, 30], "explored_curve_m2": list(curve), "run": run}
+
+
+def test_difference_is_per_episode_and_only_on_shared_episodes():
+    method = {i: rec(i, "fbe", "expo", spl) for i, spl in enumerate([0.9, 0.5, 0.7])}
+    reference = {i: rec(i, "fbe", "fixed", spl) for i, spl in zip([0, 1, 7], [0.6, 0.5, 0.1])}
+    n, diff = paired_difference(method, reference, "spl")
+    assert n == 2  # episodes 0 and 1 only; episode 7 has no partner, 2 has none either
+    assert diff["mean"] == pytest.approx(((0.9 - 0.6) + (0.5 - 0.5)) / 2)
+    assert diff["low"] == pytest.approx(0.0) and diff["high"] == pytest.approx(0.3)  # the two possible extremes
+    assert paired_difference(method, {9: rec(9, "fbe", "fixed", 0.1)}, "spl") is None
+
+
+def test_a_constant_gain_has_a_zero_width_interval_whatever_the_episode_spread():
+    spls = [0.1, 0.9, 0.4, 0.6, 0.2, 0.8]
+    method = {i: rec(i, "fbe", "expo", v + 0.05) for i, v in enumerate(spls)}
+    reference = {i: rec(i, "fbe", "fixed", v) for i, v in enumerate(spls)}
+    _, diff = paired_difference(method, reference, "spl", BootstrapConfig(resamples=500))
+    assert diff["mean"] == pytest.approx(0.05) and diff["low"] == pytest.approx(0.05)
+    assert diff["high"] == pytest.approx(0.05)  # unpaired intervals of the two means would overlap widely
+
+
+def test_explored_at_holds_the_final_area():
+    r = rec(0, "fbe", "fixed", 1.0, curve=[0.0, 2.0, 5.0])
+    assert explored_at(r, 1) == 2.0 and explored_at(r, 50) == 5.0
+
+
+def test_table_rows_and_references():
+    records = [rec(0, "fbe", "fixed", 0.6, collisions=2), rec(1, "fbe", "fixed", 0.4, walked_m=20.0),
+               rec(0, "fbe", "expo", 0.8), rec(1, "fbe", "expo", 0.6), rec(0, "occant", "expo", 0.7)]
+    by_camera = paired_table(records)
+    row = next(line for line in by_camera.splitlines() if line.startswith("| fbe+expo"))
+    assert "| 2 | 100.0 | 70.0 | +0.0 [+0.0, +0.0] (n=2) | +20.0 [+20.0, +20.0] (n=2) |" in row
+    fixed = next(line for line in by_camera.splitlines() if line.startswith("| fbe+fixed"))
+    assert "| 1.00 | 15.0 | 1.0 / 1.0 |" in fixed  # collisions 2 + 0, walked 10 + 20, explored final 1.0
+    occ = next(line for line in by_camera.splitlines() if line.startswith("| occant+expo"))
+    assert "—" in occ  # no occant+fixed to compare with
+    by_planner = paired_table(records, against="planner")
+    occ = next(line for line in by_planner.splitlines() if line.startswith("| occant+expo"))
+    assert "-10.0 [-10.0, -10.0] (n=1)" in occ
+
+
+def _args(run_dir, **kw):
+    return argparse.Namespace(run_dir=run_dir, against=kw.get("against", "camera"), reference_camera="fixed",
+                              reference_planner="fbe", seed=0)
+
+
+def test_report_command_writes_the_table_and_refuses_mixed_runs(tmp_path, capsys):
+    (tmp_path / "fbe-fixed.jsonl").write_text(json.dumps(rec(0, "fbe", "fixed", 0.5)) + "\n")
+    (tmp_path / "fbe-expo.jsonl").write_text(json.dumps(rec(0, "fbe", "expo", 0.7)) + "\n" + '{"episode_ind')
+    assert report_command(_args(tmp_path)) == 0  # the torn last line is ignored
+    assert "+20.0 [+20.0, +20.0] (n=1)" in (tmp_path / "paired_camera.md").read_text()
+    other = dict(RUN, seed=1)
+    (tmp_path / "fbe-naive.jsonl").write_text(json.dumps(rec(0, "fbe", "naive", 0.7, run=other)) + "\n")
+    with pytest.raises(InputError, match="other settings"):
+        report_command(_args(tmp_path))
+    (tmp_path / "fbe-naive.jsonl").write_text('{"episode_index": 0, "planner": "fbe"}\n')
+    with pytest.raises(InputError, match="fbe-naive.jsonl: line 1 is not a result record"):
+        report_command(_args(tmp_path))
+    with pytest.raises(InputError, match="fbe-naive.jsonl: not a folder of eval results"):
+        report_command(_args(tmp_path / "fbe-naive.jsonl"))
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(InputError, match="no <planner>-<camera>.jsonl"):
+        report_command(_args(tmp_path / "empty"))
