@@ -7,7 +7,9 @@ the costmap (`unknown_is_free`): True for optimistic exploration planning, False
 
 Only the bounding box of the known cells (plus a margin, plus any cells the caller asks to keep)
 is built and searched, so a planning call costs what the explored area costs, not the 3000x3000
-global map. `Costmap.offset` maps crop cells back to the full map: full = crop + offset.
+global map. On a map where every cell is known (the oracle's true map: obstacles all around the
+floor) that box is the whole map, so such a caller names the box that matters itself (`bounds`).
+`Costmap.offset` maps crop cells back to the full map: full = crop + offset.
 """
 
 from dataclasses import dataclass
@@ -121,6 +123,7 @@ def build_costmap(
     config: CostmapConfig = CostmapConfig(),
     collision: np.ndarray | None = None,
     include=None,
+    bounds: tuple[int, int, int, int] | None = None,
 ) -> Costmap:
     """Costmap of the known region of a map.
 
@@ -128,17 +131,27 @@ def build_costmap(
     or occupied); None means everything is known (a ground-truth map). collision: optional bool
     (H, W) of cells found blocked by bumping into them, merged as obstacles. include: (row, col)
     cells (e.g. start and goal) that must lie inside the crop.
+
+    bounds: optional (r0, c0, r1, c1) box (exclusive ends) that the crop is clipped to and outside
+    which no map is read: for a caller that knows every cell outside it, and the two rows and
+    columns inside its edge, are obstacles (the oracle's true map around the floor). The costs
+    inside it are then the whole map's: a step of the 5x5 chamfer mask spans at most two cells,
+    so the obstacle ring lies between every inside cell and every obstacle outside.
     """
     full_shape = obstacle.shape
+    a0, b0, a1, b1 = bounds if bounds is not None else (0, 0, *full_shape)
     if explored is None:
-        box = (0, 0, full_shape[0] - 1, full_shape[1] - 1)
+        box = (a0, b0, a1 - 1, b1 - 1)
     else:
-        box = known_bbox(explored, obstacle, collision, include=include)
+        window = [None if a is None else a[a0:a1, b0:b1] for a in (explored, obstacle, collision)]
+        inside = None if include is None else np.asarray(include, dtype=np.int64).reshape(-1, 2) - (a0, b0)
+        box = known_bbox(*window, include=inside)
+        box = None if box is None else (box[0] + a0, box[1] + b0, box[2] + a0, box[3] + b0)
     if box is None:
         box = (full_shape[0] // 2, full_shape[1] // 2) * 2
     m = config.margin_cells
-    r0, c0 = max(box[0] - m, 0), max(box[1] - m, 0)
-    r1, c1 = min(box[2] + m + 1, full_shape[0]), min(box[3] + m + 1, full_shape[1])
+    r0, c0 = max(box[0] - m, a0), max(box[1] - m, b0)
+    r1, c1 = min(box[2] + m + 1, a1), min(box[3] + m + 1, b1)
     occ = obstacle[r0:r1, c0:c1].astype(bool)
     if collision is not None:
         occ = occ | collision[r0:r1, c0:c1]

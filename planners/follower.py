@@ -105,12 +105,11 @@ class MotionMonitor:
     def __init__(self, map_shape: tuple[int, int], resolution_m: float, config: FollowerConfig):
         self.config = config
         self.resolution_m = resolution_m
-        self.collision_map = np.zeros(map_shape, dtype=bool)
-        """Cells found blocked by bumping into them; merge into the costmap as obstacles."""
+        self.map_shape = tuple(map_shape)
         self.reset()
 
     def reset(self) -> None:
-        self.collision_map[:] = False
+        self.clear_collisions()
         self.failures = 0
         self.turns_in_row = 0
         self.positions: deque = deque(maxlen=self.config.loop_window_steps + 1)
@@ -150,6 +149,13 @@ class MotionMonitor:
         if window.any():
             window[:] = False
             self.collision_changed = True
+
+    def clear_collisions(self) -> None:
+        """Forget every collision mark. A fresh zeroed map, not a fill: the OS hands out its pages
+        only where a mark is written, so a 3000x3000 map costs what the marked cells cost."""
+        self.collision_map = np.zeros(self.map_shape, dtype=bool)
+        """Cells found blocked by bumping into them; merge into the costmap as obstacles."""
+        self.collision_changed = True
 
     def note_planning_failure(self) -> None:
         self.failures += 1

@@ -43,10 +43,13 @@ class GoalNavigator:
     """Drives toward the nearest of a set of goal cells. Call `observe_result` after each step."""
 
     def __init__(self, map_shape, resolution_m: float, rng: np.random.Generator,
-                 config: NavigatorConfig = NavigatorConfig()):
+                 config: NavigatorConfig = NavigatorConfig(), bounds: tuple[int, int, int, int] | None = None):
         self.config = config
         self.resolution_m = resolution_m
         self.rng = rng
+        self.bounds = bounds
+        """`build_costmap`'s bounds: a box outside which (and on a two-cell ring inside its edge)
+        every cell is an obstacle; costmaps are built and searched inside it only. None: the map."""
         self.planner = AStarPlanner(config.astar)
         self.monitor = MotionMonitor(tuple(map_shape), resolution_m, config.follower)
         self.reset()
@@ -68,7 +71,7 @@ class GoalNavigator:
         if static and self._static_costmap is not None and not self.monitor.collision_changed:
             return self._static_costmap
         cm = build_costmap(obstacle, explored, self.resolution_m, self.config.costmap,
-                           collision=self.monitor.collision_map, include=include)
+                           collision=self.monitor.collision_map, include=include, bounds=self.bounds)
         self.monitor.collision_changed = False
         self._static_costmap = cm if static else None
         return cm
@@ -113,8 +116,7 @@ class GoalNavigator:
             # Collision marks (a bump's guess of where the obstacle is) may wall off the only
             # route: forget them and plan on the maps alone.
             log.debug("no path with %d collision cells: clearing them", int(self.monitor.collision_map.sum()))
-            self.monitor.collision_map[:] = False
-            self.monitor.collision_changed = True
+            self.monitor.clear_collisions()
             cm = self.costmap(obstacle, explored, np.vstack([cell[None], target]), static)
             self.path = self.planner.plan_to_cells(cell, target, cm)
         if len(self.path) < 2:  # already on the target cell

@@ -11,6 +11,11 @@ from planners.costmap import CostmapConfig, build_costmap
 from planners.navigator import GoalNavigator, NavigatorConfig
 
 
+FLOOR_RING_CELLS = 2
+"""Cells of the obstacle ring kept around the floor's box: the reach of one 5x5 chamfer step of
+the costmap's distance transform (planners.costmap)."""
+
+
 @dataclass(frozen=True)
 class OracleConfig:
     reach_m: float = 1.0
@@ -27,21 +32,26 @@ class OracleAgent:
     """Implements `NavigationPolicy` on ground truth.
 
     occupancy: bool (rows, cols), True where the body cannot stand (walls, furniture, goal
-    cylinders, outside the floor) in the `spec` geometry. goals_xy_m: world (x, y) of each goal,
-    keyed by the `goal` argument of `act` (the goal category, as for every NavigationPolicy)."""
+    cylinders, outside the floor) in the `spec` geometry (kept, not copied). goals_xy_m: world
+    (x, y) of each goal, keyed by the `goal` argument of `act` (the goal category, as for every
+    NavigationPolicy).
+
+    Costmaps and searches span only the floor's bounding box grown by FLOOR_RING_CELLS (every
+    cell outside the floor's box is occupied, so that ring is an obstacle ring and the costs
+    and paths inside are those of the whole map: `build_costmap`'s bounds), not the 3000x3000
+    map: a plan costs what the floor costs."""
 
     def __init__(self, occupancy: np.ndarray, spec: GridSpec, goals_xy_m: Mapping[int, Sequence[float]], rng: np.random.Generator,
                  config: OracleConfig = OracleConfig()):
         if occupancy.shape != spec.shape:
             raise ValueError(f"occupancy shape {occupancy.shape} != grid shape {spec.shape}")
-        self.occupancy = occupancy.astype(bool)
+        self.occupancy = np.asarray(occupancy, dtype=bool)
         self.spec = spec
         self.config = config
-        self.navigator = GoalNavigator(spec.shape, spec.resolution_m, rng, config.navigator)
-        # The free floor is the "known" region: costmaps and searches stay inside its bounding box
-        # (plus margin) instead of spanning the whole map.
-        self.free = ~self.occupancy
-        costmap = build_costmap(self.occupancy, self.free, spec.resolution_m, config.navigator.costmap)
+        self.bounds = floor_bounds(self.occupancy)
+        """(r0, c0, r1, c1), exclusive ends: the floor's box plus the obstacle ring."""
+        self.navigator = GoalNavigator(spec.shape, spec.resolution_m, rng, config.navigator, bounds=self.bounds)
+        costmap = build_costmap(self.occupancy, None, spec.resolution_m, config.navigator.costmap, bounds=self.bounds)
         self.goal_cells = {key: self._cells_near(costmap, np.asarray(xy, dtype=np.float64))
                            for key, xy in goals_xy_m.items()}
 
@@ -73,7 +83,24 @@ class OracleAgent:
         """Next action toward goal `goal`; STOP (FOUND) once within reach of it. `maps` is unused."""
         x_m, y_m, yaw_rad = pose
         pos = np.array(self.spec.world_to_cell_float(x_m, y_m))
-        return int(self.navigator.act(self.occupancy, self.free, pos, yaw_rad, self.goal_cells[goal], static=True))
+        return int(self.navigator.act(self.occupancy, None, pos, yaw_rad, self.goal_cells[goal], static=True))
 
     def observe_result(self, collided: bool, moved_m: float) -> None:
         self.navigator.observe_result(collided, moved_m)
+
+    @property
+    def path(self) -> np.ndarray | None:
+        """The path being followed (full-map cells), for display."""
+        return self.navigator.path
+
+
+def floor_bounds(occupancy: np.ndarray) -> tuple[int, int, int, int]:
+    """(r0, c0, r1, c1), exclusive ends: the bounding box of the free cells of `occupancy` grown by
+    FLOOR_RING_CELLS, clipped to the map (the whole map when nothing is free)."""
+    rows = np.flatnonzero(~occupancy.all(axis=1))
+    if rows.size == 0:
+        return 0, 0, *occupancy.shape
+    cols = np.flatnonzero(~occupancy[rows[0] : rows[-1] + 1].all(axis=0))
+    g = FLOOR_RING_CELLS
+    return (max(int(rows[0]) - g, 0), max(int(cols[0]) - g, 0),
+            min(int(rows[-1]) + g + 1, occupancy.shape[0]), min(int(cols[-1]) + g + 1, occupancy.shape[1]))
