@@ -13,6 +13,7 @@ floor) that box is the whole map, so such a caller names the box that matters it
 """
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -105,15 +106,15 @@ def known_bbox(*known: np.ndarray | None, include=None) -> tuple[int, int, int, 
         rows = np.flatnonzero(a.any(axis=1))
         if rows.size:
             cols = np.flatnonzero(a[rows[0] : rows[-1] + 1].any(axis=0))
-            boxes.append((rows[0], cols[0], rows[-1], cols[-1]))
+            boxes.append((int(rows[0]), int(cols[0]), int(rows[-1]), int(cols[-1])))
     if include is not None:
         pts = np.asarray(include, dtype=np.int64).reshape(-1, 2)
         if pts.size:
-            boxes.append((pts[:, 0].min(), pts[:, 1].min(), pts[:, 0].max(), pts[:, 1].max()))
-    if not boxes:
-        return None
-    b = np.array(boxes)
-    return int(b[:, 0].min()), int(b[:, 1].min()), int(b[:, 2].max()), int(b[:, 3].max())
+            lo, hi = pts.min(axis=0), pts.max(axis=0)
+            boxes.append((int(lo[0]), int(lo[1]), int(hi[0]), int(hi[1])))
+    if len(boxes) <= 1:
+        return boxes[0] if boxes else None
+    return min(b[0] for b in boxes), min(b[1] for b in boxes), max(b[2] for b in boxes), max(b[3] for b in boxes)
 
 
 def build_costmap(
@@ -163,30 +164,54 @@ def build_costmap(
 def cost_layers(occ: np.ndarray, unknown: np.ndarray | None, resolution_m: float,
                 config: CostmapConfig) -> tuple[np.ndarray, np.ndarray]:
     """(cost uint8, weights float32) of a region from its obstacle cells `occ` and unexplored
-    cells `unknown` (None: all known). Only obstacles inside the region count, so a caller that
-    updates a window of a larger map passes the window grown by `inflation_pad_cells(...)`
+    cells `unknown` (None: all known): `obstacle_costs`, then `mark_unknown`."""
+    return mark_unknown(obstacle_costs(occ, resolution_m, config), unknown, config)
+
+
+def obstacle_costs(occ: np.ndarray, resolution_m: float, config: CostmapConfig) -> np.ndarray:
+    """uint8 costs of a region from its obstacle cells `occ` alone (FREE_SPACE..MAX_NON_OBSTACLE,
+    INSCRIBED, LETHAL; no NO_INFORMATION). Only obstacles inside the region count, so a caller
+    that updates a window of a larger map passes the window grown by `inflation_pad_cells(...)`
     and keeps the inner part (distances below the inflation radius come out the same)."""
     # Distance (cells) from each cell centre to the nearest obstacle cell centre; the 5x5 chamfer
     # mask is within 2% of Euclidean and ~2x faster than cv2's exact transform on these crops.
-    if occ.any():
-        dist = cv2.distanceTransform((~occ).view(np.uint8), cv2.DIST_L2, 5)
-    else:
-        dist = np.full(occ.shape, np.inf, dtype=np.float32)
+    cost = np.zeros(occ.shape, dtype=np.uint8)
+    if not occ.any():
+        return cost
+    dist = cv2.distanceTransform((~occ).view(np.uint8), cv2.DIST_L2, 5)
     inscribed = (config.robot_radius_m + 0.5 * resolution_m) / resolution_m
     inflation = config.inflation_radius_m / resolution_m
-    cost = np.zeros(occ.shape, dtype=np.uint8)
     near = (dist < inflation) & (dist >= inscribed)
     graded = MAX_NON_OBSTACLE * np.exp(-config.cost_scaling_per_m * resolution_m * (dist[near] - inscribed))
     cost[near] = np.clip(np.rint(graded), FREE_SPACE, MAX_NON_OBSTACLE).astype(np.uint8)
-    weights = (1.0 + (config.proximity_weight / MAX_NON_OBSTACLE) * cost).astype(np.float32)
     cost[dist < inscribed] = INSCRIBED
     cost[occ] = LETHAL
-    weights[cost >= INSCRIBED] = np.inf
-    if unknown is not None:
-        cost[unknown & (cost < INSCRIBED)] = NO_INFORMATION
-        if not config.unknown_is_free:
-            weights[unknown] = np.inf
+    return cost
+
+
+def mark_unknown(graded: np.ndarray, unknown: np.ndarray | None,
+                 config: CostmapConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(cost, weights) from `obstacle_costs` and the unexplored cells `unknown` (None: all known):
+    the step weight of a cell is 1 + proximity_weight * cost / 252 of its obstacle cost (so an
+    unexplored cell near an obstacle keeps its proximity weight), inf from INSCRIBED up, and inf
+    on unexplored cells unless `unknown_is_free`; unexplored cells below INSCRIBED read
+    NO_INFORMATION. Elementwise: any window of a region gives that window of the region's."""
+    weights = _weight_table(config.proximity_weight)[graded]
+    if unknown is None:
+        return graded.copy(), weights
+    cost = np.where(unknown & (graded < INSCRIBED), np.uint8(NO_INFORMATION), graded)
+    if not config.unknown_is_free:
+        weights[unknown] = np.inf
     return cost, weights
+
+
+@lru_cache(maxsize=8)
+def _weight_table(proximity_weight: float) -> np.ndarray:
+    """float32 step weight of each uint8 cost (read-only)."""
+    table = (1.0 + (proximity_weight / MAX_NON_OBSTACLE) * np.arange(256, dtype=np.uint8)).astype(np.float32)
+    table[INSCRIBED:] = np.inf
+    table.flags.writeable = False
+    return table
 
 
 def inflation_pad_cells(resolution_m: float, config: CostmapConfig) -> int:

@@ -37,8 +37,9 @@ from planners.errors import GoalOccupied, NoPathFound, StartOccupied
 from planners.follower import NavCode
 from planners.frontiers import (Frontier, FrontierTarget, random_free_cell, select_by_utility,
                                 select_official)
-from planners.layers import Box, MapLayers, grow, union
+from planners.layers import MapLayers
 from planners.navigator import GoalNavigator, NavigatorConfig
+from planners.window import Box, grow, union
 
 log = logging.getLogger(__name__)
 
@@ -244,7 +245,7 @@ class FrontierExplorer:
             return True
         if self._distance_m(pos) <= self.config.target_reached_m:
             return True
-        return t.frontier is not None and not self.layers.frontier[t.cell[0], t.cell[1]]
+        return t.frontier is not None and not self.layers.is_frontier(t.cell)
 
     def _usable(self, frontiers: list[Frontier], cm: Costmap) -> list[Frontier]:
         """Frontiers restricted to their passable, not black-listed cells (centroid and size kept)."""

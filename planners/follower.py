@@ -12,6 +12,7 @@ from enum import IntEnum
 import numpy as np
 
 from mapping.grid import wrap_angle
+from planners.window import Box, GrowingWindow, grow, intersect
 
 
 class NavCode(IntEnum):
@@ -97,6 +98,64 @@ def front_cells(pos_rc, yaw_rad: float, resolution_m: float, config: FollowerCon
     return np.unique(np.floor(pts).astype(np.int64), axis=0)
 
 
+COLLISION_SLACK_CELLS = 32
+"""Cells added on each side when the stored part of a collision map grows."""
+
+
+class CollisionMarks:
+    """The cells found blocked by bumping into them, on a map of `shape`: a bool map stored only
+    around the marks (`planners.window.GrowingWindow`; 9 MB for the 3000x3000 global map
+    otherwise). It reads like a bool array, as the costmap builders take their collision map:
+    `marks[rows, cols]` with slices is a copy of that window, `marks[r, c]` one cell."""
+
+    def __init__(self, shape: tuple[int, int]):
+        self.shape = tuple(shape)
+        self._store = GrowingWindow(self.shape, {"marks": (bool, False)}, COLLISION_SLACK_CELLS)
+
+    def mark(self, rows: np.ndarray, cols: np.ndarray) -> None:
+        """Set the cells (int arrays of rows and columns; those outside the map are ignored)."""
+        ok = (rows >= 0) & (rows < self.shape[0]) & (cols >= 0) & (cols < self.shape[1])
+        rows, cols = rows[ok], cols[ok]
+        if rows.size == 0:
+            return
+        self._store.ensure((int(rows.min()), int(cols.min()), int(rows.max()) + 1, int(cols.max()) + 1))
+        r0, c0 = self._store.box[:2]
+        self._store.layers["marks"][rows - r0, cols - c0] = True
+
+    def clear(self, box: Box | None = None) -> bool:
+        """Unset the cells of `box` (every cell when None); whether any of them was set."""
+        if self._store.box is None:
+            return False
+        if box is None:
+            was_set = self.any()
+            self._store.clear()
+            return was_set
+        common = intersect(grow(box, 0, self.shape), self._store.box)
+        if common is None:
+            return False
+        window = self._store.layers["marks"][self._store.local(common)]
+        if not window.any():
+            return False
+        window[...] = False
+        return True
+
+    def any(self) -> bool:
+        return bool(self._store.layers["marks"].any())
+
+    def count(self) -> int:
+        return int(np.count_nonzero(self._store.layers["marks"]))
+
+    def __getitem__(self, key) -> np.ndarray | bool:
+        rows, cols = key
+        if isinstance(rows, slice) and isinstance(cols, slice):
+            (r0, r1, dr), (c0, c1, dc) = rows.indices(self.shape[0]), cols.indices(self.shape[1])
+            if dr != 1 or dc != 1:
+                raise IndexError("collision marks are read in windows of step 1")
+            return self._store.read("marks", (r0, c0, r1, c1))
+        r, c = int(rows), int(cols)
+        return bool(self._store.read("marks", (r, c, r + 1, c + 1))[0, 0])
+
+
 class MotionMonitor:
     """Bookkeeping of what the last actions achieved: blocked FORWARDs (marked into a collision
     map), a loop detector (no displacement over a window) and a spin detector (turns in a row).
@@ -105,11 +164,12 @@ class MotionMonitor:
     def __init__(self, map_shape: tuple[int, int], resolution_m: float, config: FollowerConfig):
         self.config = config
         self.resolution_m = resolution_m
-        self.map_shape = tuple(map_shape)
+        self.collision_map = CollisionMarks(map_shape)
+        """Cells found blocked by bumping into them; merge into the costmap as obstacles."""
         self.reset()
 
     def reset(self) -> None:
-        self.clear_collisions()
+        self.collision_map.clear()
         self.failures = 0
         self.turns_in_row = 0
         self.positions: deque = deque(maxlen=self.config.loop_window_steps + 1)
@@ -131,9 +191,7 @@ class MotionMonitor:
             _, pos, yaw = self._last
             pos = pos + moved_m / self.resolution_m * np.array([-np.sin(yaw), np.cos(yaw)])
             cells = front_cells(pos, yaw, self.resolution_m, self.config)
-            rows, cols = self.collision_map.shape
-            ok = (cells[:, 0] >= 0) & (cells[:, 0] < rows) & (cells[:, 1] >= 0) & (cells[:, 1] < cols)
-            self.collision_map[cells[ok, 0], cells[ok, 1]] = True
+            self.collision_map.mark(cells[:, 0], cells[:, 1])
             self.collision_changed = True
             self.failures += 1
         else:
@@ -145,16 +203,12 @@ class MotionMonitor:
         lo = np.floor(np.asarray(pos_rc) - radius).astype(np.int64)
         hi = np.floor(np.asarray(pos_rc) + radius).astype(np.int64) + 1
         lo = np.maximum(lo, 0)
-        window = self.collision_map[lo[0] : hi[0], lo[1] : hi[1]]
-        if window.any():
-            window[:] = False
+        if self.collision_map.clear((int(lo[0]), int(lo[1]), int(hi[0]), int(hi[1]))):
             self.collision_changed = True
 
     def clear_collisions(self) -> None:
-        """Forget every collision mark. A fresh zeroed map, not a fill: the OS hands out its pages
-        only where a mark is written, so a 3000x3000 map costs what the marked cells cost."""
-        self.collision_map = np.zeros(self.map_shape, dtype=bool)
-        """Cells found blocked by bumping into them; merge into the costmap as obstacles."""
+        """Forget every collision mark."""
+        self.collision_map.clear()
         self.collision_changed = True
 
     def note_planning_failure(self) -> None:

@@ -1,47 +1,54 @@
-"""Map layers kept up to date window by window, for an explorer that acts every step.
+"""Map layers kept up to date from the cells that changed, for an explorer that acts every step.
 
 Rebuilding the costmap and the frontier map from the whole known region costs what the explored
 area costs (~6 ms and ~2.5 ms at 40 m explored). Between two steps the maps change only inside
-the window the last registration touched, so `MapLayers` keeps full-map-sized layers and
-recomputes, after each registration, only that window grown by the cells it can influence:
+the window the last registration touched, and inside it only a few hundred cells change (a
+quarter of the registrations change no obstacle at all). `MapLayers` keeps its own copy of the
+obstacle, explored and collision bits, finds the cells of that window that differ from it, and
+recomputes only what those cells can influence:
 
-- the costmap (`cost`, `weights`): the window grown by `inflation_pad_cells`, from distances
-  computed on that region grown by the same pad again; the result equals `build_costmap`
-  on the same maps cell for cell (tests/planners/test_fbe.py checks it);
-- the frontier mask: the window grown by one cell (a cell's frontier state depends on its
-  4-neighbours only);
+- the obstacle costs (`obstacle_costs`: nav2's costs of the obstacles alone) on the box of the
+  cells whose occupancy (obstacle or collision) changed, grown by `inflation_pad_cells`, from
+  distances computed on that box grown by the pad again;
+- `cost` and `weights` (`mark_unknown`: the obstacle costs with the unexplored cells marked, an
+  elementwise step) on that box and on the box of the cells whose unexplored state changed;
+- the frontier mask on the box of the cells whose explored or obstacle bit changed, grown by
+  one cell (a cell's frontier state depends on its 4-neighbours only);
 - the known bounding box (explored, obstacle or collision cells) and, per goal category, the
   bounding box of the cells where the goal bitmask has that category's bit.
 
-`costmap(include)` is then a view of the known box plus the margin: no copy, no computation.
+The layers equal `build_costmap` and `detect_frontiers` on the same maps cell for cell
+(tests/planners/test_fbe.py on an explored world, tests/planners/test_layers.py on random edits
+that add and remove cells).
+
+Memory: the layers are stored only over a window (`planners.window.GrowingWindow`) that covers
+the known box grown by the costmap margin (and by twice the pad), every box given to `update`
+and every crop asked for; it grows by WINDOW_SLACK_CELLS beyond that on each side it has to move.
+A cell outside it reads as unexplored and far from any obstacle, which is what it is. A house of
+20 m needs ~2 MB instead of the ~63 MB of layers the size of the 3000x3000 global map.
+
+`costmap(include)` is a view of the known box plus the margin: no copy, no computation.
 """
 
 import numpy as np
 
 from mapping.cells import NUM_GOAL_CATEGORIES
-from planners.costmap import (NO_INFORMATION, Costmap, CostmapConfig, cost_layers, inflation_pad_cells,
-                              known_bbox)
+from planners.costmap import (FREE_SPACE, NO_INFORMATION, Costmap, CostmapConfig, inflation_pad_cells, known_bbox,
+                              mark_unknown, obstacle_costs)
 from planners.frontiers import Frontier, frontier_components, frontier_mask
+from planners.window import Box, GrowingWindow, grow, inside, union
 
-Box = tuple[int, int, int, int]
-"""(r0, c0, r1, c1): rows r0..r1-1, columns c0..c1-1 (exclusive ends, as slices)."""
-
-
-def union(a: Box | None, b: Box | None) -> Box | None:
-    """Smallest box holding both (None is the empty box)."""
-    if a is None or b is None:
-        return a if b is None else b
-    return min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3])
-
-
-def grow(box: Box, cells: int, shape) -> Box:
-    """The box grown by `cells` on each side, clipped to a map of `shape`."""
-    return (max(box[0] - cells, 0), max(box[1] - cells, 0),
-            min(box[2] + cells, shape[0]), min(box[3] + cells, shape[1]))
+WINDOW_SLACK_CELLS = 64
+"""Cells added on each side when the stored window grows (5 m: a few growths per episode)."""
 
 
 def _slices(box: Box) -> tuple[slice, slice]:
     return slice(box[0], box[2]), slice(box[1], box[3])
+
+
+def _crop(array: np.ndarray, inner: Box, outer: Box) -> np.ndarray:
+    """The part over full-map box `inner` of an array covering full-map box `outer`."""
+    return array[inner[0] - outer[0] : inner[2] - outer[0], inner[1] - outer[1] : inner[3] - outer[1]]
 
 
 def _bbox(mask: np.ndarray, origin: tuple[int, int]) -> Box | None:
@@ -57,7 +64,8 @@ class MapLayers:
 
     Call `update(obstacle, explored, goal, box)` after the maps changed inside `box` (nonzero
     cells of the uint8 maps are set, as `mapping.cells` says), `update_collision(collision)`
-    after a collision map changed. Costmaps returned earlier are views: they follow later updates.
+    after a collision map changed. Costmaps returned are views, valid until the next call to
+    any method (the stored window may move).
     """
 
     def __init__(self, shape: tuple[int, int], resolution_m: float, config: CostmapConfig = CostmapConfig()):
@@ -65,83 +73,112 @@ class MapLayers:
         self.resolution_m = resolution_m
         self.config = config
         self.pad = inflation_pad_cells(resolution_m, config)
-        self.cost = np.empty(self.shape, dtype=np.uint8)
-        self.weights = np.empty(self.shape, dtype=np.float32)
-        self.frontier = np.empty(self.shape, dtype=bool)
-        self.collision = np.empty(self.shape, dtype=bool)
+        self._reach = max(config.margin_cells, 2 * self.pad)
+        """The window holds the known box grown by this: every crop's margin, every distance source."""
+        self._store = GrowingWindow(self.shape, {
+            "obstacle": (bool, False), "explored": (bool, False), "collision": (bool, False),
+            "graded": (np.uint8, FREE_SPACE), "cost": (np.uint8, NO_INFORMATION),
+            "weights": (np.float32, 1.0 if config.unknown_is_free else np.inf), "frontier": (bool, False)},
+            WINDOW_SLACK_CELLS)
+        """The merged obstacle, explored and collision bits, the obstacle costs, the costmap (cost,
+        weights) and the frontier mask."""
         self.reset()
 
     def reset(self) -> None:
-        self.cost.fill(NO_INFORMATION)
-        self.weights.fill(1.0 if self.config.unknown_is_free else np.inf)
-        self.frontier.fill(False)
-        self.collision.fill(False)
+        self._store.clear()
         self.known: Box | None = None
         """Box of the explored, obstacle and collision cells (it only grows: cleared collision
         cells keep their place in it, a few cells more crop than build_costmap would take)."""
         self.goal_boxes: list[Box | None] = [None] * NUM_GOAL_CATEGORIES
         """Per goal category, the box of the cells with its bit set."""
-        self._obstacle = self._explored = self._goal = None
+        self._goal = None
 
     def update(self, obstacle: np.ndarray, explored: np.ndarray, goal: np.ndarray | None, box: Box) -> None:
         """The maps (uint8 (rows, cols) each, goal a bitmask or None) changed only inside `box`."""
         box = grow(box, 0, self.shape)
         if box[2] <= box[0] or box[3] <= box[1]:
             return
-        self._obstacle, self._explored, self._goal = obstacle, explored, goal
+        self._goal = goal
         rows, cols = _slices(box)
-        seen = (obstacle[rows, cols] != 0) | (explored[rows, cols] != 0)
-        self.known = union(self.known, _bbox(seen, box[:2]))
         if goal is not None:
             self._update_goals(goal[rows, cols], box[:2])
-        self._recompute_costs(box)
-        self._recompute_frontier(box)
+        self._store.ensure(box)
+        obs, exp = obstacle[rows, cols] != 0, explored[rows, cols] != 0
+        changed = _bbox((obs != self._view("obstacle", box)) | (exp != self._view("explored", box)), box[:2])
+        if changed is None:
+            return
+        # A changed cell is set now or was set before (then it is in the known box already).
+        self.known = union(self.known, changed)
+        self._store.ensure(grow(self.known, self._reach, self.shape))
+        obs, exp = _crop(obs, changed, box), _crop(exp, changed, box)
+        old_obs, old_exp, col = self._view("obstacle", changed), self._view("explored", changed), self._view("collision", changed)
+        occ_changed = (obs != old_obs) & ~col
+        unknown_changed = (obs | exp | col) != (old_obs | old_exp | col)
+        old_obs[...], old_exp[...] = obs, exp
+        self._refresh(changed[:2], occ_changed, unknown_changed)
+        self._recompute_frontier(changed)
 
-    def update_collision(self, collision: np.ndarray) -> None:
-        """Merge a collision map (bool, full shape; True = found blocked) as obstacles. Only the
-        cells that differ from the last one merged are recomputed; changes are looked for in
-        the known box plus the margin (collisions happen where the agent is)."""
-        if self.known is None or self._obstacle is None:
+    def update_collision(self, collision) -> None:
+        """Merge a collision map (bool, full shape, or anything sliced like one, as
+        `follower.CollisionMarks`; True = found blocked) as obstacles. Only the cells that differ
+        from the last one merged are recomputed; changes are looked for in the known box plus
+        the margin (collisions happen where the agent is)."""
+        if self.known is None:
             return
         region = grow(self.known, self.config.margin_cells, self.shape)
         rows, cols = _slices(region)
-        changed = _bbox(collision[rows, cols] != self.collision[rows, cols], region[:2])
+        changed = _bbox(collision[rows, cols] != self._view("collision", region), region[:2])
         if changed is None:
             return
         rows, cols = _slices(changed)
-        self.collision[rows, cols] = collision[rows, cols]
-        self.known = union(self.known, _bbox(self.collision[rows, cols], changed[:2]))
-        self._recompute_costs(changed)
+        new = collision[rows, cols]
+        self.known = union(self.known, _bbox(new, changed[:2]))
+        self._store.ensure(grow(self.known, self._reach, self.shape))
+        old, obs, exp = self._view("collision", changed), self._view("obstacle", changed), self._view("explored", changed)
+        flipped = new != old
+        old[...] = new
+        self._refresh(changed[:2], flipped & ~obs, flipped & ~(obs | exp))
 
     def _update_goals(self, goal: np.ndarray, origin: tuple[int, int]) -> None:
-        nonzero = goal != 0
-        if not nonzero.any():
+        if not goal.any():
             return
-        bits = int(np.bitwise_or.reduce(goal[nonzero]))
+        seen = _bbox(goal != 0, origin)
+        bits = int(np.bitwise_or.reduce(goal, axis=None))
         for k in range(NUM_GOAL_CATEGORIES):
-            if bits & (1 << k):
-                self.goal_boxes[k] = union(self.goal_boxes[k], _bbox((goal & (1 << k)) != 0, origin))
+            box = self.goal_boxes[k]
+            if bits & (1 << k) and not (box is not None and inside(seen, box)):
+                self.goal_boxes[k] = union(box, _bbox((goal & (1 << k)) != 0, origin))
 
-    def _recompute_costs(self, box: Box) -> None:
-        inner = grow(box, self.pad, self.shape)
-        source = grow(inner, self.pad, self.shape)
-        rows, cols = _slices(source)
-        occ = (self._obstacle[rows, cols] != 0) | self.collision[rows, cols]
-        unknown = ~((self._explored[rows, cols] != 0) | occ)
-        cost, weights = cost_layers(occ, unknown, self.resolution_m, self.config)
-        keep = (slice(inner[0] - source[0], inner[2] - source[0]), slice(inner[1] - source[1], inner[3] - source[1]))
-        rows, cols = _slices(inner)
-        self.cost[rows, cols] = cost[keep]
-        self.weights[rows, cols] = weights[keep]
+    def _view(self, name: str, box: Box) -> np.ndarray:
+        """The stored layer `name` over a full-map box inside the window (a view)."""
+        return self._store.layers[name][self._store.local(box)]
 
-    def _recompute_frontier(self, box: Box) -> None:
-        inner = grow(box, 1, self.shape)
+    def _refresh(self, origin: tuple[int, int], occ_changed: np.ndarray, unknown_changed: np.ndarray) -> None:
+        """Recompute the costs after the occupancy (obstacle or collision) of the cells of
+        `occ_changed` and the unexplored state of those of `unknown_changed` changed (bool windows
+        at full-map cell `origin`)."""
+        occ_box = _bbox(occ_changed, origin)
+        mark = _bbox(unknown_changed, origin)
+        if occ_box is not None:
+            inner = grow(occ_box, self.pad, self.shape)
+            source = grow(inner, self.pad, self.shape)
+            occ = self._view("obstacle", source) | self._view("collision", source)
+            self._view("graded", inner)[...] = _crop(obstacle_costs(occ, self.resolution_m, self.config), inner, source)
+            mark = union(mark, inner)
+        if mark is not None:
+            self._mark(mark)
+
+    def _mark(self, box: Box) -> None:
+        """cost and weights of `box` from its obstacle costs and unexplored cells."""
+        unknown = ~(self._view("explored", box) | self._view("obstacle", box) | self._view("collision", box))
+        self._view("cost", box)[...], self._view("weights", box)[...] = mark_unknown(self._view("graded", box), unknown,
+                                                                                    self.config)
+
+    def _recompute_frontier(self, changed: Box) -> None:
+        inner = grow(changed, 1, self.shape)
         source = grow(inner, 1, self.shape)
-        rows, cols = _slices(source)
-        mask = frontier_mask(self._explored[rows, cols] != 0, self._obstacle[rows, cols] != 0)
-        rows, cols = _slices(inner)
-        self.frontier[rows, cols] = mask[inner[0] - source[0] : inner[2] - source[0],
-                                         inner[1] - source[1] : inner[3] - source[1]]
+        mask = frontier_mask(self._view("explored", source), self._view("obstacle", source))
+        self._view("frontier", inner)[...] = _crop(mask, inner, source)
 
     def crop_box(self, include=None) -> Box:
         """The costmap crop: the known box and the `include` cells, plus the margin (as build_costmap)."""
@@ -159,16 +196,20 @@ class MapLayers:
     def costmap(self, include=None) -> Costmap:
         """The costmap of the known region (views of the layers)."""
         box = self.crop_box(include)
-        rows, cols = _slices(box)
-        return Costmap(self.cost[rows, cols], self.weights[rows, cols], (box[0], box[1]), self.shape,
+        self._store.ensure(box)
+        return Costmap(self._view("cost", box), self._view("weights", box), (box[0], box[1]), self.shape,
                        self.config.unknown_is_free)
+
+    def is_frontier(self, cell) -> bool:
+        """Whether full-map `cell` (row, col) is a frontier cell."""
+        r, c = int(cell[0]), int(cell[1])
+        return bool(self._store.read("frontier", (r, c, r + 1, c + 1))[0, 0])
 
     def frontiers(self, min_size: int = 1) -> list[Frontier]:
         """Frontier components of the known box (as `detect_frontiers` on the whole maps)."""
         if self.known is None:
             return []
-        rows, cols = _slices(self.known)
-        return frontier_components(self.frontier[rows, cols], self.known[:2], min_size)
+        return frontier_components(self._view("frontier", self.known), self.known[:2], min_size)
 
     def goal_mask(self, category: int) -> tuple[np.ndarray, tuple[int, int]] | None:
         """(bool window, its full-map origin) of the cells where goal `category` was seen, None if nowhere."""

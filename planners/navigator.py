@@ -115,7 +115,7 @@ class GoalNavigator:
                 raise
             # Collision marks (a bump's guess of where the obstacle is) may wall off the only
             # route: forget them and plan on the maps alone.
-            log.debug("no path with %d collision cells: clearing them", int(self.monitor.collision_map.sum()))
+            log.debug("no path with %d collision cells: clearing them", self.monitor.collision_map.count())
             self.monitor.clear_collisions()
             cm = self.costmap(obstacle, explored, np.vstack([cell[None], target]), static)
             self.path = self.planner.plan_to_cells(cell, target, cm)
