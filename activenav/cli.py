@@ -1,8 +1,14 @@
 """`activenav` command line: argument parsing and error reporting only; each command's work lives
-in its own module (activenav.runner, activenav.evaluation, activenav.rl.train, planners' trainer).
+in its own module (activenav.runner, activenav.evaluation, activenav.rl.train_camera,
+activenav.occant_train).
 
 Bad input of any kind (a malformed file, an unknown option, an index out of range) ends in one
 line on stderr naming what is wrong and exit status 2, never a traceback.
+
+Every option of every command is defined here, and a command's module is imported only when that
+command runs: building the parser imports no torch, pybullet, scipy or numba, so `--help` and
+argument errors answer at once (tests/test_cli.py checks the imports). Paths given to --scenes and
+--dataset are checked here too, before any command module loads.
 """
 
 import argparse
@@ -31,10 +37,17 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _existing_path(text: str) -> Path:
+    path = Path(text)
+    if not path.exists():
+        raise argparse.ArgumentTypeError(f"{path}: no such file or folder")
+    return path
+
+
 def _add_scene_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scenes", type=Path, default=None,
+    p.add_argument("--scenes", type=_existing_path, default=None,
                    help="LIFULL plan file or folder, ROS map yaml or folder of them (default: embedded procedural houses)")
-    p.add_argument("--dataset", type=Path, default=None, help="episode dataset (.json.gz, MultiON schema)")
+    p.add_argument("--dataset", type=_existing_path, default=None, help="episode dataset (.json.gz, MultiON schema)")
     p.add_argument("--goals", type=int, choices=(1, 2, 3), default=3, help="m of m-ON for generated episodes")
     p.add_argument("--seed", type=_non_negative_int, default=0, help="seed of episode generation and of the agent")
     p.add_argument("--max-steps", type=_positive_int, default=500, help="step budget per episode")
@@ -87,7 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
     tc.add_argument("--out", type=Path, required=True, help="run folder: checkpoint.pt, metrics.jsonl")
     tc.add_argument("--total-steps", type=_positive_int, default=2_000_000, help="env steps of the whole run")
     tc.add_argument("--num-envs", type=_positive_int, default=4, help="parallel environments (worker processes)")
-    tc.add_argument("--scenes", type=Path, default=None,
+    tc.add_argument("--scenes", type=_existing_path, default=None,
                     help="LIFULL plan file or folder (only its train split is used; default: the shared LIFULL folder)")
     tc.add_argument("--procedural", type=_non_negative_int, default=200, help="procedural training houses")
     tc.add_argument("--seed", type=_non_negative_int, default=1, help="seed of the whole run")
@@ -96,10 +109,25 @@ def build_parser() -> argparse.ArgumentParser:
     tc.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")
 
     to = sub.add_parser("train-occant", help="train the OccAnt-style anticipation model on simulator ground truth")
-    from activenav.occant_train import add_arguments as add_occant_arguments
-
-    add_occant_arguments(to)
+    _add_train_occant_args(to)
     return parser
+
+
+def _add_train_occant_args(p: argparse.ArgumentParser) -> None:
+    """The options of `train-occant`, turned into a TrainConfig by
+    activenav.occant_train.config_from_args. Their defaults are TrainConfig's, written out here
+    so that building the parser does not import torch (tests/test_cli.py checks they agree)."""
+    p.add_argument("--out", type=Path, default=Path("runs/occant"), help="folder of checkpoints and the training log")
+    p.add_argument("--data-dir", type=Path, default=None, help="folder of the npz shards (default: OUT/data)")
+    p.add_argument("--procedural-scenes", type=int, default=150, help="procedural houses in the training split")
+    p.add_argument("--lifull-scenes", type=int, default=350, help="LIFULL train-split plans in the training split")
+    p.add_argument("--samples-per-scene", type=int, default=24, help="frames per scene")
+    p.add_argument("--epochs", type=int, default=5, help="passes over the training samples")
+    p.add_argument("--batch-size", type=int, default=96, help="samples per optimizer step")
+    p.add_argument("--lr", type=float, default=2e-3, help="initial Adam learning rate (cosine decay)")
+    p.add_argument("--seed", type=int, default=0, help="seed of data, initialisation and batches")
+    p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bars")
 
 
 def main(argv: list[str] | None = None) -> int:

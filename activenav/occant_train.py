@@ -248,26 +248,9 @@ def train(config: TrainConfig) -> TrainResult:
     return TrainResult(model_path, history)
 
 
-def add_arguments(parser) -> None:
-    """The `activenav train-occant` options (an argparse parser); see config_from_args."""
-    d = TrainConfig()
-    parser.add_argument("--out", type=Path, default=d.out_dir, help="folder of checkpoints and the training log")
-    parser.add_argument("--data-dir", type=Path, default=None, help="folder of the npz shards (default: OUT/data)")
-    parser.add_argument("--procedural-scenes", type=int, default=d.data.procedural_scenes,
-                        help="procedural houses in the training split")
-    parser.add_argument("--lifull-scenes", type=int, default=d.data.lifull_scenes,
-                        help="LIFULL train-split plans in the training split")
-    parser.add_argument("--samples-per-scene", type=int, default=d.data.samples_per_scene, help="frames per scene")
-    parser.add_argument("--epochs", type=int, default=d.epochs, help="passes over the training samples")
-    parser.add_argument("--batch-size", type=int, default=d.batch_size, help="samples per optimizer step")
-    parser.add_argument("--lr", type=float, default=d.lr, help="initial Adam learning rate (cosine decay)")
-    parser.add_argument("--seed", type=int, default=d.seed, help="seed of data, initialisation and batches")
-    parser.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
-    parser.add_argument("--no-progress", action="store_true", help="hide the progress bars")
-
-
 def config_from_args(args) -> TrainConfig:
-    """TrainConfig from the options of add_arguments (InputError for values out of range)."""
+    """TrainConfig from the `activenav train-occant` options (defined in activenav.cli; InputError
+    for values out of range)."""
     for name in ("procedural_scenes", "lifull_scenes"):
         if getattr(args, name) < 0:
             raise InputError(f"--{name.replace('_', '-')}", f"must be >= 0, got {getattr(args, name)}")

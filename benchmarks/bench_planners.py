@@ -14,7 +14,8 @@ against the same step with everything rebuilt (costmap, frontiers, official targ
 area both target rules explore in 300 steps. Writes benchmarks/results/fbe.json.
 
 Prints a side-by-side table (median / p95 ms per call, path cost excess over the optimum) and
-writes benchmarks/results/planners.json. Asserts only sanity.
+writes benchmarks/results/planners.json. Asserts only sanity. The planners inside whole agent
+episodes (the oracle's steps/s, the FBE layers' update) are in bench_planner_episodes.py.
 """
 
 import time
@@ -328,3 +329,4 @@ def test_fbe_step_time():
     for row in results["sizes"].values():
         assert all(np.isfinite(v["median_ms"]) and v["median_ms"] > 0 for v in row.values())
     assert all(min(a) > 5.0 for a in results["coverage"].values())
+

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from activenav.cli import main
+from activenav.cli import build_parser, main
+from activenav.errors import InputError
 from activenav.suite import EpisodeSuite, SuiteSpec
 from activenav.task.dataset import save_dataset
 
@@ -181,3 +182,47 @@ def test_viz_without_display_says_how_to_save(capsys, monkeypatch):
     monkeypatch.setattr(sys, "platform", "linux")
     line = one_line_error(capsys, ["run", "--episode", "0", *FAST, "--max-steps", "3", "--viz"])
     assert "--save" in line
+
+
+# ---------------------------------------------------------------- a parser that loads nothing heavy
+HEAVY_MODULES = ("torch", "pybullet", "numba", "scipy", "cv2", "activenav.runner", "activenav.occant_train")
+
+
+def test_help_and_argument_errors_import_no_heavy_module():
+    """Building the parser, --help and an argument error load no command module (no timed
+    assertion: benchmarks/bench_cli.py measures the time)."""
+    code = (
+        "import sys\n"
+        "from activenav.cli import main\n"
+        "for argv in (['--help'], ['run', '--help'], ['run', '--episode', '0', '--scenes', '/nonexistent'],"
+        " ['train-occant', '--epochs', 'x']):\n"
+        "    try:\n"
+        "        main(argv)\n"
+        "    except SystemExit:\n"
+        "        pass\n"
+        f"print(sorted(m for m in {HEAVY_MODULES!r} if m in sys.modules))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines()[-1] == "[]"
+    assert "/nonexistent: no such file or folder" in done.stderr
+
+
+def test_missing_scenes_or_dataset_path_is_one_line(capsys, tmp_path):
+    line = one_line_error(capsys, ["run", "--episode", "0", "--scenes", str(tmp_path / "nowhere")])
+    assert f"argument --scenes: {tmp_path / 'nowhere'}: no such file or folder" in line
+    line = one_line_error(capsys, ["eval", "--dataset", str(tmp_path / "none.json.gz")])
+    assert "no such file or folder" in line
+
+
+def test_train_occant_options_default_to_the_shipped_training_config():
+    from activenav import occant_train
+
+    def parse(*argv):
+        return build_parser().parse_args(["train-occant", *argv])
+
+    assert occant_train.config_from_args(parse()) == occant_train.TrainConfig()
+    cfg = occant_train.config_from_args(parse("--epochs", "2", "--resume", "--seed", "4", "--out", "x"))
+    assert (cfg.epochs, cfg.resume, cfg.seed, cfg.data.seed, cfg.out_dir) == (2, True, 4, 4, Path("x"))
+    with pytest.raises(InputError, match="--batch-size: must be > 0"):
+        occant_train.config_from_args(parse("--batch-size", "0"))

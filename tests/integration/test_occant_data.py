@@ -15,7 +15,7 @@ import pytest
 import torch
 
 import activenav.occant_train as occant_train
-from activenav.errors import CheckpointError, InputError
+from activenav.errors import CheckpointError
 from activenav.occant_data import (SPLIT_EVAL, SPLIT_TRAIN, SPLIT_VAL, DataConfig, GroundTruth, generate_split,
                                    lifull_stems, load_split, scene_ids, scene_samples,
                                    window_cell_centres)
@@ -147,19 +147,6 @@ def test_resume_continues_from_the_saved_epoch(tmp_path, monkeypatch):
     assert math.isclose(resumed.history[1]["val_loss"], full.history[1]["val_loss"], rel_tol=1e-5)
     a, b = load_occant(full.model_path).state_dict(), load_occant(resumed.model_path).state_dict()
     assert all(torch.allclose(a[k], b[k], atol=1e-6) for k in a)
-
-
-def test_cli_options_default_to_the_shipped_training_config():
-    import argparse
-
-    parser = argparse.ArgumentParser()
-    occant_train.add_arguments(parser)
-    assert occant_train.config_from_args(parser.parse_args([])) == TrainConfig()
-    args = parser.parse_args(["--epochs", "2", "--resume", "--seed", "4", "--out", "x"])
-    cfg = occant_train.config_from_args(args)
-    assert (cfg.epochs, cfg.resume, cfg.seed, cfg.data.seed, cfg.out_dir) == (2, True, 4, 4, Path("x"))
-    with pytest.raises(InputError, match="--batch-size: must be > 0"):
-        occant_train.config_from_args(parser.parse_args(["--batch-size", "0"]))
 
 
 def test_resume_rejects_a_foreign_checkpoint(tmp_path):
