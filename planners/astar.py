@@ -141,7 +141,7 @@ class AStarPlanner:
         local_goal = costmap.to_local(goal)
         mask = np.zeros(costmap.shape, dtype=np.bool_)
         mask[local_goal[0], local_goal[1]] = True
-        return self._run(start_cell, mask, costmap)
+        return self._run(start_cell, mask, np.concatenate([local_goal, local_goal]), costmap)
 
     def plan_to_any(self, start_cell, goal_mask: np.ndarray, costmap: Costmap) -> np.ndarray:
         """Cheapest path to the nearest passable cell of `goal_mask` (bool, full-map shape)."""
@@ -150,7 +150,8 @@ class AStarPlanner:
         mask = costmap.crop(goal_mask) & np.isfinite(costmap.weights)
         if not mask.any():
             raise GoalOccupied("no goal cell is passable inside the costmap")
-        return self._run(start_cell, mask, costmap)
+        goals = np.argwhere(mask)
+        return self._run(start_cell, mask, np.concatenate([goals.min(axis=0), goals.max(axis=0)]), costmap)
 
     def plan_to_cells(self, start_cell, goal_cells, costmap: Costmap) -> np.ndarray:
         """As `plan_to_any` with the goal set given as (K, 2) full-map cells."""
@@ -161,7 +162,7 @@ class AStarPlanner:
         local = costmap.to_local(cells)
         mask = np.zeros(costmap.shape, dtype=np.bool_)
         mask[local[:, 0], local[:, 1]] = True
-        return self._run(start_cell, mask, costmap)
+        return self._run(start_cell, mask, np.concatenate([local.min(axis=0), local.max(axis=0)]), costmap)
 
     def distance_field(self, start_cell, costmap: Costmap, max_cost: float = np.inf) -> DistanceField:
         """Path cost from `start_cell` to every cell of the costmap crop (Dijkstra); with a finite
@@ -195,13 +196,12 @@ class AStarPlanner:
             log.debug("start %s inscribed: %d escape cells opened", tuple(start), int(escape.sum()))
         return np.ascontiguousarray(weights, dtype=np.float32), int(r * costmap.shape[1] + c)
 
-    def _run(self, start_cell, mask: np.ndarray, costmap: Costmap) -> np.ndarray:
+    def _run(self, start_cell, mask: np.ndarray, box: np.ndarray, costmap: Costmap) -> np.ndarray:
+        """Path to the first cell of `mask` popped; box: (r0, c0, r1, c1) bounds of its cells (crop cells)."""
         weights, start = self._start(start_cell, costmap)
-        goals = np.argwhere(mask)
-        box = np.array([*goals.min(axis=0), *goals.max(axis=0)], dtype=np.int64)
-        found, _, parent = self._search(weights, mask, start, box, _DR, _DC, _STEP, np.inf)
+        found, _, parent = self._search(weights, mask, start, box.astype(np.int64), _DR, _DC, _STEP, np.inf)
         if found < 0:
-            raise NoPathFound(f"no path from {tuple(np.asarray(start_cell))} to the goal ({len(goals)} goal cells)")
+            raise NoPathFound(f"no path from {tuple(np.asarray(start_cell))} to the goal ({int(mask.sum())} goal cells)")
         chain = [found]
         while chain[-1] != start:
             chain.append(int(parent[chain[-1]]))

@@ -84,10 +84,10 @@ class Costmap:
 
     def passable(self, cells) -> np.ndarray:
         """Whether full-map cell(s) can be entered (inside the crop and finite weight)."""
-        cells = np.asarray(cells, dtype=np.int64)
-        inside = self.contains(cells)
-        local = np.clip(self.to_local(cells), 0, np.asarray(self.shape) - 1)
-        return inside & np.isfinite(self.weights[local[..., 0], local[..., 1]])
+        local = self.to_local(cells)
+        rows, cols = local[..., 0], local[..., 1]
+        inside = (rows >= 0) & (rows < self.shape[0]) & (cols >= 0) & (cols < self.shape[1])
+        return inside & np.isfinite(self.weights[np.where(inside, rows, 0), np.where(inside, cols, 0)])
 
     def crop(self, full_array: np.ndarray) -> np.ndarray:
         """The part of a full-map-shaped array covered by this costmap (a view)."""

@@ -24,6 +24,7 @@ the constructor or to `reset(grid)` (an auto-centred Mapper knows its grid after
 import logging
 from dataclasses import dataclass, field
 from enum import Enum
+from functools import lru_cache
 from typing import Sequence
 
 import cv2
@@ -42,6 +43,15 @@ from planners.navigator import GoalNavigator, NavigatorConfig
 from planners.window import Box, grow, union
 
 log = logging.getLogger(__name__)
+
+
+@lru_cache(maxsize=4)
+def _disc(radius_cells: float) -> np.ndarray:
+    """uint8 (2p+1, 2p+1), p = ceil(radius): 1 on the cells within `radius_cells` of the centre (read-only)."""
+    pad = int(np.ceil(radius_cells))
+    disc = (np.hypot(*np.mgrid[-pad : pad + 1, -pad : pad + 1]) <= radius_cells).astype(np.uint8)
+    disc.flags.writeable = False
+    return disc
 
 
 class Selection(Enum):
@@ -197,9 +207,8 @@ class FrontierExplorer:
         if seen is None:
             return None
         mask, origin = seen
-        radius = self.config.goal_reach_m / self.grid.resolution_m
-        pad = int(np.ceil(radius))
-        disc = (np.hypot(*np.mgrid[-pad : pad + 1, -pad : pad + 1]) <= radius).astype(np.uint8)
+        disc = _disc(self.config.goal_reach_m / self.grid.resolution_m)
+        pad = disc.shape[0] // 2
         near = cv2.dilate(np.pad(mask, pad).view(np.uint8), disc)
         cells = np.argwhere(near) + (np.asarray(origin) - pad)
         cells = cells[self.grid.contains(cells[:, 0], cells[:, 1])]
