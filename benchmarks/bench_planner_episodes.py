@@ -6,10 +6,11 @@ EpisodeSuite seed 0), each figure printed beside its reference measured in the s
   floor's box plus its obstacle ring (planners.oracle) and, as the reference, the same library
   planning over the whole 3000x3000 map (`floor_bounds` patched to the whole map: the cropping
   before the speed issue). Both runs must give the same actions. Writes results/oracle.json.
-- `test_fbe_layers_on_episodes`: fbe+fixed episodes, FrontierExplorer.act per step and its
+- `test_fbe_layers_on_episodes`: fbe+fixed episodes, FrontierExplorer.act per step, its
   MapLayers.update (recompute what the changed cells influence) beside the rule the layers
   followed before (recompute the whole registration window: `window_rule`), timed on the same
-  maps and windows in the same step. Writes results/fbe_episodes.json.
+  maps and windows in the same step; and the bytes its layers and collision marks hold at the
+  end of each episode beside the full-map arrays they replaced. Writes results/fbe_episodes.json.
 
 Timings are noisy on a shared machine: compare the figures of one run only.
 """
@@ -132,6 +133,7 @@ def test_fbe_layers_on_episodes():
 
     def wrap(policy, timings, actions):
         layers = policy.layers
+        stored.append(policy)
         update = timing(layers, "update", timings, "update").update
 
         def update_and_reference(obstacle, explored, goal, box):
@@ -145,18 +147,27 @@ def test_fbe_layers_on_episodes():
         return timing(policy, "act", timings, "act", actions)
 
     make = lambda task, grid, rng: FrontierExplorer(rng, grid=grid)  # noqa: E731 (as activenav.navigation)
+    stored: list[FrontierExplorer] = []
     run_agent_episodes(make, range(1), wrap)  # warm-up
+    stored.clear()
     _, steps_per_s, t = run_agent_episodes(make, FBE_EPISODES, wrap)
+    # Bytes at the end of each episode (the store only grows): the layers and the collision marks,
+    # beside what full-map arrays held before (cost u8, weights f32, frontier, collision; marks).
+    full_map = [7 * p.grid.rows * p.grid.cols + p.grid.rows * p.grid.cols for p in stored]
+    held = [p.layers.nbytes + p.navigator.monitor.collision_map.nbytes for p in stored]
     ms = {k: 1e3 * np.asarray(v) for k, v in t.items()}
     act_without_reference = ms["act"] - ms["window_rule"]
     row = {"loop_steps_per_s": steps_per_s, "steps": len(ms["act"]),
            "act_ms_median": float(np.median(act_without_reference)),
            "update_ms_median": float(np.median(ms["update"])), "window_rule_ms_median": float(np.median(ms["window_rule"])),
            "update_ms_p95": float(np.percentile(ms["update"], 95)),
-           "window_rule_ms_p95": float(np.percentile(ms["window_rule"], 95))}
+           "window_rule_ms_p95": float(np.percentile(ms["window_rule"], 95)),
+           "stored_mb": [b / 1e6 for b in held], "full_map_layers_mb": [b / 1e6 for b in full_map]}
     print(f"\nfbe+fixed, {len(FBE_EPISODES)} procedural 3-ON episodes ({row['steps']} steps), same run:")
     print(f"  FrontierExplorer.act {row['act_ms_median']:.3f} ms median per step")
     print(f"  MapLayers.update     {row['update_ms_median']:.3f} ms median, {row['update_ms_p95']:.3f} p95 "
           f"(reference, whole-window rule: {row['window_rule_ms_median']:.3f} median, {row['window_rule_ms_p95']:.3f} p95)")
+    print("  layers + collision marks stored: " + ", ".join(f"{b:.2f}" for b in row["stored_mb"])
+          + f" MB per episode (full-map arrays: {row['full_map_layers_mb'][0]:.0f} MB)")
     write_json(RESULTS / "fbe_episodes.json", {"episodes": list(FBE_EPISODES), **row})
     assert row["update_ms_median"] > 0

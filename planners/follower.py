@@ -1,4 +1,5 @@
-"""Path following: a path of cells to a discrete navigation action, with collision bookkeeping.
+"""Path following: a path of cells to a discrete navigation action, with collision bookkeeping
+(the collision marks are stored around the marked cells only: `CollisionMarks`).
 
 Pose convention: the agent position is a continuous (row, col) in the map's cell frame
 (`GridSpec.world_to_cell_float`), its heading `yaw_rad` is the world yaw (CCW from +x = east).
@@ -138,6 +139,11 @@ class CollisionMarks:
             return False
         window[...] = False
         return True
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the stored part of the map."""
+        return self._store.nbytes
 
     def any(self) -> bool:
         return bool(self._store.layers["marks"].any())

@@ -93,6 +93,11 @@ class MapLayers:
         """Per goal category, the box of the cells with its bit set."""
         self._goal = None
 
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the stored layers."""
+        return self._store.nbytes
+
     def update(self, obstacle: np.ndarray, explored: np.ndarray, goal: np.ndarray | None, box: Box) -> None:
         """The maps (uint8 (rows, cols) each, goal a bitmask or None) changed only inside `box`."""
         box = grow(box, 0, self.shape)

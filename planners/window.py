@@ -53,6 +53,11 @@ class GrowingWindow:
         self.box: Box | None = None
         self.layers = {name: np.empty((0, 0), dtype) for name, (dtype, _) in self.fills.items()}
 
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the stored arrays."""
+        return sum(layer.nbytes for layer in self.layers.values())
+
     def local(self, box: Box) -> tuple[slice, slice]:
         """Slices of the stored arrays for a full-map box inside the window."""
         r, c = self.box[:2]
