@@ -7,10 +7,13 @@ the costmap (`unknown_is_free`): True for optimistic exploration planning, False
 
 Only the bounding box of the known cells (plus a margin, plus any cells the caller asks to keep)
 is built and searched, so a planning call costs what the explored area costs, not the 3000x3000
-global map. `Costmap.offset` maps crop cells back to the full map: full = crop + offset.
+global map. On a map where every cell is known (the oracle's true map: obstacles all around the
+floor) that box is the whole map, so such a caller names the box that matters itself (`bounds`).
+`Costmap.offset` maps crop cells back to the full map: full = crop + offset.
 """
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -81,10 +84,10 @@ class Costmap:
 
     def passable(self, cells) -> np.ndarray:
         """Whether full-map cell(s) can be entered (inside the crop and finite weight)."""
-        cells = np.asarray(cells, dtype=np.int64)
-        inside = self.contains(cells)
-        local = np.clip(self.to_local(cells), 0, np.asarray(self.shape) - 1)
-        return inside & np.isfinite(self.weights[local[..., 0], local[..., 1]])
+        local = self.to_local(cells)
+        rows, cols = local[..., 0], local[..., 1]
+        inside = (rows >= 0) & (rows < self.shape[0]) & (cols >= 0) & (cols < self.shape[1])
+        return inside & np.isfinite(self.weights[np.where(inside, rows, 0), np.where(inside, cols, 0)])
 
     def crop(self, full_array: np.ndarray) -> np.ndarray:
         """The part of a full-map-shaped array covered by this costmap (a view)."""
@@ -103,15 +106,15 @@ def known_bbox(*known: np.ndarray | None, include=None) -> tuple[int, int, int, 
         rows = np.flatnonzero(a.any(axis=1))
         if rows.size:
             cols = np.flatnonzero(a[rows[0] : rows[-1] + 1].any(axis=0))
-            boxes.append((rows[0], cols[0], rows[-1], cols[-1]))
+            boxes.append((int(rows[0]), int(cols[0]), int(rows[-1]), int(cols[-1])))
     if include is not None:
         pts = np.asarray(include, dtype=np.int64).reshape(-1, 2)
         if pts.size:
-            boxes.append((pts[:, 0].min(), pts[:, 1].min(), pts[:, 0].max(), pts[:, 1].max()))
-    if not boxes:
-        return None
-    b = np.array(boxes)
-    return int(b[:, 0].min()), int(b[:, 1].min()), int(b[:, 2].max()), int(b[:, 3].max())
+            lo, hi = pts.min(axis=0), pts.max(axis=0)
+            boxes.append((int(lo[0]), int(lo[1]), int(hi[0]), int(hi[1])))
+    if len(boxes) <= 1:
+        return boxes[0] if boxes else None
+    return min(b[0] for b in boxes), min(b[1] for b in boxes), max(b[2] for b in boxes), max(b[3] for b in boxes)
 
 
 def build_costmap(
@@ -121,6 +124,7 @@ def build_costmap(
     config: CostmapConfig = CostmapConfig(),
     collision: np.ndarray | None = None,
     include=None,
+    bounds: tuple[int, int, int, int] | None = None,
 ) -> Costmap:
     """Costmap of the known region of a map.
 
@@ -128,17 +132,27 @@ def build_costmap(
     or occupied); None means everything is known (a ground-truth map). collision: optional bool
     (H, W) of cells found blocked by bumping into them, merged as obstacles. include: (row, col)
     cells (e.g. start and goal) that must lie inside the crop.
+
+    bounds: optional (r0, c0, r1, c1) box (exclusive ends) that the crop is clipped to and outside
+    which no map is read: for a caller that knows every cell outside it, and the two rows and
+    columns inside its edge, are obstacles (the oracle's true map around the floor). The costs
+    inside it are then the whole map's: a step of the 5x5 chamfer mask spans at most two cells,
+    so the obstacle ring lies between every inside cell and every obstacle outside.
     """
     full_shape = obstacle.shape
+    a0, b0, a1, b1 = bounds if bounds is not None else (0, 0, *full_shape)
     if explored is None:
-        box = (0, 0, full_shape[0] - 1, full_shape[1] - 1)
+        box = (a0, b0, a1 - 1, b1 - 1)
     else:
-        box = known_bbox(explored, obstacle, collision, include=include)
+        window = [None if a is None else a[a0:a1, b0:b1] for a in (explored, obstacle, collision)]
+        inside = None if include is None else np.asarray(include, dtype=np.int64).reshape(-1, 2) - (a0, b0)
+        box = known_bbox(*window, include=inside)
+        box = None if box is None else (box[0] + a0, box[1] + b0, box[2] + a0, box[3] + b0)
     if box is None:
         box = (full_shape[0] // 2, full_shape[1] // 2) * 2
     m = config.margin_cells
-    r0, c0 = max(box[0] - m, 0), max(box[1] - m, 0)
-    r1, c1 = min(box[2] + m + 1, full_shape[0]), min(box[3] + m + 1, full_shape[1])
+    r0, c0 = max(box[0] - m, a0), max(box[1] - m, b0)
+    r1, c1 = min(box[2] + m + 1, a1), min(box[3] + m + 1, b1)
     occ = obstacle[r0:r1, c0:c1].astype(bool)
     if collision is not None:
         occ = occ | collision[r0:r1, c0:c1]
@@ -150,30 +164,54 @@ def build_costmap(
 def cost_layers(occ: np.ndarray, unknown: np.ndarray | None, resolution_m: float,
                 config: CostmapConfig) -> tuple[np.ndarray, np.ndarray]:
     """(cost uint8, weights float32) of a region from its obstacle cells `occ` and unexplored
-    cells `unknown` (None: all known). Only obstacles inside the region count, so a caller that
-    updates a window of a larger map passes the window grown by `inflation_pad_cells(...)`
+    cells `unknown` (None: all known): `obstacle_costs`, then `mark_unknown`."""
+    return mark_unknown(obstacle_costs(occ, resolution_m, config), unknown, config)
+
+
+def obstacle_costs(occ: np.ndarray, resolution_m: float, config: CostmapConfig) -> np.ndarray:
+    """uint8 costs of a region from its obstacle cells `occ` alone (FREE_SPACE..MAX_NON_OBSTACLE,
+    INSCRIBED, LETHAL; no NO_INFORMATION). Only obstacles inside the region count, so a caller
+    that updates a window of a larger map passes the window grown by `inflation_pad_cells(...)`
     and keeps the inner part (distances below the inflation radius come out the same)."""
     # Distance (cells) from each cell centre to the nearest obstacle cell centre; the 5x5 chamfer
     # mask is within 2% of Euclidean and ~2x faster than cv2's exact transform on these crops.
-    if occ.any():
-        dist = cv2.distanceTransform((~occ).view(np.uint8), cv2.DIST_L2, 5)
-    else:
-        dist = np.full(occ.shape, np.inf, dtype=np.float32)
+    cost = np.zeros(occ.shape, dtype=np.uint8)
+    if not occ.any():
+        return cost
+    dist = cv2.distanceTransform((~occ).view(np.uint8), cv2.DIST_L2, 5)
     inscribed = (config.robot_radius_m + 0.5 * resolution_m) / resolution_m
     inflation = config.inflation_radius_m / resolution_m
-    cost = np.zeros(occ.shape, dtype=np.uint8)
     near = (dist < inflation) & (dist >= inscribed)
     graded = MAX_NON_OBSTACLE * np.exp(-config.cost_scaling_per_m * resolution_m * (dist[near] - inscribed))
     cost[near] = np.clip(np.rint(graded), FREE_SPACE, MAX_NON_OBSTACLE).astype(np.uint8)
-    weights = (1.0 + (config.proximity_weight / MAX_NON_OBSTACLE) * cost).astype(np.float32)
     cost[dist < inscribed] = INSCRIBED
     cost[occ] = LETHAL
-    weights[cost >= INSCRIBED] = np.inf
-    if unknown is not None:
-        cost[unknown & (cost < INSCRIBED)] = NO_INFORMATION
-        if not config.unknown_is_free:
-            weights[unknown] = np.inf
+    return cost
+
+
+def mark_unknown(graded: np.ndarray, unknown: np.ndarray | None,
+                 config: CostmapConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(cost, weights) from `obstacle_costs` and the unexplored cells `unknown` (None: all known):
+    the step weight of a cell is 1 + proximity_weight * cost / 252 of its obstacle cost (so an
+    unexplored cell near an obstacle keeps its proximity weight), inf from INSCRIBED up, and inf
+    on unexplored cells unless `unknown_is_free`; unexplored cells below INSCRIBED read
+    NO_INFORMATION. Elementwise: any window of a region gives that window of the region's."""
+    weights = _weight_table(config.proximity_weight)[graded]
+    if unknown is None:
+        return graded.copy(), weights
+    cost = np.where(unknown & (graded < INSCRIBED), np.uint8(NO_INFORMATION), graded)
+    if not config.unknown_is_free:
+        weights[unknown] = np.inf
     return cost, weights
+
+
+@lru_cache(maxsize=8)
+def _weight_table(proximity_weight: float) -> np.ndarray:
+    """float32 step weight of each uint8 cost (read-only)."""
+    table = (1.0 + (proximity_weight / MAX_NON_OBSTACLE) * np.arange(256, dtype=np.uint8)).astype(np.float32)
+    table[INSCRIBED:] = np.inf
+    table.flags.writeable = False
+    return table
 
 
 def inflation_pad_cells(resolution_m: float, config: CostmapConfig) -> int:
