@@ -60,7 +60,7 @@ class FrontierOracle:
     def reset(self):
         self.inner.reset()
 
-    def act(self, maps, pose, goal):
+    def act(self, maps, pose, goal, window=None):
         return self.inner.act(maps, pose, goal)
 
     def observe_result(self, collided, moved_m):

@@ -27,7 +27,7 @@ class BumpAndTurn:
     def reset(self):
         self.turns = 0
 
-    def act(self, maps, pose, goal):
+    def act(self, maps, pose, goal, window=None):
         if self.turns:
             self.turns -= 1
             return int(NavAction.TURN_LEFT)
@@ -145,7 +145,7 @@ class FailsAt(BumpAndTurn):
         self.fail_at, self.calls = fail_at, 0
         FailsAt.calls_per_episode.append(self)
 
-    def act(self, maps, pose, goal):
+    def act(self, maps, pose, goal, window=None):
         self.calls += 1
         if self.calls == self.fail_at:
             raise NoPathFound("no path to any goal cell")
