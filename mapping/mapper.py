@@ -9,7 +9,7 @@ from mapping.cells import CHANNEL_REDUCE, EXPLORED, GOAL, NUM_CHANNELS, OBSTACLE
 from mapping.crop import CROP_CELLS, egocentric_crop
 from mapping.grid import GridSpec
 from mapping.projection import LocalMapSpec, Projector, SensorSpec
-from mapping.registration import RegistrationPlan, apply_registration, plan_registration
+from mapping.registration import RegistrationPlan, apply_registration, combine, plan_registration
 
 log = logging.getLogger(__name__)
 
@@ -78,6 +78,23 @@ class Mapper:
         channels=(OBSTACLE, EXPLORED). Updates the explored area from the window it touched."""
         plan = plan_registration(pose, self._grid_for(pose), local_maps.shape[-1])
         self._register(plan, local_maps, pose, channels)
+
+    def merge(self, maps: np.ndarray, window: tuple[slice, slice]) -> None:
+        """Aggregate another map of the same grid into this one inside `window` (max, OR for the
+        goal bitmask: what registering that map's frames here would have done, since aggregation
+        is commutative and idempotent), e.g. a depth map kept elsewhere into a map that also
+        holds anticipated cells."""
+        if maps.shape != self._maps.shape:
+            raise ValueError(f"maps shape {maps.shape} != {self._maps.shape}")
+        rows, cols = window
+        explored = self._maps[EXPLORED, rows, cols]
+        before = np.count_nonzero(explored)
+        for channel, how in enumerate(CHANNEL_REDUCE):
+            combine(self._maps[channel, rows, cols], maps[channel, rows, cols], how)
+        self._gain_cells = np.count_nonzero(explored) - before
+        self._explored_cells += self._gain_cells
+        self._changed = _union(self._changed, window)
+        self._dirty = _union(self._dirty, window)
 
     def _register(self, plan: RegistrationPlan, local_maps: np.ndarray, pose: Sequence[float],
                   channels: Sequence[int], reads: np.ndarray | None = None) -> None:

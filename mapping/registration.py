@@ -93,7 +93,7 @@ def _check(local: np.ndarray, global_: np.ndarray, grid: GridSpec) -> None:
         raise ValueError(f"global map: {global_.dtype} {global_.shape}, expected uint8 {(local.shape[0], *grid.shape)}")
 
 
-def _combine(dst: np.ndarray, src: np.ndarray, how: Reduce) -> None:
+def combine(dst: np.ndarray, src: np.ndarray, how: Reduce) -> None:
     """dst <- max(dst, src) or dst | src, in place (dst may be a window view of a bigger map)."""
     if how is Reduce.MAX:
         np.maximum(dst, src, out=dst)
@@ -119,7 +119,7 @@ def register_reference(local: np.ndarray, global_: np.ndarray, pose: Sequence[fl
         blank[r_off:r_off + n, c_off:c_off + n] = local[ch]
         warped = cv2.warpAffine(blank, m, (grid.cols, grid.rows), flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP,
                                 borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-        _combine(out[ch], warped, how)
+        combine(out[ch], warped, how)
     return out
 
 
@@ -233,7 +233,7 @@ def apply_registration(plan: RegistrationPlan, local: np.ndarray, global_: np.nd
         if reads is None:
             cv2.warpAffine(local[i], plan.affine, (w, h), dst=warped, flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP,
                            borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-        _combine(global_[ch, plan.rows, plan.cols], warped if reads is None else gathered[i], how)
+        combine(global_[ch, plan.rows, plan.cols], warped if reads is None else gathered[i], how)
 
 
 def register(local: np.ndarray, global_: np.ndarray, pose: Sequence[float], grid: GridSpec,

@@ -2,10 +2,12 @@
 model predicts beyond what depth saw.
 
 `OccAntExplorer` keeps its own global maps (`mapping.Mapper` on the caller's grid). Each frame
-the caller hands it the frame (`observe_frame(depth, semantic, camera_pose)`); it maps the frame
-like the caller's mapper does, and registers the model's anticipation of the frame's plain
-egocentric projection (the input the model was trained on) through the same max-pool
-registration; then it runs the ordinary `FrontierExplorer` on the result. The caller's own map (depth
+the caller hands it the frame (`observe_frame(depth, semantic, camera_pose)`); it registers the
+model's anticipation of the frame's plain egocentric projection (the input the model was trained
+on) through the same max-pool registration. At each step it aggregates the caller's depth map
+into its own inside the window the caller's registrations changed (`Mapper.merge`: the same as
+mapping each frame a second time, since max-pool aggregation commutes), then runs the ordinary
+`FrontierExplorer` on the result. The caller's own map (depth
 only) stays untouched, so explored-area metrics and the camera reward measure what was seen.
 """
 
@@ -50,19 +52,21 @@ class OccAntExplorer:
         self.explorer.reset()
 
     def observe_frame(self, depth: np.ndarray, semantic: np.ndarray | None, camera_pose: Sequence[float]) -> None:
-        """Map one frame and register its anticipation at the camera pose (x_m, y_m, yaw_rad)."""
-        self.mapper.update(depth, semantic, camera_pose)
+        """Register the frame's anticipation at the camera pose (x_m, y_m, yaw_rad)."""
         local_maps = self.mapper.projector(depth, semantic)
         anticipated = self.model.anticipate(local_maps[[OBSTACLE, EXPLORED]], self.occupied_threshold)[:1]
-        # Only what depth did not see: the seen cells are already in the map, registered grid-aligned
-        # by `update`; registering them again through the plain egocentric window would thicken
+        # Only what depth did not see: the seen cells come grid-aligned from the caller's map
+        # (`act`); registering them again through the plain egocentric window would thicken
         # every wall by about a cell (mapping.projection) and close doorways.
         anticipated[0][(local_maps[OBSTACLE] != 0) | (local_maps[EXPLORED] != 0)] = 0
         self.mapper.register_local(anticipated, camera_pose, channels=ANTICIPATED_CHANNELS)
 
     def act(self, maps: np.ndarray, pose: Sequence[float], goal: int, window=None) -> int:
-        """Next action; `maps` (the caller's depth-only map) and its `window` are not used: the
-        anticipated map is, with the window its own registrations changed."""
+        """Next action on the caller's depth map `maps` (changed only in `window`, or anywhere when
+        None) completed by the anticipated cells."""
+        if window is None:
+            window = (slice(0, maps.shape[1]), slice(0, maps.shape[2]))
+        self.mapper.merge(maps, window)
         return self.explorer.act(self.mapper.maps, pose, goal, self.mapper.take_changed_window())
 
     def observe_result(self, collided: bool, moved_m: float) -> None:
