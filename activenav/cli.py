@@ -18,7 +18,7 @@ from pathlib import Path
 
 from activenav.errors import InputError
 
-PLANNERS = ("fbe", "occant", "oracle")
+PLANNERS = ("fbe", "occant", "occant-gt", "oracle")
 CAMERAS = ("fixed", "naive", "random", "heuristic", "expo", "multi-fixed")
 SPLITS = ("train", "val", "test")
 
@@ -96,6 +96,14 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--out", type=Path, default=Path("eval-results"),
                     help="folder of the JSONL results, summary.md/.json and figures (reruns resume)")
 
+    rp = sub.add_parser("report", help="paired differences of the eval runs in a folder (same episodes, 95%% intervals)")
+    rp.add_argument("run_dir", type=Path, help="an eval --out folder (its <planner>-<camera>.jsonl files)")
+    rp.add_argument("--against", choices=("camera", "planner"), default="camera",
+                    help="compare each method with the same planner's reference camera, or the reference planner")
+    rp.add_argument("--reference-camera", choices=CAMERAS, default="fixed", help="camera compared against")
+    rp.add_argument("--reference-planner", choices=PLANNERS, default="fbe", help="planner compared against")
+    rp.add_argument("--seed", type=_non_negative_int, default=0, help="seed of the bootstrap resampling")
+
     tc = sub.add_parser("train-camera", help="train the EXPO camera policy with PPO (FBE navigator, resumable)")
     tc.add_argument("--out", type=Path, required=True, help="run folder: checkpoint.pt, metrics.jsonl")
     tc.add_argument("--total-steps", type=_positive_int, default=2_000_000, help="env steps of the whole run")
@@ -143,6 +151,10 @@ def main(argv: list[str] | None = None) -> int:
             from activenav.evaluation import eval_command
 
             return eval_command(args)
+        if args.command == "report":
+            from activenav.evaluation import report_command
+
+            return report_command(args)
         if args.command == "train-camera":
             from activenav.rl.train_camera import train_camera_command
 

@@ -64,8 +64,19 @@ def occant_factory() -> NavPolicyFactory:
     return make
 
 
+def occant_gt_factory() -> NavPolicyFactory:
+    """OccAnt with ground-truth anticipation (the paper's OccAnt rows): FBE on the depth map
+    completed by the true occupancy grown from what the camera saw (planners.occant_gt)."""
+    from planners.occant_gt import OccAntGTExplorer
+
+    def make(task, grid, rng):
+        return OccAntGTExplorer(occupancy_on_grid(task.navgrid, grid, task.world.agent_cfg.radius_m), rng, grid)
+
+    return make
+
+
 def nav_policy_factory(planner: str) -> NavPolicyFactory:
-    makers = {"oracle": oracle_factory, "fbe": fbe_factory, "occant": occant_factory}
+    makers = {"oracle": oracle_factory, "fbe": fbe_factory, "occant": occant_factory, "occant-gt": occant_gt_factory}
     if planner not in makers:
         raise InputError("--planner", f"unknown planner {planner!r}; choose one of {', '.join(sorted(makers))}")
     return makers[planner]()
