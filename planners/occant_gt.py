@@ -12,8 +12,12 @@ global map, from every seen cell, with two radii:
   cell is at most `free_growth_m` long (Chebyshev steps, as the official square kernels grow);
 - walls: true occupied cells within `wall_m` (Chebyshev) of a seen or grown free cell.
 
-The planning map is the depth map plus the grown cells (obstacle = seen or grown occupied,
-explored = seen or grown); goals are only what the camera saw. The caller's depth map stays
+The planning map is the depth map plus the grown walls (obstacle = seen or grown occupied);
+explored stays what the camera saw, and so do goals. Marking the grown free space explored too
+closed the frontiers of rooms the camera had not looked into, so FBE skipped them and the goals
+in them (40 procedural 3-ON episodes, fixed camera: SPL 52.4 vs FBE's 62.3, paired difference
+-9.9 [-21.5, +1.7]); the learned OccAnt planner drops its predicted free space for the same
+reason (planners.occant_nav.ANTICIPATED_CHANNELS). The caller's depth map stays
 untouched (explored-area metrics measure what was seen). After each step only the window the
 registrations changed, grown by the free radius, is recomputed, from the seen cells within twice
 that radius: a cell farther from every changed cell cannot gain or lose a growth path.
@@ -106,7 +110,7 @@ class OccAntGTExplorer:
         keep = (slice(inner[0] - source[0], inner[2] - source[0]), slice(inner[1] - source[1], inner[3] - source[1]))
         ri, ci = slice(inner[0], inner[2]), slice(inner[1], inner[3])
         self.maps[OBSTACLE, ri, ci] = np.where((obstacle | grown_occ)[keep], MARKED, 0)
-        self.maps[EXPLORED, ri, ci] = np.where((seen | grown_free | grown_occ)[keep], MARKED, 0)
+        self.maps[EXPLORED, ri, ci] = np.where((seen | grown_occ)[keep], MARKED, 0)
         self.maps[GOAL, ri, ci] = maps[GOAL, ri, ci]
         self._dirty = inner if self._dirty is None else (min(self._dirty[0], inner[0]), min(self._dirty[1], inner[1]),
                                                          max(self._dirty[2], inner[2]), max(self._dirty[3], inner[3]))

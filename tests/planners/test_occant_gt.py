@@ -55,7 +55,9 @@ def test_incremental_updates_equal_a_recomputation_and_keep_what_depth_saw():
     assert np.array_equal(incremental.maps, scratch.maps)
     for ch in (OBSTACLE, EXPLORED, GOAL):
         assert ((incremental.maps[ch] != 0) >= (maps[ch] != 0)).all()  # depth's cells are all kept
-    assert incremental.maps[EXPLORED].sum() > maps[EXPLORED].sum()  # and grown ones added
+    assert incremental.maps[OBSTACLE].sum() > maps[OBSTACLE].sum()  # and grown walls added
+    grown_explored = (incremental.maps[EXPLORED] != 0) & (maps[EXPLORED] == 0)
+    assert np.array_equal(grown_explored, (incremental.maps[OBSTACLE] != 0) & (maps[EXPLORED] == 0))
     incremental.reset()
     assert not incremental.maps.any()
 
