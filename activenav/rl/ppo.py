@@ -8,6 +8,10 @@ inside reset by the masks). `train` runs the loop, logs one JSON line per update
 `metrics.jsonl` and writes `checkpoint.pt` atomically every `checkpoint_every` updates;
 `train(..., resume=True)` continues exactly where the last checkpoint left off (model, optimizer,
 update index, torch / numpy / python / trainer RNG states, and the envs via seed + action replay).
+
+The network stays in train mode throughout (EXPO has no dropout or batch norm, so there is no
+train() / eval() switching): the rollout runs it under no_grad one step at a time, all envs in one
+batch; the update runs it over whole sequences (the GRU over episode segments, `ExpoNet.forward`).
 """
 
 from __future__ import annotations
@@ -63,8 +67,11 @@ class PPOConfig:
     """Passes over the rollout per update (paper)."""
     num_steps: int = 128
     """Steps per env per rollout (official code)."""
-    num_envs: int = 4
-    """Parallel environments (worker processes unless start_method is None)."""
+    num_envs: int = 16
+    """Parallel environments."""
+    num_workers: int = 2
+    """Worker processes the envs are spread over (consecutive slices; ignored when start_method is
+    None). Results do not depend on it: env i is seeded by its index whatever its worker."""
     total_env_steps: int = 2_000_000
     """Env steps of the whole run (paper: 2 M frames); updates = this // (num_steps * num_envs)."""
     checkpoint_every: int = 10
@@ -72,7 +79,9 @@ class PPOConfig:
     seed: int = 1
     """Seeds torch, numpy, python, the minibatch shuffler and every env's episode seeds."""
     torch_threads: int = 1
-    """torch intra-op threads in the trainer process (the env workers use the other cores)."""
+    """torch intra-op threads in the trainer process while it collects (the workers use the cores)."""
+    update_torch_threads: int = 1
+    """torch intra-op threads during the PPO update (the workers wait then)."""
     start_method: str | None = "spawn"
     """Worker start method ("spawn", "fork", "forkserver"), or None to run the envs in-process."""
 
@@ -260,7 +269,7 @@ def train(
     trainer_rng = np.random.default_rng(cfg.seed)
     net = ExpoNet(net_config)
     optimizer = torch.optim.Adam(net.parameters(), lr=cfg.learning_rate, eps=1e-5)
-    envs = make_vec_env(make_env, cfg.num_envs, cfg.seed, cfg.start_method)
+    envs = make_vec_env(make_env, cfg.num_envs, cfg.seed, cfg.num_workers, cfg.start_method)
     try:
         first_update, env_steps = 1, 0
         if resume:
@@ -287,15 +296,15 @@ def train(
             for group in optimizer.param_groups:
                 group["lr"] = lr
             state.episodes = []
-            net.eval()
             collect_rollout(net, envs, state, buf)
             t_env = time.perf_counter() - t0
             with torch.no_grad():
                 crop, hb, nav = _obs_tensors(state.obs)
                 _, last_value, _ = net(crop[None], hb[None], nav[None], state.hidden, (1.0 - state.done)[None])
             adv, ret = compute_gae(buf.rewards, buf.values, buf.dones, last_value[0], state.done, cfg.gamma, cfg.gae_lambda)
-            net.train()
+            torch.set_num_threads(cfg.update_torch_threads)
             losses = ppo_update(net, optimizer, buf, adv, ret, cfg, trainer_rng)
+            torch.set_num_threads(cfg.torch_threads)
             env_steps += cfg.num_steps * cfg.num_envs
             dt = time.perf_counter() - t0
             metrics = {"update": update, "env_steps": env_steps, "lr": lr, **losses}

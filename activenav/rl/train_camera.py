@@ -1,9 +1,10 @@
 """`activenav train-camera`: PPO training of the EXPO camera policy on the full stack.
 
-Each worker process runs one `CameraTrainingEnv` (raycast world -> mapper -> FBE picks the nav
-action -> the learner's camera action); `activenav.rl.ppo.train` does the rest (metrics.jsonl,
-atomic checkpoint.pt, exact --resume). Training scenes: procedural houses plus the LIFULL *train*
-split; LIFULL plans of the val and test splits are never trained on, whatever --scenes names.
+Each of the --workers processes steps its share of the --num-envs `CameraTrainingEnv`s (raycast
+world -> mapper -> FBE picks the nav action -> the learner's camera action);
+`activenav.rl.ppo.train` does the rest (metrics.jsonl, atomic checkpoint.pt, exact --resume).
+Training scenes: procedural houses plus the LIFULL *train* split; LIFULL plans of the val and
+test splits are never trained on, whatever --scenes names.
 """
 
 from __future__ import annotations
@@ -41,6 +42,11 @@ def training_scene_ids(scenes: Path | None, num_procedural: int) -> list[str]:
         raise InputError(scenes if scenes is not None else "--scenes",
                          "no training scenes (no LIFULL train-split plans and --procedural 0)")
     return ids
+
+
+DEFAULT_WORKERS = 2
+"""Worker processes when --workers is not given: one per core of the 2-core machine the trainer
+was measured on (docs/training.md), fewer only when there are fewer envs."""
 
 
 @dataclass(frozen=True)
@@ -87,12 +93,15 @@ def train_camera_command(args: argparse.Namespace) -> int:
         raise InputError(ckpt, "already exists; pass --resume to continue this run or choose another --out")
     if args.resume and not ckpt.exists():
         raise InputError(ckpt, "no checkpoint to resume from")
+    workers = min(DEFAULT_WORKERS, args.num_envs) if args.workers is None else args.workers
+    if workers > args.num_envs:
+        raise InputError("--workers", f"{workers} workers for {args.num_envs} envs (at most one worker per env)")
     ids = training_scene_ids(args.scenes, args.procedural)
     if args.resume:
         from activenav.camera.expo import read_checkpoint
 
         read_checkpoint(ckpt)  # a corrupt file fails here, before any worker starts
-    cfg = PPOConfig(num_envs=args.num_envs, num_minibatches=minibatches_for(args.num_envs),
+    cfg = PPOConfig(num_envs=args.num_envs, num_workers=workers, num_minibatches=minibatches_for(args.num_envs),
                     total_env_steps=args.total_steps, checkpoint_every=args.checkpoint_every, seed=args.seed)
     if cfg.num_updates < 1:
         raise InputError("--total-steps", f"{args.total_steps} is less than one rollout "

@@ -1,4 +1,5 @@
-"""Vectorised camera-training environments: in-process (serial) or one worker process per env.
+"""Vectorised camera-training environments: in-process (serial) or spread over worker processes
+(each worker steps its share of the envs per command).
 
 The env interface the trainer needs (`CameraTrainEnv`): the camera-training env runs the whole
 stack (sim -> mapping -> planner picks the nav action) and takes the camera action from the
@@ -20,7 +21,7 @@ included) without pickling simulator internals.
 from __future__ import annotations
 
 import multiprocessing as mp
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
 import numpy as np
@@ -85,100 +86,125 @@ class _AutoResetEnv:
         return obs, terms, done, info
 
 
-def _stack(results):
-    obs, terms, dones, infos = zip(*results)
-    batch = {k: np.stack([o[k] for o in obs]) for k in obs[0]}
-    term_batch = {k: np.array([t[k] for t in terms], dtype=np.float64) for k in terms[0]}
-    return batch, term_batch, np.array(dones, dtype=bool), list(infos)
+def _stack_obs(obs: Sequence[Obs]) -> Obs:
+    return {k: np.stack([o[k] for o in obs]) for k in obs[0]}
+
+
+def _fresh_state(num_envs: int) -> dict:
+    return {"episode": [0] * num_envs, "actions": [[] for _ in range(num_envs)]}
 
 
 class SerialVecEnv:
-    """All envs in this process (tests, debugging, one core)."""
+    """Envs stepped one after another in this process: all of a run's envs (tests, debugging, one
+    core), or one worker's share of them. Env j here is env `first_index + j` of the run (its
+    episode seeds follow that index)."""
 
-    def __init__(self, make_env: Callable[[int], CameraTrainEnv], num_envs: int, base_seed: int):
+    def __init__(self, make_env: Callable[[int], CameraTrainEnv], num_envs: int, base_seed: int, first_index: int = 0):
         self.num_envs = num_envs
-        self._envs = [_AutoResetEnv(make_env(i), base_seed, i) for i in range(num_envs)]
+        self._envs = [_AutoResetEnv(make_env(i), base_seed, i) for i in range(first_index, first_index + num_envs)]
 
     def reset(self) -> Obs:
-        return self.set_state({"episode": [0] * self.num_envs, "actions": [[] for _ in range(self.num_envs)]})
+        return self.set_state(_fresh_state(self.num_envs))
 
-    def step(self, actions: np.ndarray):
-        return _stack([e.step(a) for e, a in zip(self._envs, actions)])
+    def step(self, actions: Sequence[int]):
+        """One step of every env; returns (obs batch, reward-term batch, dones, infos)."""
+        obs, terms, dones, infos = zip(*(e.step(a) for e, a in zip(self._envs, actions)))
+        term_batch = {k: np.array([t[k] for t in terms], dtype=np.float64) for k in terms[0]}
+        return _stack_obs(obs), term_batch, np.array(dones, dtype=bool), list(infos)
 
     def get_state(self) -> dict:
         return {"episode": [e.episode for e in self._envs], "actions": [list(e.actions) for e in self._envs]}
 
     def set_state(self, state: dict) -> Obs:
-        obs = [e.restore(k, acts) for e, k, acts in zip(self._envs, state["episode"], state["actions"])]
-        return {k: np.stack([o[k] for o in obs]) for k in obs[0]}
+        return _stack_obs([e.restore(int(k), [int(a) for a in acts])
+                           for e, k, acts in zip(self._envs, state["episode"], state["actions"])])
 
     def close(self) -> None:
         for e in self._envs:
             e.env.close()
 
 
-def _worker(conn, make_env, base_seed: int, index: int) -> None:
-    env = _AutoResetEnv(make_env(index), base_seed, index)
+def _concat(parts: list[tuple]):
+    """Join the step results of consecutive env groups into one batch."""
+    obs, terms, dones, infos = zip(*parts)
+    return (_concat_obs(obs), {k: np.concatenate([t[k] for t in terms]) for k in terms[0]},
+            np.concatenate(dones), [i for group in infos for i in group])
+
+
+def _concat_obs(obs: Sequence[Obs]) -> Obs:
+    return {k: np.concatenate([o[k] for o in obs]) for k in obs[0]}
+
+
+def worker_slices(num_envs: int, num_workers: int) -> list[range]:
+    """Consecutive env indices of each worker, as even as possible (the first ones get the extra)."""
+    if not 1 <= num_workers <= num_envs:
+        raise ValueError(f"num_workers must be between 1 and num_envs ({num_envs}), got {num_workers}")
+    sizes = [num_envs // num_workers + (w < num_envs % num_workers) for w in range(num_workers)]
+    starts = np.cumsum([0, *sizes])
+    return [range(int(a), int(b)) for a, b in zip(starts[:-1], starts[1:])]
+
+
+def _worker(conn, make_env, base_seed: int, indices: range) -> None:
+    envs = SerialVecEnv(make_env, len(indices), base_seed, indices.start)
     try:
         while True:
             cmd, data = conn.recv()
             if cmd == "step":
-                conn.send(env.step(data))
-            elif cmd == "restore":
-                conn.send(env.restore(*data))
+                conn.send(envs.step(data))
+            elif cmd == "set_state":
+                conn.send(envs.set_state(data))
+            elif cmd == "get_state":
+                conn.send(envs.get_state())
             elif cmd == "close":
                 break
     finally:
-        env.env.close()
+        envs.close()
         conn.close()
 
 
 class SubprocVecEnv:
-    """One env per worker process, talking over pipes; same interface as SerialVecEnv.
+    """The envs spread over `num_workers` worker processes, talking over pipes; same interface
+    and the same results as SerialVecEnv (env i is seeded by its index i, whatever its worker).
 
-    start_method "spawn" (safe with torch and pybullet in the parent; make_env must be picklable)
-    or "fork" (fast start; fine when the children do not use torch threads).
+    Each worker holds a consecutive slice of the envs (`worker_slices`) and steps all of them per
+    command, so one vector step costs one message each way per worker. start_method "spawn"
+    (safe with torch and pybullet in the parent; make_env must be picklable) or "fork" (fast
+    start; fine when the children do not use torch threads).
     """
 
-    def __init__(self, make_env: Callable[[int], CameraTrainEnv], num_envs: int, base_seed: int, start_method: str = "spawn"):
+    def __init__(self, make_env: Callable[[int], CameraTrainEnv], num_envs: int, base_seed: int,
+                 num_workers: int, start_method: str = "spawn"):
         ctx = mp.get_context(start_method)
         self.num_envs = num_envs
-        self._episode = [0] * num_envs
-        self._actions: list[list[int]] = [[] for _ in range(num_envs)]
+        self._slices = worker_slices(num_envs, num_workers)
         self._conns, self._procs = [], []
-        for i in range(num_envs):
+        for indices in self._slices:
             parent, child = ctx.Pipe()
-            proc = ctx.Process(target=_worker, args=(child, make_env, base_seed, i), daemon=True)
+            proc = ctx.Process(target=_worker, args=(child, make_env, base_seed, indices), daemon=True)
             proc.start()
             child.close()
             self._conns.append(parent)
             self._procs.append(proc)
 
+    def _call(self, cmd: str, per_worker: list) -> list:
+        for c, data in zip(self._conns, per_worker):
+            c.send((cmd, data))
+        return [c.recv() for c in self._conns]
+
     def reset(self) -> Obs:
-        return self.set_state({"episode": [0] * self.num_envs, "actions": [[] for _ in range(self.num_envs)]})
+        return self.set_state(_fresh_state(self.num_envs))
 
     def step(self, actions: np.ndarray):
-        for c, a in zip(self._conns, actions):
-            c.send(("step", int(a)))
-        results = [c.recv() for c in self._conns]
-        for i, (a, r) in enumerate(zip(actions, results)):
-            if r[2]:
-                self._episode[i] += 1
-                self._actions[i] = []
-            else:
-                self._actions[i].append(int(a))
-        return _stack(results)
+        actions = [int(a) for a in actions]
+        return _concat(self._call("step", [actions[s.start : s.stop] for s in self._slices]))
 
     def get_state(self) -> dict:
-        return {"episode": list(self._episode), "actions": [list(a) for a in self._actions]}
+        parts = self._call("get_state", [None] * len(self._conns))
+        return {k: [v for p in parts for v in p[k]] for k in ("episode", "actions")}
 
     def set_state(self, state: dict) -> Obs:
-        for c, k, acts in zip(self._conns, state["episode"], state["actions"]):
-            c.send(("restore", (int(k), [int(a) for a in acts])))
-        obs = [c.recv() for c in self._conns]
-        self._episode = [int(k) for k in state["episode"]]
-        self._actions = [[int(a) for a in acts] for acts in state["actions"]]
-        return {k: np.stack([o[k] for o in obs]) for k in obs[0]}
+        per_worker = [{k: state[k][s.start : s.stop] for k in ("episode", "actions")} for s in self._slices]
+        return _concat_obs(self._call("set_state", per_worker))
 
     def close(self) -> None:
         for c in self._conns:
@@ -192,8 +218,9 @@ class SubprocVecEnv:
                 p.terminate()
 
 
-def make_vec_env(make_env: Callable[[int], CameraTrainEnv], num_envs: int, base_seed: int, start_method: str | None):
-    """SerialVecEnv when start_method is None, else SubprocVecEnv with that start method."""
+def make_vec_env(make_env: Callable[[int], CameraTrainEnv], num_envs: int, base_seed: int, num_workers: int,
+                 start_method: str | None):
+    """SerialVecEnv when start_method is None, else SubprocVecEnv over num_workers processes."""
     if start_method is None:
         return SerialVecEnv(make_env, num_envs, base_seed)
-    return SubprocVecEnv(make_env, num_envs, base_seed, start_method)
+    return SubprocVecEnv(make_env, num_envs, base_seed, num_workers, start_method)

@@ -1,5 +1,6 @@
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -8,7 +9,7 @@ import torch
 from activenav.camera.expo import ExpoNetConfig, load_expo_net
 from activenav.errors import CheckpointError
 from activenav.rl.ppo import PPOConfig, compute_gae, train
-from activenav.rl.vec_env import SerialVecEnv, SubprocVecEnv, episode_seed
+from activenav.rl.vec_env import SerialVecEnv, SubprocVecEnv, episode_seed, worker_slices
 
 CROP = 25
 NET = ExpoNetConfig(crop_size=CROP, resized=16, hidden=32, map_features=32)
@@ -76,7 +77,7 @@ def rollout(vec, actions):
 
 @pytest.mark.parametrize("start_method", [None, "fork"])
 def test_vec_env_autoreset_and_replay(start_method):
-    vec = SerialVecEnv(ToyEnv, 2, 7) if start_method is None else SubprocVecEnv(ToyEnv, 2, 7, start_method)
+    vec = SerialVecEnv(ToyEnv, 2, 7) if start_method is None else SubprocVecEnv(ToyEnv, 2, 7, 2, start_method)
     try:
         obs = vec.reset()
         ref = ToyEnv(0)
@@ -101,6 +102,41 @@ def test_vec_env_autoreset_and_replay(start_method):
         for k in obs:
             assert np.array_equal(replayed[k], obs[k])
     finally:
+        vec.close()
+
+
+def test_worker_slices():
+    assert worker_slices(16, 2) == [range(0, 8), range(8, 16)]
+    assert worker_slices(7, 3) == [range(0, 3), range(3, 5), range(5, 7)]
+    with pytest.raises(ValueError, match="num_workers"):
+        worker_slices(2, 3)
+
+
+@pytest.mark.parametrize("num_workers", [2, 3])
+def test_envs_in_workers_match_serial_envs(num_workers):
+    """16 envs grouped into worker processes give the same rollout, episode seeds and resume
+    state as 16 envs in one process."""
+    serial, vec = SerialVecEnv(ToyEnv, 16, 5), SubprocVecEnv(ToyEnv, 16, 5, num_workers, "fork")
+    try:
+        first_s, first_v = serial.reset(), vec.reset()
+        for k in first_s:
+            assert np.array_equal(first_s[k], first_v[k])
+        rng = np.random.default_rng(1)
+        for _ in range(40):
+            a = rng.integers(0, 3, size=16)
+            (obs_s, terms_s, done_s, info_s), (obs_v, terms_v, done_v, info_v) = serial.step(a), vec.step(a)
+            for k in obs_s:
+                assert np.array_equal(obs_s[k], obs_v[k])
+            for k in terms_s:
+                assert np.array_equal(terms_s[k], terms_v[k])
+            assert np.array_equal(done_s, done_v) and info_s == info_v
+        state = vec.get_state()
+        assert state == serial.get_state() and sum(state["episode"]) >= 16 * 2
+        replayed = vec.set_state(state)
+        for k in obs_s:
+            assert np.array_equal(replayed[k], obs_s[k])
+    finally:
+        serial.close()
         vec.close()
 
 
@@ -135,6 +171,14 @@ def test_resume_is_bit_identical(tmp_path, start_method):
     # The final checkpoint loads as a policy network.
     net = load_expo_net(tmp_path / "cut" / "checkpoint.pt")
     for a, b in zip(params(full), params(net)):
+        assert torch.equal(a, b)
+
+
+def test_worker_layout_does_not_change_training(tmp_path):
+    cfg = small_config(total_env_steps=2 * 16 * 4)
+    serial = train(cfg, ToyEnv, tmp_path / "serial", NET)
+    workers = train(replace(cfg, start_method="fork", num_workers=3), ToyEnv, tmp_path / "workers", NET)
+    for a, b in zip(params(serial), params(workers)):
         assert torch.equal(a, b)
 
 

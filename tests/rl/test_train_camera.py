@@ -77,3 +77,6 @@ def test_bad_input_is_one_line(tmp_path, capsys):
     assert main(["train-camera", "--out", str(tmp_path / "x"), "--total-steps", "10", "--procedural", "1",
                  *one_plan()]) == 2
     assert "less than one rollout" in capsys.readouterr().err
+    assert main(["train-camera", "--out", str(tmp_path / "x"), "--num-envs", "2", "--workers", "3", "--procedural",
+                 "1", *one_plan()]) == 2
+    assert "3 workers for 2 envs" in capsys.readouterr().err
