@@ -1,0 +1,101 @@
+"""The GRU over episode segments (ExpoNet.forward on sequences, the PPO update) equals the old
+GRU-cell loop (`expo_gru_loop.GRUCellLoopExpoNet`) within float tolerance, and one step (episodes,
+rollout collection) is bit-identical to it."""
+
+import numpy as np
+import pytest
+import torch
+
+from activenav.camera import SHIPPED_EXPO_CHECKPOINT
+from activenav.camera.expo import ExpoNet, load_expo_net
+from activenav.rl.ppo import PPOConfig, Rollout, ppo_update
+from expo_gru_loop import GRUCellLoopExpoNet
+
+T, N = 128, 4
+
+
+def twin_nets(seed=0) -> tuple[ExpoNet, GRUCellLoopExpoNet]:
+    torch.manual_seed(seed)
+    new = ExpoNet()
+    ref = GRUCellLoopExpoNet()
+    ref.load_state_dict(new.state_dict())
+    return new, ref
+
+
+def random_inputs(t, n, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    crop = (torch.rand(t, n, 3, 50, 50, generator=g) < 0.3).to(torch.uint8)
+    hb = torch.randint(0, 36, (t, n), generator=g)
+    nav = torch.randint(0, 4, (t, n), generator=g)
+    hidden = 0.5 * torch.randn(n, 256, generator=g)
+    return crop, hb, nav, hidden, g
+
+
+def episode_masks(t, n):
+    """Episode starts at step 0 of env 0, twice in env 1, once in env 2 (same step as env 1's
+    second), none in env 3, and at the last step of env 3."""
+    masks = torch.ones(t, n)
+    masks[0, 0] = masks[17, 1] = masks[90, 1] = masks[90, 2] = masks[t - 1, 3] = 0.0
+    return masks
+
+
+@pytest.mark.parametrize("n", [1, 16])
+def test_one_step_is_bit_identical_to_the_gru_cell(n):
+    new, ref = twin_nets()
+    shipped = load_expo_net(SHIPPED_EXPO_CHECKPOINT)
+    ref_shipped = GRUCellLoopExpoNet()
+    ref_shipped.load_state_dict(shipped.state_dict())
+    crop, hb, nav, hidden, _ = random_inputs(1, n)
+    masks = torch.ones(1, n)
+    masks[0, 0] = 0.0
+    with torch.no_grad():
+        for a, b in ((new, ref), (shipped, ref_shipped)):
+            for got, want in zip(a(crop, hb, nav, hidden, masks), b(crop, hb, nav, hidden, masks)):
+                assert torch.equal(got, want)
+
+
+def test_sequence_matches_the_gru_cell_loop():
+    new, ref = twin_nets()
+    crop, hb, nav, hidden, _ = random_inputs(T, N)
+    masks = episode_masks(T, N)
+    out_new, out_ref = new(crop, hb, nav, hidden, masks), ref(crop, hb, nav, hidden, masks)
+    for got, want in zip(out_new, out_ref):
+        torch.testing.assert_close(got, want, rtol=1e-5, atol=1e-6)
+    (out_new[0].square().sum() + out_new[1].sum() + out_new[2].sum()).backward()
+    (out_ref[0].square().sum() + out_ref[1].sum() + out_ref[2].sum()).backward()
+    for (name, p), q in zip(new.named_parameters(), ref.parameters()):
+        torch.testing.assert_close(p.grad, q.grad, rtol=1e-5, atol=1e-5 * float(q.grad.abs().max()), msg=name)
+
+
+def rollout_for(net: ExpoNet, seed=0) -> tuple[Rollout, torch.Tensor, torch.Tensor]:
+    """A rollout buffer with the behaviour policy's log-probs and values perturbed (so the ratio
+    and value clips are active), plus advantages and returns."""
+    crop, hb, nav, hidden, g = random_inputs(T, N, seed)
+    buf = Rollout.empty(T, {"crop": crop[0].numpy()}, 256)
+    buf.crop[:], buf.heuristic_bin[:], buf.nav_action[:], buf.init_hidden[:] = crop, hb, nav, hidden
+    buf.dones[:] = 1.0 - episode_masks(T, N)
+    with torch.no_grad():
+        logits, values, _ = net(crop, hb, nav, hidden, 1.0 - buf.dones)
+    dist = torch.distributions.Categorical(logits=logits)
+    buf.actions[:] = torch.randint(0, 3, (T, N), generator=g)
+    buf.logprobs[:] = dist.log_prob(buf.actions) + 0.3 * torch.randn(T, N, generator=g)
+    buf.values[:] = values + 0.3 * torch.randn(T, N, generator=g)
+    return buf, torch.randn(T, N, generator=g), torch.randn(T, N, generator=g)
+
+
+def test_update_matches_the_gru_cell_loop():
+    """Same minibatch and initial parameters: losses, (clipped) gradients, and parameters after
+    the optimizer step agree to ~1e-5 relative."""
+    new, ref = twin_nets(seed=1)
+    buf, adv, ret = rollout_for(ref)
+    cfg = PPOConfig(num_envs=N, num_minibatches=1, update_epochs=1)
+    stats = {}
+    for name, net in (("new", new), ("ref", ref)):
+        opt = torch.optim.Adam(net.parameters(), lr=cfg.learning_rate, eps=1e-5)
+        stats[name] = ppo_update(net, opt, buf, adv, ret, cfg, np.random.default_rng(0))
+    assert stats["ref"]["clipfrac"] > 0.05  # the clipped branch is exercised
+    for key, want in stats["ref"].items():
+        assert stats["new"][key] == pytest.approx(want, rel=1e-5, abs=1e-7), key
+    for (name, p), q in zip(new.named_parameters(), ref.parameters()):
+        torch.testing.assert_close(p.grad, q.grad, rtol=1e-5, atol=1e-5 * float(q.grad.abs().max()), msg=name)
+        torch.testing.assert_close(p.detach(), q.detach(), rtol=1e-5, atol=1e-7, msg=name)
