@@ -84,10 +84,10 @@ class ExpoNet(nn.Module):
         self.register_buffer("resize_index", torch.from_numpy(idx), persistent=False)
         layers, size, ch = [], c.resized, NUM_CATEGORIES
         for kernel, stride, out in zip((4, 3, 2), c.conv_strides, c.conv_channels):
-            layers += [nn.Conv2d(ch, out, kernel, stride), nn.ReLU()]
+            layers += [nn.Conv2d(ch, out, kernel, stride), nn.ReLU(inplace=True)]
             size, ch = (size - kernel) // stride + 1, out
         self.convs = nn.Sequential(*layers)
-        self.map_fc = nn.Sequential(nn.Flatten(), nn.Linear(ch * size * size, c.map_features), nn.ReLU())
+        self.map_fc = nn.Sequential(nn.Flatten(), nn.Linear(ch * size * size, c.map_features), nn.ReLU(inplace=True))
         self.heading_embed = nn.Embedding(c.num_heading_bins, c.heading_embedding)
         self.nav_embed = nn.Embedding(c.num_nav_actions, c.nav_embedding)
         self.gru = nn.GRUCell(c.map_features + c.heading_embedding + c.nav_embedding, c.hidden)
@@ -103,22 +103,27 @@ class ExpoNet(nn.Module):
         nn.init.orthogonal_(self.critic.weight, gain=1.0)
         nn.init.zeros_(self.critic.bias)
 
-    def categories(self, crop: torch.Tensor) -> torch.Tensor:
-        """(B, C, S, S) uint8 crop -> (B, resized, resized) int64 cell categories.
+    def one_hot_cells(self, crop: torch.Tensor) -> torch.Tensor:
+        """(B, C, S, S) uint8 crop -> (B, 4, resized, resized) float32 one-hot cell categories
+        (0 unexplored, 1 explored free, 2 obstacle, 3 goal object; goal > obstacle > free).
 
         S is crop_size (resized here by nearest neighbour) or already `resized` (a crop sampled at
-        the same cells beforehand, as the training env does: activenav.camera.train_env)."""
+        the same cells beforehand, as the training env does: activenav.camera.train_env). The four
+        planes are stacked last and viewed channels-first: the memory layout (strides) the
+        convolutions have always run on, which fixes their floating-point results."""
         c = self.config
         small = crop
         if crop.shape[-1] != c.resized:
             small = crop.index_select(2, self.resize_index).index_select(3, self.resize_index)
-        cat = (small[:, c.explored_channel] > 0).long()
-        cat = torch.where(small[:, c.obstacle_channel] > 0, 2, cat)
-        return torch.where(small[:, c.goal_channel] > 0, 3, cat)
+        goal = small[:, c.goal_channel] > 0
+        obstacle = (small[:, c.obstacle_channel] > 0) & ~goal
+        explored = (small[:, c.explored_channel] > 0) & ~(goal | obstacle)
+        unexplored = ~(goal | obstacle | explored)
+        return torch.stack([unexplored, explored, obstacle, goal], dim=-1).float().permute(0, 3, 1, 2)
 
     def encode(self, crop: torch.Tensor, heading_bin: torch.Tensor, nav_action: torch.Tensor) -> torch.Tensor:
         """Per-step features (B, 320) from a batch of observations (B, ...)."""
-        cells = nn.functional.one_hot(self.categories(crop), NUM_CATEGORIES).permute(0, 3, 1, 2).float()
+        cells = self.one_hot_cells(crop)
         map_feat = self.map_fc(self.convs(cells))
         return torch.cat([map_feat, self.heading_embed(heading_bin), self.nav_embed(nav_action)], dim=1)
 

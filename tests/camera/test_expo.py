@@ -45,7 +45,9 @@ def test_categories_priority(net):
     crop[0, 0, 1, 1] = 1  # obstacle
     crop[0, 2, 3, 1] = 4  # goal bit 2 (on an explored cell)
     crop[0, 2, 0, 0] = 1  # not sampled by the resize
-    cat = net.categories(crop)[0]
+    cells = net.one_hot_cells(crop)[0]
+    assert cells.shape == (4, 50, 50) and torch.equal(cells.sum(0), torch.ones(50, 50))
+    cat = cells.argmax(0)
     assert cat.shape == (50, 50)
     assert cat[:2, :2].tolist() == [[2, 1], [3, 0]]
     assert int(cat.sum()) == 6

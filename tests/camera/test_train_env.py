@@ -116,8 +116,8 @@ def test_sampled_crop_gives_the_network_the_same_cells():
         idx = crop_sample_index(125, 50)
         assert np.array_equal(obs["crop"], full[:, idx[:, None], idx[None, :]])
         net = ExpoNet(ExpoNetConfig())
-        cells = net.categories(torch.from_numpy(obs["crop"])[None])
-        assert torch.equal(net.categories(torch.from_numpy(full)[None]), cells)
+        cells = net.one_hot_cells(torch.from_numpy(obs["crop"])[None])
+        assert torch.equal(net.one_hot_cells(torch.from_numpy(full)[None]), cells)
     finally:
         env.close()
 

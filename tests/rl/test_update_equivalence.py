@@ -1,6 +1,6 @@
-"""The GRU over episode segments (ExpoNet.forward on sequences, the PPO update) equals the old
-GRU-cell loop (`expo_gru_loop.GRUCellLoopExpoNet`) within float tolerance, and one step (episodes,
-rollout collection) is bit-identical to it."""
+"""ExpoNet.forward on sequences (the GRU over episode segments; the PPO update) equals the old
+network (`expo_gru_loop.GRUCellLoopExpoNet`: the GRU-cell loop) within float tolerance, and one
+step (episodes, rollout collection) is bit-identical to it."""
 
 import numpy as np
 import pytest
@@ -22,9 +22,9 @@ def twin_nets(seed=0) -> tuple[ExpoNet, GRUCellLoopExpoNet]:
     return new, ref
 
 
-def random_inputs(t, n, seed=0):
+def random_inputs(t, n, seed=0, crop_size=50):
     g = torch.Generator().manual_seed(seed)
-    crop = (torch.rand(t, n, 3, 50, 50, generator=g) < 0.3).to(torch.uint8)
+    crop = (torch.rand(t, n, 3, crop_size, crop_size, generator=g) < 0.3).to(torch.uint8)
     hb = torch.randint(0, 36, (t, n), generator=g)
     nav = torch.randint(0, 4, (t, n), generator=g)
     hidden = 0.5 * torch.randn(n, 256, generator=g)
@@ -39,13 +39,14 @@ def episode_masks(t, n):
     return masks
 
 
-@pytest.mark.parametrize("n", [1, 16])
-def test_one_step_is_bit_identical_to_the_gru_cell(n):
+@pytest.mark.parametrize("n,crop_size", [(1, 125), (1, 50), (16, 50)])
+def test_one_step_is_bit_identical_to_the_old_network(n, crop_size):
+    """Episodes (batch 1, 125-cell crops) and rollout collection (all envs, 50-cell crops)."""
     new, ref = twin_nets()
     shipped = load_expo_net(SHIPPED_EXPO_CHECKPOINT)
     ref_shipped = GRUCellLoopExpoNet()
     ref_shipped.load_state_dict(shipped.state_dict())
-    crop, hb, nav, hidden, _ = random_inputs(1, n)
+    crop, hb, nav, hidden, _ = random_inputs(1, n, crop_size=crop_size)
     masks = torch.ones(1, n)
     masks[0, 0] = 0.0
     with torch.no_grad():
