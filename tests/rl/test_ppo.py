@@ -182,6 +182,15 @@ def test_worker_layout_does_not_change_training(tmp_path):
         assert torch.equal(a, b)
 
 
+def test_resume_with_another_worker_count(tmp_path):
+    cfg = small_config(start_method="fork", num_workers=2)
+    full = train(cfg, ToyEnv, tmp_path / "full", NET)
+    train(cfg, ToyEnv, tmp_path / "cut", NET, stop_after_updates=3)
+    resumed = train(replace(cfg, num_workers=4), ToyEnv, tmp_path / "cut", NET, resume=True)
+    for a, b in zip(params(full), params(resumed)):
+        assert torch.equal(a, b)
+
+
 def test_metrics_content(tmp_path):
     train(small_config(total_env_steps=4 * 16), ToyEnv, tmp_path, NET)
     (row,) = [json.loads(x) for x in (tmp_path / "metrics.jsonl").read_text().splitlines()]
