@@ -86,7 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
     tc = sub.add_parser("train-camera", help="train the EXPO camera policy with PPO (FBE navigator, resumable)")
     tc.add_argument("--out", type=Path, required=True, help="run folder: checkpoint.pt, metrics.jsonl")
     tc.add_argument("--total-steps", type=_positive_int, default=2_000_000, help="env steps of the whole run")
-    tc.add_argument("--num-envs", type=_positive_int, default=16, help="parallel environments")
+    tc.add_argument("--num-envs", type=_positive_int, default=16, help="parallel environments (default 16)")
     tc.add_argument("--workers", type=_positive_int, default=None,
                     help="worker processes the envs are spread over, one per core (default: 2, or --num-envs if "
                          "fewer); the results do not depend on it")
