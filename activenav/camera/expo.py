@@ -18,7 +18,9 @@ Architecture (what follows the paper, what follows the official code):
 
 Recurrent state: `forward` takes sequences (T, N) and `masks` (T, N) with mask 0 at the first step
 of a new episode; the hidden state is multiplied by the mask before that step, so it restarts
-from zero at every episode boundary.
+from zero at every episode boundary. One step (T = 1: episodes, rollout collection) runs the GRU
+cell `self.gru`; a sequence (the PPO update) runs torch's GRU sequence kernel on the same weights
+over the stretches between episode starts (`_gru_segments`), so checkpoints keep one layout.
 """
 
 from __future__ import annotations
@@ -43,10 +45,10 @@ class ExpoNet(nn.Module):
         self.register_buffer("resize_index", torch.from_numpy(resize_index(c)), persistent=False)
         layers, size, ch = [], c.resized, NUM_CATEGORIES
         for kernel, stride, out in zip(KERNELS, c.conv_strides, c.conv_channels):
-            layers += [nn.Conv2d(ch, out, kernel, stride), nn.ReLU()]
+            layers += [nn.Conv2d(ch, out, kernel, stride), nn.ReLU(inplace=True)]
             size, ch = (size - kernel) // stride + 1, out
         self.convs = nn.Sequential(*layers)
-        self.map_fc = nn.Sequential(nn.Flatten(), nn.Linear(ch * size * size, c.map_features), nn.ReLU())
+        self.map_fc = nn.Sequential(nn.Flatten(), nn.Linear(ch * size * size, c.map_features), nn.ReLU(inplace=True))
         self.heading_embed = nn.Embedding(c.num_heading_bins, c.heading_embedding)
         self.nav_embed = nn.Embedding(c.num_nav_actions, c.nav_embedding)
         self.gru = nn.GRUCell(c.map_features + c.heading_embedding + c.nav_embedding, c.hidden)
@@ -62,22 +64,27 @@ class ExpoNet(nn.Module):
         nn.init.orthogonal_(self.critic.weight, gain=1.0)
         nn.init.zeros_(self.critic.bias)
 
-    def categories(self, crop: torch.Tensor) -> torch.Tensor:
-        """(B, C, S, S) uint8 crop -> (B, resized, resized) int64 cell categories.
+    def one_hot_cells(self, crop: torch.Tensor) -> torch.Tensor:
+        """(B, C, S, S) uint8 crop -> (B, 4, resized, resized) float32 one-hot cell categories
+        (0 unexplored, 1 explored free, 2 obstacle, 3 goal object; goal > obstacle > free).
 
         S is crop_size (resized here by nearest neighbour) or already `resized` (a crop sampled at
-        the same cells beforehand, as the training env does: activenav.camera.train_env)."""
+        the same cells beforehand, as the training env does: activenav.camera.train_env). The four
+        planes are stacked last and viewed channels-first: the memory layout (strides) the
+        convolutions have always run on, which fixes their floating-point results."""
         c = self.config
         small = crop
         if crop.shape[-1] != c.resized:
             small = crop.index_select(2, self.resize_index).index_select(3, self.resize_index)
-        cat = (small[:, c.explored_channel] > 0).long()
-        cat = torch.where(small[:, c.obstacle_channel] > 0, 2, cat)
-        return torch.where(small[:, c.goal_channel] > 0, 3, cat)
+        goal = small[:, c.goal_channel] > 0
+        obstacle = (small[:, c.obstacle_channel] > 0) & ~goal
+        explored = (small[:, c.explored_channel] > 0) & ~(goal | obstacle)
+        unexplored = ~(goal | obstacle | explored)
+        return torch.stack([unexplored, explored, obstacle, goal], dim=-1).float().permute(0, 3, 1, 2)
 
     def encode(self, crop: torch.Tensor, heading_bin: torch.Tensor, nav_action: torch.Tensor) -> torch.Tensor:
         """Per-step features (B, 320) from a batch of observations (B, ...)."""
-        cells = nn.functional.one_hot(self.categories(crop), NUM_CATEGORIES).permute(0, 3, 1, 2).float()
+        cells = self.one_hot_cells(crop)
         map_feat = self.map_fc(self.convs(cells))
         return torch.cat([map_feat, self.heading_embed(heading_bin), self.nav_embed(nav_action)], dim=1)
 
@@ -101,12 +108,27 @@ class ExpoNet(nn.Module):
         t_len, n = masks.shape
         feats = self.encode(crop.reshape(t_len * n, *crop.shape[2:]), heading_bin.reshape(-1), nav_action.reshape(-1))
         feats = feats.reshape(t_len, n, -1)
-        outs = []
-        for t in range(t_len):
-            hidden = self.gru(feats[t], hidden * masks[t].unsqueeze(1))
-            outs.append(hidden)
-        out = torch.stack(outs)
+        if t_len == 1:
+            hidden = self.gru(feats[0], hidden * masks[0].unsqueeze(1))
+            out = hidden.unsqueeze(0)
+        else:
+            out, hidden = self._gru_segments(feats, hidden, masks)
         return self.actor(out), self.critic(out).squeeze(-1), hidden
+
+    def _gru_segments(self, feats: torch.Tensor, hidden: torch.Tensor, masks: torch.Tensor):
+        """The GRU over (T, N, F) features: one sequence-kernel call (torch's nn.GRU kernel, on the
+        GRU cell's own weights) per stretch of steps in which no env starts an episode; the masks
+        reset the hidden state at each stretch's first step. Equal to T GRU-cell steps up to float
+        rounding, and much cheaper to differentiate (PPO update). Returns (out (T, N, H), hidden)."""
+        t_len = masks.shape[0]
+        starts = [0, *((masks[1:] == 0).any(dim=1).nonzero()[:, 0] + 1).tolist(), t_len]
+        weights = [self.gru.weight_ih, self.gru.weight_hh, self.gru.bias_ih, self.gru.bias_hh]
+        h, outs = hidden.unsqueeze(0), []
+        for start, stop in zip(starts[:-1], starts[1:]):
+            h0 = h * masks[start].view(1, -1, 1)
+            out, h = torch._VF.gru(feats[start:stop], h0, weights, True, 1, 0.0, self.training, False, False)
+            outs.append(out)
+        return torch.cat(outs), h[0]
 
 
 def save_expo_checkpoint(path: str | Path, net: ExpoNet, **extra) -> None:

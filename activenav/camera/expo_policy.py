@@ -5,7 +5,7 @@ The network itself (`activenav.camera.expo.ExpoNet`, torch) is what PPO trains; 
 observation per step goes through it, where torch's per-call overhead is most of the cost and
 importing torch adds ~230 MB to every evaluation process. `ExpoInference` computes the same
 function with numpy from the checkpoint's weights (read by `activenav.tensorfile` without torch):
-nearest-neighbour resize and cell categories as `ExpoNet.categories`, the one-hot input, the three
+nearest-neighbour resize and cell categories as `ExpoNet.one_hot_cells`, the one-hot input, the three
 convolutions as patch matrices times weight matrices, the FC layer, the embeddings, one GRU-cell
 step (torch's gate order r, z, n: n = tanh(W_in x + b_in + r * (W_hn h + b_hn))), the actor head.
 Its logits agree with ExpoNet's to float32 rounding (tests/camera/test_expo_policy.py); only an
@@ -143,7 +143,7 @@ class ExpoInference:
         return np.zeros(self.config.hidden, dtype=np.float32)
 
     def categories(self, crop: np.ndarray) -> np.ndarray:
-        """(C, S, S) uint8 crop -> (resized, resized) uint8 categories (as ExpoNet.categories)."""
+        """(C, S, S) uint8 crop -> (resized, resized) uint8 categories (the planes of ExpoNet.one_hot_cells)."""
         c = self.config
         small = crop
         if crop.shape[-1] != c.resized:
