@@ -32,6 +32,7 @@ import numpy as np
 
 from activenav.episode_loop import EpisodeResult, run_episode
 from activenav.errors import InputError
+from activenav.heap import return_freed_memory
 from activenav.report import BootstrapConfig, method_table, report_markdown, summarise, table_d, write_figures
 from activenav.runner import build_agent
 from activenav.suite import EpisodeSuite, SuiteSpec
@@ -95,6 +96,8 @@ class EpisodeRunner:
         rng = np.random.default_rng([self.setup.seed, job.index])
         agent = build_agent(job.planner, job.camera, self.setup.checkpoint, rng)
         result = run_episode(self.suite, episode, agent, rng, max_steps=self.setup.max_steps)
+        del agent
+        return_freed_memory()  # one episode's footprint, not the heap's high-water mark (activenav.heap)
         return record_from_result(result, job, self.setup)
 
 

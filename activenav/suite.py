@@ -104,15 +104,22 @@ class EpisodeSuite:
         return _navgrid_cached(scene_id, self.agent.radius_m)
 
 
+SCENE_CACHE = 2
+"""Scenes (and their NavGrids, with their geodesic fields) kept per process. Episode N of a
+generated source lies in scene N mod (scenes), so consecutive episodes change scene and only the
+methods of one episode (`eval --compare` runs them back to back) share one: a larger cache only
+holds memory."""
+
+
 def _stem(scene_id: str) -> str:
     return Path(scene_id.split(":", 1)[1]).stem
 
 
-@lru_cache(maxsize=8)
+@lru_cache(maxsize=SCENE_CACHE)
 def _load_scene_cached(scene_id: str) -> Scene:
     return load_scene(scene_id)
 
 
-@lru_cache(maxsize=8)
+@lru_cache(maxsize=SCENE_CACHE)
 def _navgrid_cached(scene_id: str, radius_m: float) -> NavGrid:
     return build_navgrid(_load_scene_cached(scene_id), agent_radius_m=radius_m)

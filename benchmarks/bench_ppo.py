@@ -29,7 +29,8 @@ import numpy as np
 import torch
 
 from activenav.camera.expo import ExpoNet, count_parameters
-from activenav.rl.ppo import PPOConfig, Rollout, keep_freed_memory_in_the_heap, ppo_update, train
+from activenav.heap import keep_freed_memory_in_the_heap
+from activenav.rl.ppo import PPOConfig, Rollout, ppo_update, train
 from activenav.rl.train_camera import EnvFactory
 from results_io import write_json
 

@@ -16,7 +16,6 @@ batch; the update runs it over whole sequences (the GRU over episode segments, `
 
 from __future__ import annotations
 
-import ctypes
 import json
 import logging
 import os
@@ -32,6 +31,7 @@ from torch import nn
 
 from activenav.camera.expo import ExpoNet, ExpoNetConfig, read_checkpoint, save_expo_checkpoint
 from activenav.errors import CheckpointError
+from activenav.heap import keep_freed_memory_in_the_heap
 from activenav.rl.vec_env import make_vec_env
 
 log = logging.getLogger(__name__)
@@ -89,26 +89,6 @@ class PPOConfig:
     @property
     def num_updates(self) -> int:
         return self.total_env_steps // (self.num_steps * self.num_envs)
-
-
-M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3
-"""glibc mallopt() parameters (malloc.h)."""
-
-
-def keep_freed_memory_in_the_heap() -> None:
-    """Make this process's C allocator keep freed memory for reuse instead of returning it.
-
-    glibc serves blocks above its mmap threshold (at most 32 MB by default) with fresh mmaps and
-    unmaps them when freed, so every minibatch of the PPO update page-faults its activations (tens
-    of MB) back in; keeping them in the heap makes the update ~17 % faster at the same peak memory
-    (measured in docs/training.md). Does nothing where the C library is not glibc.
-    """
-    try:
-        libc = ctypes.CDLL("libc.so.6")
-    except OSError:
-        return
-    libc.mallopt(M_MMAP_THRESHOLD, 1 << 30)
-    libc.mallopt(M_TRIM_THRESHOLD, (1 << 31) - 1)
 
 
 def compute_gae(rewards, values, dones, last_value, last_done, gamma: float, lam: float):
