@@ -300,3 +300,25 @@ class FrontierExplorer:
             except (GoalOccupied, NoPathFound):
                 pass
         return random_free_cell(free, self.rng, cm.offset)
+
+
+class InnerExplorerPolicy:
+    """Base of the navigation policies that run a `FrontierExplorer` (`self.explorer`) on a map of
+    their own (the OccAnt variants): collisions and the display attributes go to that explorer."""
+
+    explorer: FrontierExplorer
+
+    def observe_result(self, collided: bool, moved_m: float) -> None:
+        self.explorer.observe_result(collided, moved_m)
+
+    @property
+    def path(self) -> np.ndarray | None:
+        return self.explorer.path
+
+    @property
+    def target(self) -> FrontierTarget | None:
+        return self.explorer.target
+
+    @property
+    def frontiers(self) -> list[Frontier]:
+        return self.explorer.frontiers

@@ -31,8 +31,8 @@ import numpy as np
 
 from mapping.cells import EXPLORED, GOAL, MARKED, OBSTACLE
 from mapping.grid import GridSpec
-from planners.fbe import ExplorerConfig, FrontierExplorer
-from planners.layers import Box, grow
+from planners.fbe import ExplorerConfig, FrontierExplorer, InnerExplorerPolicy
+from planners.layers import Box, grow, union
 
 _SQUARE = np.ones((3, 3), np.uint8)
 
@@ -62,7 +62,7 @@ def grow_ground_truth(seen_free: np.ndarray, true_free: np.ndarray, free_cells: 
     return free.astype(bool), (near != 0) & ~true_free
 
 
-class OccAntGTExplorer:
+class OccAntGTExplorer(InnerExplorerPolicy):
     """A `NavigationPolicy`: FBE on the depth map completed by grown ground truth.
 
     occupied: bool (rows, cols) on `grid`, True where the body cannot stand (walls, furniture,
@@ -112,8 +112,7 @@ class OccAntGTExplorer:
         self.maps[OBSTACLE, ri, ci] = np.where((obstacle | grown_occ)[keep], MARKED, 0)
         self.maps[EXPLORED, ri, ci] = np.where((seen | grown_occ)[keep], MARKED, 0)
         self.maps[GOAL, ri, ci] = maps[GOAL, ri, ci]
-        self._dirty = inner if self._dirty is None else (min(self._dirty[0], inner[0]), min(self._dirty[1], inner[1]),
-                                                         max(self._dirty[2], inner[2]), max(self._dirty[3], inner[3]))
+        self._dirty = union(self._dirty, inner)
         return inner
 
     def act(self, maps: np.ndarray, pose: Sequence[float], goal: int,
@@ -121,18 +120,3 @@ class OccAntGTExplorer:
         """Next action on the caller's depth maps completed by grown ground truth."""
         box = self._update(maps, window)
         return self.explorer.act(self.maps, pose, goal, (slice(box[0], box[2]), slice(box[1], box[3])))
-
-    def observe_result(self, collided: bool, moved_m: float) -> None:
-        self.explorer.observe_result(collided, moved_m)
-
-    @property
-    def path(self):
-        return self.explorer.path
-
-    @property
-    def target(self):
-        return self.explorer.target
-
-    @property
-    def frontiers(self):
-        return self.explorer.frontiers

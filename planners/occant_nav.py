@@ -19,7 +19,7 @@ from mapping.cells import EXPLORED, OBSTACLE
 from mapping.grid import GridSpec
 from mapping.mapper import Mapper
 from mapping.projection import SensorSpec
-from planners.fbe import ExplorerConfig, FrontierExplorer
+from planners.fbe import ExplorerConfig, FrontierExplorer, InnerExplorerPolicy
 from planners.occant import OccAntModel
 
 
@@ -37,7 +37,7 @@ behind them; only confident predictions are used for planning (chosen on LIFULL 
 docs/results.md)."""
 
 
-class OccAntExplorer:
+class OccAntExplorer(InnerExplorerPolicy):
     """A `NavigationPolicy` with `observe_frame(local_maps, camera_pose)` (see module docstring)."""
 
     def __init__(self, model: OccAntModel, rng: np.random.Generator, grid: GridSpec, sensor: SensorSpec = SensorSpec(),
@@ -69,22 +69,7 @@ class OccAntExplorer:
         self.mapper.merge(maps, window)
         return self.explorer.act(self.mapper.maps, pose, goal, self.mapper.take_changed_window())
 
-    def observe_result(self, collided: bool, moved_m: float) -> None:
-        self.explorer.observe_result(collided, moved_m)
-
     @property
     def maps(self) -> np.ndarray:
         """The anticipated global maps the explorer plans on (for display)."""
         return self.mapper.maps
-
-    @property
-    def path(self):
-        return self.explorer.path
-
-    @property
-    def target(self):
-        return self.explorer.target
-
-    @property
-    def frontiers(self):
-        return self.explorer.frontiers
