@@ -82,7 +82,9 @@ class PPOConfig:
     torch_threads: int = 1
     """torch intra-op threads in the trainer process while it collects (the workers use the cores)."""
     update_torch_threads: int = 1
-    """torch intra-op threads during the PPO update (the workers wait then)."""
+    """torch intra-op threads during the PPO update (the workers wait then). 2 is 30-40 % faster on
+    an idle 2-core machine but many times slower whenever another process takes a core (OpenMP
+    barriers wait for the preempted thread; docs/training.md); it also changes float rounding."""
     start_method: str | None = "spawn"
     """Worker start method ("spawn", "fork", "forkserver"), or None to run the envs in-process."""
 
