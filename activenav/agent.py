@@ -24,10 +24,10 @@ from activenav.camera.base import CameraObservation, CameraPolicy
 from activenav.camera.heuristic import (
     HeuristicConfig,
     HeuristicDirection,
+    WindowPathLength,
     angle_in_camera_frame,
     heuristic_direction,
     nav_turn_rad,
-    WindowPathLength,
 )
 from activenav.sim.actions import CameraAction, NavAction
 from activenav.sim.camera import mapping_sensor

@@ -26,7 +26,8 @@ Reachability is delegated to a `path_length_m(start_cell, goal_cell) -> float` c
 returns the A* path length in metres or `math.inf` when there is no path; `astar_path_length`
 builds it from the planners' A* on a costmap built with unknown cells free (the costmap must
 cover the candidates: build it with `include=candidate_cells(...)`). The length is the metric
-length of the path A* returns (its cost also weighs proximity to obstacles).
+length of the path A* returns (its cost also weighs proximity to obstacles). The agent uses
+`WindowPathLength`, the same answers from bounded searches on a window around it.
 """
 
 from __future__ import annotations
@@ -125,16 +126,19 @@ class WindowPathLength:
     A path shorter than L cells never leaves the square of half-side L around its start, so a
     search on that window (plus the inflation radius, so costs at its edge see the obstacles
     beyond) answers "shorter than max_path_m?" exactly, at a cost independent of the explored
-    area. With proximity_weight 0 (the default here) every passable step costs its length, so the
-    planner's Dijkstra distance field from the start *is* the A* shortest-path length to every
-    candidate: one search per step instead of one A* per candidate. Built on the first query only
-    (none when every candidate is already explored), and bounded at `max_path_m` of cost-to-come
-    (cells farther read inf, which answers "not shorter" just the same).
+    area. With proximity_weight 0 (the default here) every passable step costs its length, and
+    with unknown cells free passability depends on the obstacles alone
+    (`planners.costmap.passability_costmap`, built on the first query of a step; none when every
+    candidate is already explored). Each candidate then costs one A* bounded at `max_path_m`:
+    it expands only cells with g + h within the bound, a thin region around the straight line to
+    a nearby candidate, and candidates are queried in preference order until one is valid (a
+    Dijkstra field of the whole bound, one per step, cost ~0.5 ms against ~0.06 ms per bounded
+    A*; any exact search gives the same answers: lengths near the bound are sums of steps of 1
+    and sqrt(2) that differ from it by far more than their rounding).
 
-    With unknown cells free and no proximity cost, the field depends only on the start cell and
-    the obstacle cells of the window, so the last field is kept and reused while both are the
-    same (about a third of the steps of FBE + EXPO episodes: a turn in place whose frame showed no
-    new obstacle near the agent).
+    The costmap is kept while the start cell and the window's obstacle cells stay the same (about
+    a third of the steps of FBE + EXPO episodes: a turn in place whose frame showed no new
+    obstacle near the agent).
     """
 
     def __init__(self, planner: AStarPlanner, resolution_m: float, max_path_m: float,
@@ -148,7 +152,7 @@ class WindowPathLength:
 
     def reset(self) -> None:
         self._last: tuple | None = None
-        """(start cell, obstacle window, costmap, field or None) of the last search."""
+        """(start cell, obstacle window, costmap) of the last step that built one."""
 
     def __call__(self, obstacle: np.ndarray, start_cell: Cell) -> PathLengthFn:
         r, c = start_cell
