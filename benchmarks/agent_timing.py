@@ -1,7 +1,8 @@
 """Times the agent loop on fixed procedural episodes; run as a script by bench_agent.py, once on
 this checkout and once on the reference checkout (whichever `activenav` PYTHONPATH selects), and
-prints one JSON object: per planner+camera, steps, seconds, the raycast render's share of them and
-a digest of every episode's actions and metrics (the two checkouts must agree on it).
+prints one JSON object: per planner+camera, steps, seconds (agent construction and the episode;
+episode generation is not timed), the raycast render's share of them and a digest of every
+episode's steps and metrics (the two checkouts must agree on it).
 
 Usage: python agent_timing.py EPISODES fbe+fixed fbe+expo ...
 """
@@ -32,24 +33,28 @@ def main(argv: list[str]) -> None:
 
     Raycaster.render = timed_render
     suite = EpisodeSuite(SuiteSpec(num_goals=3, seed=0))
-    out = {}
-    for method in methods:
-        planner, camera = method.split("+")
-        warm = np.random.default_rng(99)  # compiles numba, loads checkpoints: not timed
-        run_episode(suite, suite.episode(episodes), build_agent(planner, camera, None, warm), warm, max_steps=60)
-        digest, steps, total_s, render_s[0] = hashlib.sha256(), 0, 0.0, 0.0
-        for i in range(episodes):
+    for method in methods:  # compiles numba, loads checkpoints: not timed
+        warm = np.random.default_rng(99)
+        run_episode(suite, suite.episode(episodes), build_agent(*method.split("+"), None, warm), warm, max_steps=60)
+    out = {m: {"steps": 0, "seconds": 0.0, "render_seconds": 0.0, "digest": hashlib.sha256()} for m in methods}
+    for i in range(episodes):  # episode-major, as `eval --compare` orders its jobs: one scene at a time
+        episode = suite.episode(i)
+        for method in methods:
+            planner, camera = method.split("+")
             rng = np.random.default_rng([0, i])
+            render_s[0] = 0.0
             t0 = time.perf_counter()
             agent = build_agent(planner, camera, None, rng)
-            result = run_episode(suite, suite.episode(i), agent, rng, max_steps=500)
-            total_s += time.perf_counter() - t0
-            steps += result.steps
+            result = run_episode(suite, episode, agent, rng, max_steps=500)
+            row = out[method]
+            row["seconds"] += time.perf_counter() - t0
+            row["render_seconds"] += render_s[0]
+            row["steps"] += result.steps
             m = result.metrics
-            digest.update(json.dumps([result.steps, result.walked_m, result.explored_m2, m.spl, m.progress,
-                                      result.collisions]).encode())
-        out[method] = {"steps": steps, "seconds": total_s, "render_seconds": render_s[0],
-                       "digest": digest.hexdigest()[:16]}
+            row["digest"].update(json.dumps([result.steps, result.walked_m, result.explored_m2, m.spl, m.progress,
+                                             result.collisions]).encode())
+    for row in out.values():
+        row["digest"] = row["digest"].hexdigest()[:16]
     print(json.dumps(out))
 
 

@@ -8,8 +8,10 @@ camera policy, resets included), beside two references measured in the same run:
    the git history is at hand: the speed-up, and whether the episodes are identical (digest of
    every episode's steps, path length, area and metrics).
 
-Each checkout runs in its own process (benchmarks/agent_timing.py), one after the other, on the
-same EPISODES procedural 3-ON episodes; the machine's load average is printed with the figures.
+Each checkout runs in its own process (benchmarks/agent_timing.py) on the same EPISODES
+procedural 3-ON episodes, the two alternating ROUNDS times; each figure is the fastest round (the
+2 cores are shared with other jobs, whose load moves from minute to minute; the load average is
+printed with the figures).
 Run: pytest benchmarks/bench_agent.py -s. Figures are recorded in benchmarks/results/agent.json
 only when ACTIVENAV_RECORD=1 (a deliberate result, not a side effect of every run).
 """
@@ -29,6 +31,7 @@ RESULTS = ROOT / "benchmarks" / "results" / "agent.json"
 REFERENCE_COMMIT = "87dab15"
 """main before the speed issue's work."""
 EPISODES = 6
+ROUNDS = 2
 METHODS = ("fbe+fixed", "fbe+expo", "occant+fixed", "occant+expo", "oracle+fixed")
 TARGETS = {"fbe+expo": 2.0, "occant+expo": 2.0, "oracle+fixed": 5.0}
 """Speed-up over the reference the issue asks for."""
@@ -55,13 +58,28 @@ def _reference_tree(tmp: Path) -> Path | None:
     return tmp / "ref"
 
 
+def _fastest(rounds: list[dict]) -> dict:
+    """Per method, the round with the fewest seconds (the digests must agree between rounds)."""
+    out = {}
+    for method in rounds[0]:
+        runs = [r[method] for r in rounds]
+        assert len({r["digest"] for r in runs}) == 1, f"{method}: episodes differ between rounds"
+        out[method] = min(runs, key=lambda r: r["seconds"])
+    return out
+
+
 def test_bench_agent():
     load = os.getloadavg()[0]
-    now = _timing(ROOT)
     with tempfile.TemporaryDirectory() as tmp:
         ref_root = _reference_tree(Path(tmp))
-        ref = _timing(ref_root) if ref_root is not None else None
-    print(f"\nagent steps/s, {EPISODES} procedural 3-ON episodes each, 1 process, load {load:.1f}"
+        now_rounds, ref_rounds = [], []
+        for _ in range(ROUNDS):
+            now_rounds.append(_timing(ROOT))
+            if ref_root is not None:
+                ref_rounds.append(_timing(ref_root))
+    now = _fastest(now_rounds)
+    ref = _fastest(ref_rounds) if ref_rounds else None
+    print(f"\nagent steps/s, {EPISODES} procedural 3-ON episodes each, 1 process, best of {ROUNDS} rounds, load {load:.1f}"
           f" -> {os.getloadavg()[0]:.1f}")
     print(f"{'method':14s} {'now':>8s} {'x render':>9s} {'reference':>10s} {'x render':>9s} {'speed-up':>9s}"
           f" {'target':>7s} {'same episodes':>14s}")
@@ -84,8 +102,8 @@ def test_bench_agent():
         rows[method] = row
     print(f"goal: the whole step <= {TARGET_RENDER_MULTIPLE:.0f}x the render; reference = commit {REFERENCE_COMMIT}")
     if os.environ.get("ACTIVENAV_RECORD") == "1":
-        write_json(RESULTS, {"episodes": EPISODES, "load_average_1min": load, "reference_commit": REFERENCE_COMMIT,
-                             "methods": rows})
+        write_json(RESULTS, {"episodes": EPISODES, "rounds": ROUNDS, "load_average_1min": load,
+                             "reference_commit": REFERENCE_COMMIT, "methods": rows})
     if ref is not None:
         assert all(row["same_episodes"] for row in rows.values()), "episodes differ from the reference commit"
     assert all(row["steps_per_s"] > 0 for row in rows.values())
