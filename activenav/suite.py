@@ -6,12 +6,15 @@ ground-truth grids they need. Sources:
 - generated (default): episode N lies in scene N mod S of the scene list (S scenes) and is drawn by
   an rng seeded with (seed, N), so episode N never depends on which other episodes were asked for.
   The scene list is the embedded procedural houses ("procedural:<seed*100003 + N>", one house per
-  episode) unless `--scenes PATH` names LIFULL plans or ROS maps (optionally one LIFULL split).
+  episode) unless `--scenes PATH` names LIFULL plans or ROS maps (optionally one LIFULL split), or
+  `--scenes house:<split>` the multi-room houses of that split (one house per episode: episode N
+  lies in the split's N-th house).
 """
 
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -22,7 +25,7 @@ from activenav.errors import InputError
 from activenav.sim.config import AgentConfig
 from activenav.sim.navgrid import NavGrid, build_navgrid
 from activenav.sim.scene import Scene
-from activenav.sim.scenes import lifull_split, load_scene, scene_ids_from_path
+from activenav.sim.scenes import HouseSceneIds, lifull_split, load_scene, scene_ids_from_path
 from activenav.task.dataset import load_dataset
 from activenav.task.episodes import Episode, generate_episodes
 
@@ -38,7 +41,7 @@ class SuiteSpec:
     """What the CLI asks for (see activenav.cli)."""
 
     scenes: Path | None = None
-    """LIFULL plan file/folder or ROS map yaml/folder; None = embedded procedural houses."""
+    """LIFULL plan file/folder, ROS map yaml/folder, or house:<split>; None = embedded procedural houses."""
     dataset: Path | None = None
     """Episode dataset file; overrides generation when given."""
     num_goals: int = 3
@@ -46,7 +49,8 @@ class SuiteSpec:
     seed: int = 0
     """Seed of episode generation."""
     split: str | None = None
-    """Keep only LIFULL plans of this split (train/val/test); None keeps all."""
+    """Keep only LIFULL plans of this split (train/val/test); None keeps all. With house:<split>
+    it must name the same split."""
 
 
 class EpisodeSuite:
@@ -56,12 +60,15 @@ class EpisodeSuite:
         self.spec = spec
         self.agent = agent
         self._episodes: list[Episode] | None = None
-        self._scene_ids: list[str] | None = None
+        self._scene_ids: Sequence[str] | None = None
         if spec.dataset is not None:
             self._episodes = load_dataset(spec.dataset)
         elif spec.scenes is not None:
             ids = scene_ids_from_path(spec.scenes)
-            if spec.split is not None:
+            if isinstance(ids, HouseSceneIds):
+                if spec.split not in (None, ids.split):
+                    raise InputError("--split", f"{spec.split} contradicts --scenes {spec.scenes}")
+            elif spec.split is not None:
                 ids = [i for i in ids if not i.startswith("lifull:") or lifull_split(_stem(i)) == spec.split]
             if not ids:
                 raise InputError(spec.scenes, f"no scenes found{' in split ' + spec.split if spec.split else ''}")

@@ -3,6 +3,9 @@
 Scene ids (load_scene):
 - "procedural:<seed>" or "procedural:<seed>:<size_m>": generate_house(seed, size_m), embedded,
   needs no data.
+- "house:<seed>", seed 0..999999: generate_multiroom_house(seed), the multi-room benchmark
+  (activenav.sim.scenes.house), embedded. As a --scenes value, "house:train", "house:val" or
+  "house:test" stands for every house of that split, in seed order (HouseSceneIds).
 - "lifull:<stem>": <scenes_root>/<stem>.txt, scenes_root defaulting to <shared>/scenes/lifull;
   "lifull:<path/to/plan.txt>" names a plan file directly.
 - "rosmap:<path/to/map.yaml>": a ROS map_server map; a relative path is tried from the current
@@ -12,20 +15,27 @@ Shared data folder (shared_root): $ACTIVENAV_SHARED if set, else <repo root>/../
 
 Split of the LIFULL plans (lifull_split): by the first 8 hex digits of sha256(stem) mod 10:
 0-7 train, 8 val, 9 test. Fixed forever, independent of which plans are present.
+Split of the houses (house_split): by seed range, 0-799999 train, 800000-899999 val,
+900000-999999 test.
 """
 
 import hashlib
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 from activenav.errors import SceneFormatError
 from activenav.sim.scene import Scene
+from activenav.sim.scenes.house import HOUSE_SPLITS, HouseSceneIds, generate_multiroom_house, house_split
 from activenav.sim.scenes.lifull import load_lifull
 from activenav.sim.scenes.procedural import generate_house
 from activenav.sim.scenes.rosmap import load_rosmap
 
 __all__ = [
+    "HouseSceneIds",
     "generate_house",
+    "generate_multiroom_house",
+    "house_split",
     "lifull_split",
     "load_lifull",
     "load_rosmap",
@@ -73,6 +83,15 @@ def _procedural(scene_id: str, rest: str) -> Scene:
         raise SceneFormatError(scene_id, str(err)) from None
 
 
+def _house(scene_id: str, rest: str) -> Scene:
+    try:
+        seed = int(rest)
+        house_split(seed)
+    except ValueError:
+        raise SceneFormatError(scene_id, "expected house:<seed> with an integer seed in 0..999999") from None
+    return generate_multiroom_house(seed)
+
+
 def _lifull(scene_id: str, rest: str, scenes_root: Path | None) -> Scene:
     if "/" in rest or rest.endswith(".txt"):
         path = Path(rest)
@@ -101,14 +120,16 @@ def load_scene(scene_id: str, scenes_root: Path | None = None) -> Scene:
     of LIFULL plans for 'lifull:<stem>' ids."""
     scheme, sep, rest = scene_id.partition(":")
     if not sep or not rest:
-        raise SceneFormatError(scene_id, "scene id must be procedural:<seed>, lifull:<stem> or rosmap:<yaml>")
+        raise SceneFormatError(scene_id, "scene id must be procedural:<seed>, house:<seed>, lifull:<stem> or rosmap:<yaml>")
     if scheme == "procedural":
         return _procedural(scene_id, rest)
+    if scheme == "house":
+        return _house(scene_id, rest)
     if scheme == "lifull":
         return _lifull(scene_id, rest, scenes_root)
     if scheme == "rosmap":
         return _rosmap(scene_id, rest)
-    raise SceneFormatError(scene_id, f"unknown scene scheme '{scheme}' (procedural, lifull, rosmap)")
+    raise SceneFormatError(scene_id, f"unknown scene scheme '{scheme}' (procedural, house, lifull, rosmap)")
 
 
 def _lifull_id(path: Path) -> str:
@@ -118,9 +139,15 @@ def _lifull_id(path: Path) -> str:
     return f"lifull:{path.resolve()}"
 
 
-def scene_ids_from_path(path: Path) -> list[str]:
-    """Scene ids for a LIFULL .txt plan, a ROS map .yaml, or a folder of either (sorted by name)."""
+def scene_ids_from_path(path: Path) -> Sequence[str]:
+    """Scene ids for a LIFULL .txt plan, a ROS map .yaml, a folder of either (sorted by name), or
+    the houses of one split ("house:train", "house:val", "house:test", when no such file exists)."""
     path = Path(path)
+    scheme, sep, split = str(path).partition(":")
+    if scheme == "house" and sep and not path.exists():
+        if split not in HOUSE_SPLITS:
+            raise SceneFormatError(path, f"expected house:<split> with a split among {', '.join(HOUSE_SPLITS)}")
+        return HouseSceneIds(split)
     if path.is_file():
         files = [path]
     elif path.is_dir():
