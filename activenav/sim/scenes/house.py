@@ -83,7 +83,8 @@ def generate_multiroom_house(
     one connected component (placement keeps pieces apart, so this is rare).
 
     meta: source, seed, split, footprint_m (W, H), area_m2 (W * H), rooms (count, corridors not
-    counted), corridors, room_labels, doors, openings (wide living-area openings), furniture."""
+    counted), corridors, room_labels, room_rects ((label, x0, y0, x1, y1) of every room and corridor,
+    wall centre lines), doors, openings (wide living-area openings), furniture."""
     rng = np.random.default_rng([HOUSE_STREAM, seed])
     t = world.wall_thickness_m
     width, depth, rooms = _draw_layout(rng, cfg, t)
@@ -97,6 +98,7 @@ def generate_multiroom_house(
         "area_m2": round(width * depth, 2), "rooms": sum(r.kind != "corridor" for r in rooms),
         "corridors": sum(r.kind == "corridor" for r in rooms),
         "room_labels": tuple(r.label for r in rooms if r.kind != "corridor"),
+        "room_rects": tuple((r.label, r.x0, r.y0, r.x1, r.y1) for r in rooms),
         "doors": sum(o.kind == "door" for o in openings), "openings": sum(o.kind == "open" for o in openings),
     }
     bounds = (-t / 2, -t / 2, width + t / 2, depth + t / 2)

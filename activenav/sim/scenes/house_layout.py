@@ -193,11 +193,11 @@ def draw_layout(rng: np.random.Generator, cfg: HouseConfig) -> tuple[float, floa
             branch = int(rng.integers(1, len(edges) - 2))
         for k, (x0, x1) in enumerate(zip(edges[:-1], edges[1:])):
             lo, hi = min(y_front, y_back), max(y_front, y_back)
-            if k == branch:  # a corridor of width wc across the band, rooms on its two sides
-                mid = _r((x0 + x1) / 2)
-                rooms.append(Room(_r(mid - wc / 2), lo, _r(mid + wc / 2), hi, "corridor"))
-                _band_slice(rng, cfg, rooms, x0, _r(mid - wc / 2), y_front, y_back, deep, side)
-                _band_slice(rng, cfg, rooms, _r(mid + wc / 2), x1, y_front, y_back, deep, side)
+            if k == branch:  # a corridor of width wc across the band, then the rest of the slice
+                xb = _r(x0 + wc) if x1 - x0 - wc >= side else x1
+                rooms.append(Room(x0, lo, xb, hi, "corridor"))
+                if xb < x1:
+                    _band_slice(rng, cfg, rooms, xb, x1, y_front, y_back, deep, side)
                 continue
             _band_slice(rng, cfg, rooms, x0, x1, y_front, y_back, deep, side)
     return width, depth, rooms
@@ -207,9 +207,6 @@ def _band_slice(rng, cfg: HouseConfig, rooms: list[Room], x0: float, x1: float, 
                 y_back: float, deep: bool, side: float) -> None:
     """One slice of a band: a room, or a front room on the corridor and a back room behind it."""
     lo, hi = min(y_front, y_back), max(y_front, y_back)
-    if x1 - x0 < side - EPS_M:  # a sliver beside a branch corridor widens it instead
-        rooms.append(Room(x0, lo, x1, hi, "corridor"))
-        return
     if deep and rng.random() < cfg.back_room_probability:
         front = float(rng.uniform(side + 0.4, hi - lo - side))
         cut = _r(y_front + front if y_back > y_front else y_front - front)
@@ -312,9 +309,9 @@ def wall_boxes(rooms: list[Room], wall_t: float, height_m: float) -> list[Box]:
                 start, start_cut = h1, True
             pieces.append((start, hi, start_cut, False))
             for a, b, cut_a, cut_b in pieces:
-                a, b = a - (0 if cut_a else wall_t / 2), b + (0 if cut_b else wall_t / 2)
-                if b - a <= EPS_M:
+                if b - a <= EPS_M:  # nothing left between two openings, or an opening up to the end
                     continue
+                a, b = a - (0 if cut_a else wall_t / 2), b + (0 if cut_b else wall_t / 2)
                 half, mid = (b - a) / 2, (a + b) / 2
                 boxes.append(Box(pos, mid, wall_t / 2, half, height_m) if vertical
                              else Box(mid, pos, half, wall_t / 2, height_m))
