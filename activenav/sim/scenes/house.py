@@ -84,7 +84,9 @@ def generate_multiroom_house(
 
     meta: source, seed, split, footprint_m (W, H), area_m2 (W * H), rooms (count, corridors not
     counted), corridors, room_labels, room_rects ((label, x0, y0, x1, y1) of every room and corridor,
-    wall centre lines), doors, openings (wide living-area openings), furniture."""
+    wall centre lines), doors, openings (wide living-area openings), door_spans ((kind, vertical,
+    pos, lo, hi) of each: a gap in the wall line x = pos (vertical) or y = pos over [lo, hi]),
+    furniture."""
     rng = np.random.default_rng([HOUSE_STREAM, seed])
     t = world.wall_thickness_m
     width, depth, rooms = _draw_layout(rng, cfg, t)
@@ -100,6 +102,7 @@ def generate_multiroom_house(
         "room_labels": tuple(r.label for r in rooms if r.kind != "corridor"),
         "room_rects": tuple((r.label, r.x0, r.y0, r.x1, r.y1) for r in rooms),
         "doors": sum(o.kind == "door" for o in openings), "openings": sum(o.kind == "open" for o in openings),
+        "door_spans": tuple(sorted((o.kind, o.vertical, o.pos, o.lo, o.hi) for o in openings if o.kind != "none")),
     }
     bounds = (-t / 2, -t / 2, width + t / 2, depth + t / 2)
     while True:
