@@ -33,6 +33,12 @@ class FurnitureConfig:
     """No furniture within this distance of a door or opening, on either side of it."""
     min_passage_m: float = 0.9
     """A wall piece leaves at least this much of the room's depth free in front of it."""
+    door_side_clear_m: float = 0.15
+    """The keep-out zone of a door also reaches this far past each of its edges, along the wall."""
+    corner_probability: float = 0.5
+    """Chance that a wall piece is tried in a corner (else anywhere gap_m from the corners)."""
+    flush_m: float = 0.02
+    """Gap between a wall piece and the wall face it stands against."""
     tries: int = 12
     """Placements tried per piece."""
     bathroom_max_m2: float = 7.5
@@ -110,9 +116,9 @@ def label_rooms(rooms: list[Room], rng: np.random.Generator, cfg: FurnitureConfi
             r.label = "study" if rng.random() < cfg.study_probability else "bedroom"
 
 
-def _zones(room: Room, clear_m: float) -> list[tuple[float, float, float, float]]:
-    """Keep-out rectangles (xmin, ymin, xmax, ymax) in front of the room's doors and openings."""
-    m = 0.15
+def _zones(room: Room, clear_m: float, m: float) -> list[tuple[float, float, float, float]]:
+    """Keep-out rectangles (xmin, ymin, xmax, ymax) in front of the room's doors and openings,
+    reaching clear_m off the wall and m past the door edges."""
     out = []
     for o in room.openings:
         if o.vertical:
@@ -126,17 +132,17 @@ def _overlap(a, b, gap: float) -> bool:
     return a[0] < b[2] + gap and b[0] < a[2] + gap and a[1] < b[3] + gap and b[1] < a[3] + gap
 
 
-def _wall_rect(rng, inner, along: float, out: float, gap: float, passage: float):
+def _wall_rect(rng, inner, along: float, out: float, cfg: FurnitureConfig):
     """A rectangle flush against a random wall of `inner`, or None when the piece does not fit."""
+    gap, passage, eps = cfg.gap_m, cfg.min_passage_m, cfg.flush_m
     x0, y0, x1, y1 = inner
     side = int(rng.integers(4))
     horizontal = side < 2  # against the south (0) or north (1) wall: `along` runs along x
     length, room_depth = (x1 - x0, y1 - y0) if horizontal else (y1 - y0, x1 - x0)
     if along > length or out > room_depth - passage:
         return None
-    eps = 0.02
-    if rng.random() < 0.5:  # in a corner
-        start = eps if rng.random() < 0.5 else length - eps - along
+    if rng.random() < cfg.corner_probability:
+        start = eps if rng.random() < 0.5 else length - eps - along  # either corner
     elif length - along - 2 * gap > 0:
         start = float(rng.uniform(gap, length - gap - along))
     else:
@@ -150,7 +156,7 @@ def _wall_rect(rng, inner, along: float, out: float, gap: float, passage: float)
 
 def _free_rect(rng, inner, a: float, b: float, gap: float):
     x0, y0, x1, y1 = inner
-    if rng.random() < 0.5:
+    if rng.random() < 0.5:  # either orientation
         a, b = b, a
     if a + 2 * gap > x1 - x0 or b + 2 * gap > y1 - y0:
         return None
@@ -191,7 +197,7 @@ def furnish_room(room: Room, rng: np.random.Generator, wall_t: float,
     """Furniture of one room as groups of named boxes (a dining table and its chairs are one
     group), in placement order (module docstring)."""
     inner = (room.x0 + wall_t / 2, room.y0 + wall_t / 2, room.x1 - wall_t / 2, room.y1 - wall_t / 2)
-    zones = _zones(room, cfg.door_clear_m)
+    zones = _zones(room, cfg.door_clear_m, cfg.door_side_clear_m)
     placed: list[tuple[float, float, float, float]] = []
     groups = []
     for name, probability in _CONTENTS.get(room.label, ()):
@@ -203,7 +209,7 @@ def furnish_room(room: Room, rng: np.random.Generator, wall_t: float,
             out += 2 * CHAIR_M[1]
         for _ in range(cfg.tries):
             if where == "wall":
-                rect = _wall_rect(rng, inner, along, out, cfg.gap_m, cfg.min_passage_m)
+                rect = _wall_rect(rng, inner, along, out, cfg)
             else:
                 rect = _free_rect(rng, inner, along, out, cfg.gap_m)
             if rect is None or any(_overlap(rect, z, 0.0) for z in zones):

@@ -9,10 +9,11 @@ Layout (`draw_layout`), on a rectangular footprint W x H (W >= H) of 80-400 m^2 
 - each band is cut, along x, into room slices; a slice of a deep band is split into a front
   room (on the corridor) and a back room; a long band gets a branch corridor across it.
 Room sizes scale with the footprint (HouseConfig.scale_area_m2), so a large house has larger
-rooms, not only more of them. A layout whose room count (corridors
-not counted) falls outside HouseConfig.rooms is drawn again from the same generator.
+rooms, not only more of them. A layout whose room count (corridors not counted) falls outside
+HouseConfig.rooms is drawn again from the same generator.
 
-Doors (`connect_rooms`): rooms that share a wall at least `min_door_span_m` long are adjacent. The
+Doors (`connect_rooms`): rooms that share a wall long enough for the narrowest door and its
+margins are adjacent. The
 living room and every corridor are connected from the start (the corridors open into each other
 and into the living room with no wall); then each unconnected room adjacent to a connected one
 gets a door to it, corridors preferred, then the living room, then any room: every room is
@@ -23,10 +24,11 @@ Walls (`wall_boxes`): every room edge is a wall line; the lines are merged and t
 wall ends away from an opening stick out by half the thickness so corners close. The exterior
 has no door (the house is closed, as the LIFULL loader closes entrances).
 
-Why this shape: on the binary-space-partition houses of `procedural.py` (one door per split
-wall, corridors joined to one room each) a camera looking sideways rarely saw into another room,
-so extra views did not pay (docs/scenes.md has the measurements). In real houses a corridor
-runs past many doors, and a side view sees into each room the body passes.
+Why this shape: the binary-space-partition houses of `procedural.py` (many small rooms, one
+door per split wall, a corridor joined to two rooms, 0-2 low pieces of furniture per room) are
+unlike real houses, where a corridor runs past many doors and rooms are cluttered with pieces
+that hide what is behind them; on them four fixed cameras gained little SPL over one.
+docs/scenes.md has the measurements, factor by factor.
 """
 
 from __future__ import annotations
@@ -52,6 +54,8 @@ class HouseConfig:
     """Least footprint depth (two bands of rooms and a corridor); caps the aspect of small houses."""
     corridor_width_m: tuple[float, float] = (1.2, 1.6)
     """Clear width of a corridor."""
+    corridor_position: tuple[float, float] = (0.3, 0.7)
+    """Where the corridor lies across the depth left once both bands have their least depth."""
     room_width_m: tuple[float, float] = (2.5, 3.8)
     """Width of a room slice along the corridor, before scaling with the footprint."""
     scale_area_m2: float = 80.0
@@ -71,7 +75,12 @@ class HouseConfig:
     east_region_probability: float = 0.5
     """Chance that the corridor ends at a region of rooms across the east end."""
     band_split_depth_m: float = 6.0
-    """Bands deeper than this (scaled) split their slices into front and back rooms."""
+    """Bands deeper than this (scaled, at most by band_split_scale_cap) split their slices into
+    front and back rooms."""
+    band_split_scale_cap: float = 1.2
+    """Largest scale applied to band_split_depth_m (the deepest bands of large houses split)."""
+    front_room_extra_m: float = 0.4
+    """A front room is at least min_room_side_m plus this deep (it carries the corridor door)."""
     back_room_probability: float = 0.8
     """Chance that a slice of a deep band is split into front and back rooms."""
     branch_min_length_m: float = 14.0
@@ -163,7 +172,7 @@ def draw_layout(rng: np.random.Generator, cfg: HouseConfig) -> tuple[float, floa
     side = cfg.min_room_side_m
     wl, wh = cfg.room_width_m[0] * scale, cfg.room_width_m[1] * scale
     wc = _r(rng.uniform(*cfg.corridor_width_m))
-    c0 = _r(side + rng.uniform(0.3, 0.7) * (depth - wc - 2 * side))  # corridor y in [c0, c1]
+    c0 = _r(side + rng.uniform(*cfg.corridor_position) * (depth - wc - 2 * side))  # corridor y in [c0, c1]
     c1 = _r(c0 + wc)
     rooms: list[Room] = []
     hub_x = _r(width * rng.uniform(*cfg.hub_fraction))
@@ -186,7 +195,7 @@ def draw_layout(rng: np.random.Generator, cfg: HouseConfig) -> tuple[float, floa
     rooms.append(Room(hub_x, c0, east_x, c1, "corridor"))
     for y_front, y_back in ((c0, 0.0), (c1, depth)):
         band_depth = abs(y_front - y_back)
-        deep = band_depth > cfg.band_split_depth_m * min(scale, 1.2)
+        deep = band_depth > cfg.band_split_depth_m * min(scale, cfg.band_split_scale_cap)
         edges = _cut(rng, hub_x, east_x, wl, wh, side)
         branch = -1
         if deep and east_x - hub_x >= cfg.branch_min_length_m and len(edges) > 3:
@@ -208,7 +217,7 @@ def _band_slice(rng, cfg: HouseConfig, rooms: list[Room], x0: float, x1: float, 
     """One slice of a band: a room, or a front room on the corridor and a back room behind it."""
     lo, hi = min(y_front, y_back), max(y_front, y_back)
     if deep and rng.random() < cfg.back_room_probability:
-        front = float(rng.uniform(side + 0.4, hi - lo - side))
+        front = float(rng.uniform(side + cfg.front_room_extra_m, hi - lo - side))
         cut = _r(y_front + front if y_back > y_front else y_front - front)
         rooms += [Room(x0, lo, x1, cut), Room(x0, cut, x1, hi)]
         return
