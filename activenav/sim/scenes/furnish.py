@@ -1,9 +1,10 @@
 """Room types and furniture of the multi-room houses (activenav.sim.scenes.house).
 
 Room types (`label_rooms`): the living-area pieces are the living room and, next to it, a kitchen
-and a dining room; among the other rooms the small ones are bathrooms (under
-`bathroom_max_m2`) and closets, one room beside the living area becomes the kitchen when the
-living area has no second piece, and the rest are bedrooms, some of them studies.
+and a dining room; when the living area has no second piece, a room beside it becomes the
+kitchen. Of the other rooms the smallest are bathrooms (one per `rooms_per_bathroom`, at least
+one; a bathroom under `closet_max_m2` is a closet instead), and the rest are bedrooms, some of
+them studies.
 
 Furniture (`furnish_room`): each type has a list of pieces with a probability each (`_CONTENTS`),
 placed in list order with a few tries each. A wall piece stands flush against one wall, with its
@@ -41,10 +42,12 @@ class FurnitureConfig:
     """Gap between a wall piece and the wall face it stands against."""
     tries: int = 12
     """Placements tried per piece."""
-    bathroom_max_m2: float = 7.5
-    """Rooms smaller than this (and not on the living area) are bathrooms or closets."""
+    rooms_per_bathroom: int = 4
+    """One bathroom per this many rooms off the living area (rounded, at least one)."""
+    kitchen_min_m2: float = 7.5
+    """Least area of a room that becomes the kitchen."""
     closet_max_m2: float = 4.0
-    """Rooms smaller than this are closets."""
+    """A bathroom-sized room smaller than this is a closet."""
     study_probability: float = 0.2
     """Chance that a bedroom-sized room is a study."""
 
@@ -100,20 +103,19 @@ def label_rooms(rooms: list[Room], rng: np.random.Generator, cfg: FurnitureConfi
         r.label = "living"
     others = [r for r in rooms if r.kind == "room"]
     if not hub_pieces:
-        beside = [r for r in others if any(shared_edge(r, h) for h in living) and r.area_m2 >= cfg.bathroom_max_m2]
+        beside = [r for r in others if any(shared_edge(r, h) for h in living) and r.area_m2 >= cfg.kitchen_min_m2]
         if beside:
             beside[int(rng.integers(len(beside)))].label = "kitchen"
-    for r in rooms:
-        if r.label:
-            continue
-        if r.kind == "corridor":
-            r.label = "corridor"
-        elif r.area_m2 < cfg.closet_max_m2:
-            r.label = "closet"
-        elif r.area_m2 < cfg.bathroom_max_m2:
-            r.label = "bathroom"
+    rest = sorted((r for r in others if not r.label), key=lambda r: r.area_m2)
+    baths = max(1, round(len(others) / cfg.rooms_per_bathroom))
+    for k, r in enumerate(rest):
+        if k < baths:
+            r.label = "closet" if r.area_m2 < cfg.closet_max_m2 else "bathroom"
         else:
             r.label = "study" if rng.random() < cfg.study_probability else "bedroom"
+    for r in rooms:
+        if r.kind == "corridor":
+            r.label = "corridor"
 
 
 def _zones(room: Room, clear_m: float, m: float) -> list[tuple[float, float, float, float]]:
