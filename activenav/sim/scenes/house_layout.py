@@ -118,10 +118,6 @@ class Room:
     def area_m2(self) -> float:
         return (self.x1 - self.x0) * (self.y1 - self.y0)
 
-    @property
-    def short_side_m(self) -> float:
-        return min(self.x1 - self.x0, self.y1 - self.y0)
-
 
 @dataclass(frozen=True)
 class Opening:
