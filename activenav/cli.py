@@ -44,9 +44,19 @@ def _existing_path(text: str) -> Path:
     return path
 
 
+HOUSE_SOURCES = ("house:train", "house:val", "house:test")
+"""--scenes values naming a split of the multi-room house benchmark (activenav.sim.scenes.house)."""
+
+
+def _scenes_source(text: str) -> Path:
+    """A --scenes value: one of HOUSE_SOURCES, or an existing file or folder."""
+    return Path(text) if text in HOUSE_SOURCES else _existing_path(text)
+
+
 def _add_scene_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scenes", type=_existing_path, default=None,
-                   help="LIFULL plan file or folder, ROS map yaml or folder of them (default: embedded procedural houses)")
+    p.add_argument("--scenes", type=_scenes_source, default=None,
+                   help="house:train|val|test (the multi-room house benchmark), a LIFULL plan file or folder, or a "
+                        "ROS map yaml or folder of them (default: embedded procedural houses)")
     p.add_argument("--dataset", type=_existing_path, default=None, help="episode dataset (.json.gz, MultiON schema)")
     p.add_argument("--goals", type=int, choices=(1, 2, 3), default=3, help="m of m-ON for generated episodes")
     p.add_argument("--seed", type=_non_negative_int, default=0, help="seed of episode generation and of the agent")
@@ -83,7 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("eval", help="evaluate methods on many episodes: JSONL, tables with 95%% intervals, figures")
     _add_scene_args(ev)
-    ev.add_argument("--split", choices=SPLITS, default=None, help="keep only the LIFULL plans of this split")
+    ev.add_argument("--split", choices=SPLITS, default=None, help="keep only the LIFULL plans of this split (with house:<split>, must name the same split)")
     ev.add_argument("--episodes", type=_positive_int, default=None,
                     help="first N episodes of the source (default: all of --dataset, else 50 generated)")
     ev.add_argument("--planner", nargs="+", choices=PLANNERS, default=["fbe"], help="navigation planner(s)")
@@ -114,6 +124,8 @@ def build_parser() -> argparse.ArgumentParser:
     tc.add_argument("--scenes", type=_existing_path, default=None,
                     help="LIFULL plan file or folder (only its train split is used; default: the shared LIFULL folder)")
     tc.add_argument("--procedural", type=_non_negative_int, default=200, help="procedural training houses")
+    tc.add_argument("--houses", type=_non_negative_int, default=0,
+                    help="multi-room houses of the benchmark's train split (house:0 ... house:N-1)")
     tc.add_argument("--seed", type=_non_negative_int, default=1, help="seed of the whole run")
     tc.add_argument("--max-steps", type=_positive_int, default=500, help="step budget per training episode")
     tc.add_argument("--checkpoint-every", type=_positive_int, default=10, help="write the checkpoint every N updates")

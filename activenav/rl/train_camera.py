@@ -29,18 +29,22 @@ def _lifull_stem(scene_id: str) -> str:
     return Path(scene_id.split(":", 1)[1]).stem
 
 
-def training_scene_ids(scenes: Path | None, num_procedural: int) -> list[str]:
-    """Scene ids to train on: `num_procedural` procedural houses, plus the LIFULL train-split plans
-    of `scenes` (default: the shared LIFULL folder when there is one). LIFULL plans of the val /
-    test splits are dropped; other ids (ROS maps) are kept."""
+def training_scene_ids(scenes: Path | None, num_procedural: int, num_houses: int = 0) -> list[str]:
+    """Scene ids to train on: `num_procedural` procedural houses, the first `num_houses` houses of
+    the house benchmark's train split, plus the LIFULL train-split plans of `scenes` (default: the
+    shared LIFULL folder when there is one). LIFULL plans of the val / test splits are dropped;
+    other ids (ROS maps) are kept."""
+    from activenav.sim.scenes import HouseSceneIds
+
     ids = [f"procedural:{TRAIN_PROCEDURAL_OFFSET + i}" for i in range(num_procedural)]
+    ids += HouseSceneIds("train")[:num_houses]
     source = scenes if scenes is not None else default_lifull_root()
     if source is not None:
         ids += [i for i in scene_ids_from_path(source)
                 if not i.startswith("lifull:") or lifull_split(_lifull_stem(i)) == "train"]
     if not ids:
         raise InputError(scenes if scenes is not None else "--scenes",
-                         "no training scenes (no LIFULL train-split plans and --procedural 0)")
+                         "no training scenes (no LIFULL train-split plans, --procedural 0 and --houses 0)")
     return ids
 
 
@@ -96,7 +100,7 @@ def train_camera_command(args: argparse.Namespace) -> int:
     workers = min(DEFAULT_WORKERS, args.num_envs) if args.workers is None else args.workers
     if workers > args.num_envs:
         raise InputError("--workers", f"{workers} workers for {args.num_envs} envs (at most one worker per env)")
-    ids = training_scene_ids(args.scenes, args.procedural)
+    ids = training_scene_ids(args.scenes, args.procedural, args.houses)
     if args.resume:
         from activenav.camera.expo import read_checkpoint
 

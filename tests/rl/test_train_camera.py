@@ -31,6 +31,11 @@ def test_training_scenes_are_procedural_and_lifull_train_only():
     # a folder holding only held-out plans gives no LIFULL scene at all
     held_out = next(p for p in sorted(LIFULL.glob("*.txt")) if lifull_split(p.stem) == "test")
     assert training_scene_ids(held_out, 1) == [f"procedural:{TRAIN_PROCEDURAL_OFFSET}"]
+    with_houses = training_scene_ids(held_out, 1, 3)
+    assert with_houses == [f"procedural:{TRAIN_PROCEDURAL_OFFSET}", "house:0", "house:1", "house:2"]
+    from activenav.sim.scenes import house_split
+
+    assert all(house_split(int(i.split(":")[1])) == "train" for i in with_houses[1:])
 
 
 def one_plan() -> list[str]:
