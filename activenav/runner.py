@@ -5,14 +5,17 @@ from __future__ import annotations
 import argparse
 import logging
 
-import numpy as np
-from threadpoolctl import threadpool_limits
+from typing import TYPE_CHECKING
 
-from activenav.agent import Agent
-from activenav.camera import make_camera_policy
-from activenav.episode_loop import EpisodeResult, run_episode
-from activenav.navigation import nav_policy_factory
+import numpy as np
+
 from activenav.suite import EpisodeSuite, SuiteSpec
+
+if TYPE_CHECKING:
+    from activenav.agent import Agent
+
+# The agent's modules (numba, cv2, the planners) are imported by the functions that build and run
+# it, after the episode source and index are checked: `activenav run` answers bad input at once.
 
 log = logging.getLogger(__name__)
 
@@ -23,6 +26,8 @@ def suite_from_args(args: argparse.Namespace) -> EpisodeSuite:
 
 
 def camera_policy_from_args(args: argparse.Namespace, rng: np.random.Generator):
+    from activenav.camera import make_camera_policy
+
     kwargs = {}
     if args.camera == "random":
         kwargs["rng"] = rng
@@ -38,6 +43,11 @@ def build_agent(planner: str, camera: str, checkpoint, rng: np.random.Generator)
     torch thread each is faster than several (measured 10 ms -> 2.5 ms per OccAnt window, 15 ms
     -> 0.65 ms per EXPO step on a loaded machine) and keeps parallel workers from oversubscribing
     the cores. torch is imported only by the planner that needs it."""
+    from threadpoolctl import threadpool_limits
+
+    from activenav.agent import Agent
+    from activenav.navigation import nav_policy_factory
+
     threadpool_limits(1)
     if planner == "occant":
         import torch
@@ -50,6 +60,8 @@ def build_agent(planner: str, camera: str, checkpoint, rng: np.random.Generator)
 def run_command(args: argparse.Namespace) -> int:
     suite = suite_from_args(args)
     episode = suite.episode(args.episode)
+    from activenav.episode_loop import run_episode
+
     rng = np.random.default_rng([args.seed, args.episode])
     agent = build_agent(args.planner, args.camera, args.checkpoint, rng)
     print(f"episode {episode.episode_id} on {episode.scene_id}: {episode.num_goals} goals "
@@ -67,7 +79,7 @@ def run_command(args: argparse.Namespace) -> int:
         hook = RerunLogger.open(episode, save=args.save, spawn=args.viz, snapshot=args.snapshot)
         agent.always_heuristic = True  # shown in the view whatever the camera policy
     try:
-        result: EpisodeResult = run_episode(suite, episode, agent, rng, max_steps=args.max_steps, on_goal=on_goal,
+        result = run_episode(suite, episode, agent, rng, max_steps=args.max_steps, on_goal=on_goal,
                                             hook=hook, want_rgb=hook is not None)
     finally:
         if hook is not None:

@@ -236,3 +236,16 @@ def test_scenes_takes_a_house_split(capsys, tmp_path):
         [EpisodeSuite(SuiteSpec(scenes=Path("house:test"))).scene_id_for(1)])
     line = one_line_error(capsys, ["run", "--episode", "0", "--scenes", "house:dev"])
     assert "house:dev: no such file or folder" in line
+
+
+def test_an_episode_out_of_range_is_answered_before_the_agent_is_loaded():
+    code = (
+        "import sys\n"
+        "from activenav.cli import main\n"
+        "assert main(['run', '--episode', '99999999']) == 2\n"
+        "print(sorted(m for m in ('numba', 'torch', 'scipy', 'skimage', 'pybullet') if m in sys.modules))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines()[-1] == "[]"
+    assert "--episode: 99999999 is out of range" in done.stderr

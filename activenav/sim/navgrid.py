@@ -25,8 +25,6 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
-from scipy import ndimage
-from skimage.graph import MCP_Geometric
 
 from activenav.sim.scene import Box, Scene
 
@@ -159,6 +157,8 @@ class NavGrid:
     def component_labels(self) -> np.ndarray:
         """int32 [rows, cols]: 8-connected component label of each navigable cell, 0 elsewhere."""
         if self._labels is None:
+            from scipy import ndimage  # imported on use: an input error must not wait for scipy (cli)
+
             labels, _ = ndimage.label(self.navigable, structure=np.ones((3, 3), dtype=bool))
             self._labels = labels.astype(np.int32)
         return self._labels
@@ -172,6 +172,8 @@ class NavGrid:
         if not self.navigable.any():
             return None
         if self._nearest is None:
+            from scipy import ndimage
+
             _, self._nearest = ndimage.distance_transform_edt(~self.navigable, return_indices=True)
         rows, cols = self.navigable.shape
         rc, cc = min(max(row, 0), rows - 1), min(max(col, 0), cols - 1)
@@ -186,6 +188,8 @@ class NavGrid:
         if cached is not None:
             self._fields.move_to_end(cell)
             return cached
+        from skimage.graph import MCP_Geometric
+
         costs = np.where(self.navigable, 1.0, np.inf)
         mcp = MCP_Geometric(costs, fully_connected=True)
         cum, _ = mcp.find_costs([cell])
@@ -254,6 +258,8 @@ def build_navgrid(scene: Scene, agent_radius_m: float = 0.1, resolution_m: float
     occupied = rasterize_obstacles(scene, resolution_m, origin_x, origin_y, rows, cols)
     # Distance from a free cell centre to the nearest occupied cell centre, minus half a cell for
     # the distance from that centre to the footprint's edge.
+    from scipy import ndimage
+
     clearance_m = ndimage.distance_transform_edt(~occupied) * resolution_m - 0.5 * resolution_m
     navigable = clearance_m > agent_radius_m
     interior = scene.meta.get(INTERIOR_MASK_KEY)

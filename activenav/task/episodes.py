@@ -24,7 +24,6 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from scipy import ndimage
 
 from activenav.errors import InputError
 from activenav.sim.config import GOAL_COLOURS
@@ -100,6 +99,8 @@ class EpisodeConfig:
 
 def clear_goal_mask(navgrid: GridLike, goal_margin_m: float) -> np.ndarray:
     """Navigable cells whose centre is at least goal_margin_m from any non-navigable cell."""
+    from scipy import ndimage  # on use: input errors need no scipy (activenav.cli)
+
     navigable = np.asarray(navgrid.navigable, dtype=bool)
     # Distance (cells) from each navigable cell to the nearest non-navigable one; the grid border
     # counts as non-navigable (nothing is known beyond it).

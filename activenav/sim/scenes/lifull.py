@@ -24,7 +24,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-from scipy import ndimage
 
 from activenav.errors import SceneFormatError
 from activenav.sim.config import WorldConfig
@@ -146,6 +145,8 @@ def _wall_pieces(wall: np.ndarray, cuts, thickness, height) -> list[Box]:
 
 def _exterior(walls: list[Box], doors: list[Box], bounds, res: float) -> tuple[np.ndarray, float, float]:
     """Outside-of-the-building raster with all doors closed; returns (mask, origin_x, origin_y)."""
+    from scipy import ndimage  # on use: input errors need no scipy (activenav.cli)
+
     xmin, ymin, xmax, ymax = bounds
     pad = 4 * res + SEAL_M
     ox, oy = xmin - pad, ymin - pad

@@ -31,7 +31,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 import yaml
-from scipy import ndimage
 
 from activenav.errors import SceneFormatError
 from activenav.sim.config import WorldConfig
@@ -114,6 +113,8 @@ def classify(meta: dict, img: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def clean_free(occupied: np.ndarray, free: np.ndarray, res: float, cfg: RosMapConfig) -> np.ndarray:
     """Free mask after hole filling, streak opening and small-component removal (module doc)."""
+    from scipy import ndimage  # on use: input errors need no scipy (activenav.cli)
+
     holes = ~free & ~occupied
     labels, n = ndimage.label(holes)
     if n:
@@ -156,6 +157,8 @@ def merge_runs(cells: np.ndarray) -> list[tuple[int, int, int, int]]:
 def load_rosmap(yaml_path: str | Path, world: WorldConfig = WorldConfig(), cfg: RosMapConfig = RosMapConfig(),
                 scene_id: str | None = None) -> Scene:
     """Load a map_server map as wall boxes around its cleaned free space (see the module doc)."""
+    from scipy import ndimage  # on use: input errors need no scipy (activenav.cli)
+
     yaml_path = Path(yaml_path)
     meta = _read_yaml(yaml_path)
     image_path = Path(meta["image"])
