@@ -37,3 +37,14 @@ class Scene:
     """(xmin, ymin, xmax, ymax) enclosing all geometry."""
     meta: dict = field(default_factory=dict, compare=False, hash=False)
     """Source-specific extras (e.g. the file it came from)."""
+
+
+def door_keepout(vertical: bool, pos_m: float, lo_m: float, hi_m: float, depth_m: float,
+                 margin_m: float) -> tuple[float, float, float, float]:
+    """(xmin, ymin, xmax, ymax) kept free of furniture around a door in a wall along y at x = pos_m
+    (vertical) or along x at y = pos_m, spanning lo_m..hi_m: depth_m off the wall on both sides
+    and margin_m past the door's edges."""
+    if vertical:
+        return (pos_m - depth_m, lo_m - margin_m, pos_m + depth_m, hi_m + margin_m)
+    return (lo_m - margin_m, pos_m - depth_m, hi_m + margin_m, pos_m + depth_m)
+

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from activenav.sim.scene import Box
+from activenav.sim.scene import Box, door_keepout
 from activenav.sim.scenes.house_layout import Room, shared_edge
 
 
@@ -121,13 +121,7 @@ def label_rooms(rooms: list[Room], rng: np.random.Generator, cfg: FurnitureConfi
 def _zones(room: Room, clear_m: float, m: float) -> list[tuple[float, float, float, float]]:
     """Keep-out rectangles (xmin, ymin, xmax, ymax) in front of the room's doors and openings,
     reaching clear_m off the wall and m past the door edges."""
-    out = []
-    for o in room.openings:
-        if o.vertical:
-            out.append((o.pos - clear_m, o.lo - m, o.pos + clear_m, o.hi + m))
-        else:
-            out.append((o.lo - m, o.pos - clear_m, o.hi + m, o.pos + clear_m))
-    return out
+    return [door_keepout(o.vertical, o.pos, o.lo, o.hi, clear_m, m) for o in room.openings]
 
 
 def _overlap(a, b, gap: float) -> bool:

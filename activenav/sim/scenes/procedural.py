@@ -16,7 +16,7 @@ import numpy as np
 
 from activenav.sim.config import WorldConfig
 from activenav.sim.navgrid import build_navgrid
-from activenav.sim.scene import Box, Scene
+from activenav.sim.scene import Box, Scene, door_keepout
 
 log = logging.getLogger(__name__)
 
@@ -168,14 +168,8 @@ class _House:
 
     def door_zones(self) -> list[tuple[float, float, float, float]]:
         """Axis-aligned keep-out rectangles (xmin, ymin, xmax, ymax) around every door."""
-        d, m = self.cfg.door_clear_depth_m, 0.15
-        zones = []
-        for door in self.doors:
-            if door.vertical:
-                zones.append((door.pos - d, door.lo - m, door.pos + d, door.hi + m))
-            else:
-                zones.append((door.lo - m, door.pos - d, door.hi + m, door.pos + d))
-        return zones
+        return [door_keepout(door.vertical, door.pos, door.lo, door.hi, self.cfg.door_clear_depth_m, 0.15)
+                for door in self.doors]
 
     def furnish(self, room: _Room) -> list[tuple[str, Box]]:
         cfg, rng, t = self.cfg, self.rng, self.t
