@@ -19,7 +19,7 @@ from pathlib import Path
 from activenav.errors import InputError
 
 PLANNERS = ("fbe", "occant", "occant-gt", "oracle")
-CAMERAS = ("fixed", "naive", "random", "heuristic", "expo", "multi-fixed")
+CAMERAS = ("fixed", "naive", "random", "heuristic", "expo", "expo-sample", "multi-fixed")
 SPLITS = ("train", "val", "test")
 
 

@@ -29,9 +29,9 @@ def camera_policy_from_args(args: argparse.Namespace, rng: np.random.Generator):
     from activenav.camera import make_camera_policy
 
     kwargs = {}
-    if args.camera == "random":
+    if args.camera in ("random", "expo-sample"):
         kwargs["rng"] = rng
-    if args.camera == "expo":
+    if args.camera in ("expo", "expo-sample"):
         kwargs["checkpoint"] = args.checkpoint
     return make_camera_policy(args.camera, **kwargs)
 

@@ -46,8 +46,11 @@ CAMERA_POLICIES = {
     "heuristic": HeuristicCameraPolicy,
     "multi-fixed": MultiFixedCameraPolicy,
     "expo": _make_expo,
+    "expo-sample": lambda checkpoint=None, rng=None: _make_expo(checkpoint, greedy=False, rng=rng),
 }
-"""Policy name -> constructor (random needs rng=; expo takes checkpoint=, default the shipped one)."""
+"""Policy name -> constructor (random and expo-sample need rng=; expo and expo-sample take
+checkpoint=, default the shipped one). expo takes the most likely action; expo-sample samples it
+from the policy's distribution, as the official code evaluates."""
 
 
 def make_camera_policy(name: str, **kw) -> CameraPolicy:

@@ -86,3 +86,18 @@ def test_inference_refuses_nan_weights_and_a_bad_config(tmp_path):
     torch.save(payload, bad)
     with pytest.raises(CheckpointError, match="net_config is not an EXPO network configuration"):
         load_expo_inference(bad)
+
+
+def test_the_sampling_policy_follows_the_distribution_and_its_rng():
+    from activenav.camera import make_camera_policy
+    from activenav.camera.base import CameraObservation
+    from activenav.sim.actions import NavAction
+
+    obs = CameraObservation(np.zeros((3, 125, 125), np.uint8), 0.0, 0, NavAction.FORWARD, 0.0, 0.0)
+    runs = []
+    for _ in range(2):
+        policy = make_camera_policy("expo-sample", rng=np.random.default_rng(5))
+        runs.append([int(policy.act(obs)) for _ in range(60)])
+    assert runs[0] == runs[1]  # the rng alone decides
+    greedy = make_camera_policy("expo")
+    assert len(set(runs[0])) > 1 or set(runs[0]) != {int(greedy.act(obs))}  # not the argmax every step
