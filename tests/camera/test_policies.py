@@ -104,6 +104,9 @@ def test_factory():
     assert isinstance(mf, MultiFixedCameraPolicy)
     assert mf.extra_views_rad == (0.0, math.pi / 2, math.pi, -math.pi / 2)
     assert FixedCameraPolicy().extra_views_rad == ()
-    assert set(CAMERA_POLICIES) == {"fixed", "naive", "random", "heuristic", "multi-fixed", "expo"}
+    assert set(CAMERA_POLICIES) == {"fixed", "naive", "random", "heuristic", "multi-fixed", "expo", "expo-sample"}
+    from activenav.cli import CAMERAS
+
+    assert set(CAMERAS) == set(CAMERA_POLICIES)  # the CLI offers exactly the registered policies
     with pytest.raises(InputError, match="unknown camera policy 'sideways'"):
         make_camera_policy("sideways")
