@@ -10,8 +10,8 @@ only from the top of a heap. Two kinds of process want the opposite of each othe
   docs/training.md): `keep_freed_memory_in_the_heap`;
 - an evaluation worker runs one episode after another, each leaving megabytes of freed but
   retained heap behind (pybullet worlds, maps, planner layers): returning it after each episode
-  keeps the worker at its one-episode footprint (about 300 MB instead of 315-340 MB after ten
-  episodes, benchmarks/bench_eval.py): `return_freed_memory`.
+  keeps the worker at its one-episode footprint instead of its heaps' high-water mark
+  (benchmarks/bench_eval.py follows a worker's RSS over 200 episodes): `return_freed_memory`.
 """
 
 import ctypes

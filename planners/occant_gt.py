@@ -32,7 +32,7 @@ import numpy as np
 from mapping.cells import EXPLORED, GOAL, MARKED, OBSTACLE
 from mapping.grid import GridSpec
 from planners.fbe import ExplorerConfig, FrontierExplorer, InnerExplorerPolicy
-from planners.layers import Box, grow, union
+from planners.window import Box, grow, union
 
 _SQUARE = np.ones((3, 3), np.uint8)
 

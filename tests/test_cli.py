@@ -231,9 +231,9 @@ def test_train_occant_options_default_to_the_shipped_training_config():
 def test_scenes_takes_a_house_split(capsys, tmp_path):
     args = build_parser().parse_args(["run", "--episode", "0", "--scenes", "house:val"])
     assert args.scenes == Path("house:val")
+    assert EpisodeSuite(SuiteSpec(scenes=Path("house:test"))).scene_id_for(1) == "house:900001"
     assert main(["run", "--episode", "1", "--scenes", "house:test", "--max-steps", "5", *FAST]) == 0
-    assert "episode" in capsys.readouterr().out and "house:9" in "".join(
-        [EpisodeSuite(SuiteSpec(scenes=Path("house:test"))).scene_id_for(1)])
+    assert "on house:900001:" in capsys.readouterr().out
     line = one_line_error(capsys, ["run", "--episode", "0", "--scenes", "house:dev"])
     assert "house:dev: no such file or folder" in line
 
