@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from activenav.camera.base import CameraObservation, CameraPolicy
+from activenav.camera.guard import GuardConfig, LookAheadGuard
 from activenav.camera.heuristic import (
     HeuristicConfig,
     HeuristicDirection,
@@ -51,6 +52,9 @@ class StackConfig:
     """Heuristic-direction candidates and validity rule."""
     body: AgentConfig = field(default_factory=AgentConfig)
     """Body kinematics (turn angle for the heuristic fallback)."""
+    guard: GuardConfig | None = None
+    """The look-ahead guard (`camera.guard`): a blind FORWARD step turns the camera back toward
+    the body heading, whatever the camera policy chose. None: the camera policy's action stands."""
 
 
 @dataclass
@@ -62,6 +66,10 @@ class Decision:
     camera_obs: CameraObservation | None
     theta_before_rad: float = 0.0
     """Angle camera heading <-> heuristic point before the step (camera reward)."""
+    pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """(x_m, y_m, yaw_rad) of the body before the step."""
+    guarded: bool = False
+    """Whether the look-ahead guard replaced the camera policy's action (set by `Agent.coordinate`)."""
 
 
 class Agent:
@@ -81,6 +89,8 @@ class Agent:
         self._window_path_length = WindowPathLength(
             AStarPlanner(), res_m, config.heuristic.max_path_factor * config.heuristic.radius_cells * res_m)
         self.always_heuristic = always_heuristic
+        self._guard = None if config.guard is None else LookAheadGuard(
+            config.guard, CameraConfig().pan_deg, config.body.turn_deg)
         self.nav_policy: NavigationPolicy | None = None
         self.decision: Decision | None = None
         self._steps = 0
@@ -145,14 +155,26 @@ class Agent:
                 crop=crop, heuristic_angle_rad=direction.angle_rad if direction else 0.0,
                 heuristic_bin=direction.bin if direction else 0, nav_action=nav,
                 body_yaw_rad=pose.yaw_rad, camera_yaw_rad=pose.camera_yaw_rad)
-        self.decision = Decision(nav=nav, heuristic=direction, camera_obs=camera_obs, theta_before_rad=theta)
+        self.decision = Decision(nav=nav, heuristic=direction, camera_obs=camera_obs, theta_before_rad=theta,
+                                 pose=(pose.x_m, pose.y_m, pose.yaw_rad))
         return self.decision
 
     def act(self, task: MultiONTask) -> tuple[NavAction, CameraAction]:
         decision = self.prepare(task)
         if self._steps < self.config.initial_sweep_steps:
             return decision.nav, CameraAction.LEFT
-        return decision.nav, self.camera_policy.act(decision.camera_obs)
+        return decision.nav, self.coordinate(self.camera_policy.act(decision.camera_obs))
+
+    def coordinate(self, camera: CameraAction) -> CameraAction:
+        """The camera action executed for the camera policy's choice `camera` this step: the
+        look-ahead guard's, when it has one and the step would be blind (`Decision.guarded`)."""
+        decision = self.decision
+        if self._guard is None or decision.camera_obs is None:
+            return camera
+        pose = decision.pose
+        executed = self._guard.apply(camera, decision.camera_obs, self.mapper.explored, self.mapper.grid, pose)
+        decision.guarded = executed != camera
+        return executed
 
     def observe(self, task: MultiONTask, step: TaskStep) -> None:
         """Feed back what the step did: collision to the nav policy, the new frame to the map."""

@@ -88,7 +88,7 @@ class FixedCameraPolicy(CameraPolicy):
         return action_from_steps(body_turn_steps(obs.nav_action))
 
 
-def _offset_tracking_action(obs: CameraObservation, target_offset_rad: float, pan_rad: float, turn_rad: float) -> CameraAction:
+def offset_tracking_action(obs: CameraObservation, target_offset_rad: float, pan_rad: float, turn_rad: float) -> CameraAction:
     """The camera action that brings the camera-to-body offset after this step nearest to the target.
 
     Ties go to the smaller camera turn (NONE before LEFT/RIGHT), then to LEFT.
@@ -128,7 +128,7 @@ class NaiveCameraPolicy(CameraPolicy):
     def act(self, obs: CameraObservation) -> CameraAction:
         target = self.schedule[self._step % len(self.schedule)] * self._pan_rad
         self._step += 1
-        return _offset_tracking_action(obs, target, self._pan_rad, self._turn_rad)
+        return offset_tracking_action(obs, target, self._pan_rad, self._turn_rad)
 
 
 class RandomCameraPolicy(CameraPolicy):

@@ -151,7 +151,7 @@ class CameraTrainingEnv:
         decision = self.agent.decision
         before = self.task.world.pose
         area_before = self.mapper.explored_area_m2
-        result = self.task.step(decision.nav, CameraAction(int(action)))
+        result = self.task.step(decision.nav, self.agent.coordinate(CameraAction(int(action))))
         self.agent.observe(self.task, result)
         after = result.observation.pose
         moved = camera_moved_relative_to_body(before.yaw_rad, before.camera_yaw_rad, after.yaw_rad,

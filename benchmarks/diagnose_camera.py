@@ -1,0 +1,187 @@
+"""Why does a single active camera lose to the fixed one? Controlled runs with per-step counters.
+
+    python benchmarks/diagnose_camera.py --scenes house:val --episodes 100 --workers 2 \
+        --variants fixed expo expo+guard heuristic heuristic+guard --out runs/diagnose-val
+
+Each variant is a camera policy (`activenav eval --camera` names) with optional modifiers:
+`+guard` turns on the look-ahead guard (activenav.camera.guard). Every variant runs the same
+episodes as `activenav eval` with the same --scenes / --goals / --seed (episode N, agent rng
+seeded with (seed, N)), FBE planner. Per episode it counts, besides the eval metrics:
+
+- hypothesis (a), frontier switches: changes of FBE's exploration target;
+- hypothesis (b), blind FORWARD steps: the body's corridor of the next 0.5 m holds unexplored
+  cells (camera.guard.corridor_cells) while the camera ends the step > 30 deg off the body heading,
+  and the collisions of such steps vs all collisions;
+- hypothesis (f), the camera reward's terms summed over the episode (area, heading, turn), as
+  training computes them (camera.reward).
+
+Records go to OUT/<variant>.jsonl (one line per episode; a rerun skips finished episodes), then a
+table of means and paired 95% bootstrap intervals against the first variant is printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from activenav.agent import Agent, StackConfig, heuristic_theta_after
+from activenav.camera.guard import GuardConfig, LookAheadGuard
+from activenav.camera.reward import camera_moved_relative_to_body, camera_reward
+from activenav.episode_loop import run_episode
+from activenav.navigation import nav_policy_factory
+from activenav.report import bootstrap_mean
+from activenav.runner import camera_policy_from_args
+from activenav.sim.actions import NavAction
+from activenav.sim.config import CameraConfig
+from activenav.suite import EpisodeSuite, SuiteSpec
+
+COUNTS = ("blind_forward", "blind_collisions", "frontier_switches", "reward_area", "reward_heading", "reward_turn",
+          "guarded")
+METRICS = ("success", "spl", "collisions", "walked_m") + COUNTS
+
+
+def parse_variant(name: str) -> tuple[str, bool]:
+    camera, *mods = name.split("+")
+    unknown = set(mods) - {"guard"}
+    if unknown:
+        raise SystemExit(f"variant {name!r}: unknown modifier(s) {sorted(unknown)}; known: guard")
+    return camera, "guard" in mods
+
+
+class Counters:
+    """The StepHook that counts what the module docstring lists."""
+
+    def __init__(self):
+        self.probe = LookAheadGuard(GuardConfig(), CameraConfig().pan_deg, 30.0)
+        self.max_offset_rad = math.radians(GuardConfig().max_offset_deg)
+        self.counts = dict.fromkeys(COUNTS, 0.0)
+        self._target = None
+        self._blind = False
+        self._pose = None
+        self._area = 0.0
+
+    def __call__(self, step_index, task, agent, step) -> None:
+        if step is not None:
+            decision = agent.decision
+            c = self.counts
+            c["blind_collisions"] += float(self._blind and step.collided)
+            c["guarded"] += float(decision.guarded)
+            if agent._steps > agent.config.initial_sweep_steps and decision.heuristic is not None:
+                after = step.observation.pose
+                moved = camera_moved_relative_to_body(self._pose.yaw_rad, self._pose.camera_yaw_rad, after.yaw_rad,
+                                                      after.camera_yaw_rad)
+                terms = camera_reward(self._area, agent.mapper.explored_area_m2, decision.theta_before_rad,
+                                      heuristic_theta_after(decision, after), moved)
+                c["reward_area"] += terms.area
+                c["reward_heading"] += terms.heading
+                c["reward_turn"] += terms.turn
+            target = getattr(agent.nav_policy, "target", None)
+            cell = None if target is None else tuple(int(v) for v in target.cell)
+            if cell is not None and self._target is not None and cell != self._target:
+                c["frontier_switches"] += 1
+            if cell is not None:
+                self._target = cell
+        self._pose = task.world.pose
+        self._area = agent.mapper.explored_area_m2
+        self._blind = False
+
+    def before_step(self, agent, camera_after_offset_rad: float) -> None:
+        decision = agent.decision
+        if decision.nav == NavAction.FORWARD and abs(camera_after_offset_rad) > self.max_offset_rad + 1e-9:
+            self._blind = self.probe.blind(agent.mapper.explored, agent.mapper.grid, decision.pose)
+            self.counts["blind_forward"] += float(self._blind)
+
+
+class CountingAgent(Agent):
+    """Agent whose executed camera action is shown to the counters before the step."""
+
+    counters: Counters
+
+    def act(self, task):
+        nav, cam = super().act(task)
+        if self._steps >= self.config.initial_sweep_steps:
+            pan = {0: 0, 1: 1, 2: -1}[int(cam)]
+            offset = self.decision.camera_obs.camera_offset_rad + pan * math.radians(CameraConfig().pan_deg)
+            self.counters.before_step(self, math.remainder(offset, 2 * math.pi))
+        return nav, cam
+
+
+_SUITE: EpisodeSuite | None = None
+
+
+def run_one(job: tuple) -> dict:
+    global _SUITE
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)
+    spec, seed, variant, index, max_steps = job
+    if _SUITE is None:
+        _SUITE = EpisodeSuite(spec)
+    camera, guard = parse_variant(variant)
+    rng = np.random.default_rng([seed, index])
+    policy = camera_policy_from_args(argparse.Namespace(camera=camera, checkpoint=None), rng)
+    agent = CountingAgent(nav_policy_factory("fbe"), policy, StackConfig(guard=GuardConfig() if guard else None),
+                          always_heuristic=True)
+    agent.counters = Counters()
+    result = run_episode(_SUITE, _SUITE.episode(index), agent, rng, max_steps=max_steps, hook=agent.counters)
+    record = {"episode_index": index, "success": float(result.metrics.success), "spl": float(result.metrics.spl),
+              "collisions": float(result.collisions), "walked_m": result.walked_m, **agent.counters.counts}
+    return record
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--scenes", default="house:val")
+    p.add_argument("--episodes", type=int, default=100)
+    p.add_argument("--goals", type=int, default=3)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--max-steps", type=int, default=500)
+    p.add_argument("--variants", nargs="+", default=["fixed", "expo", "expo+guard"])
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--out", type=Path, required=True)
+    args = p.parse_args(argv)
+    for v in args.variants:
+        parse_variant(v)
+    spec = SuiteSpec(scenes=args.scenes, num_goals=args.goals, seed=args.seed)
+    args.out.mkdir(parents=True, exist_ok=True)
+    done: dict[str, dict[int, dict]] = {}
+    jobs = []
+    for v in args.variants:
+        path = args.out / f"{v}.jsonl"
+        rows = [json.loads(line) for line in path.read_text().splitlines()] if path.exists() else []
+        done[v] = {r["episode_index"]: r for r in rows}
+        jobs += [(spec, args.seed, v, i, args.max_steps) for i in range(args.episodes) if i not in done[v]]
+    with ProcessPoolExecutor(args.workers) as pool:
+        for job, record in zip(jobs, pool.map(run_one, jobs)):
+            v = job[2]
+            done[v][record["episode_index"]] = record
+            with open(args.out / f"{v}.jsonl", "a") as f:
+                f.write(json.dumps(record) + "\n")
+    ref = args.variants[0]
+    print(f"{args.scenes}, {args.episodes} {args.goals}-ON episodes, seed {args.seed}, FBE; "
+          f"difference vs {ref} per episode (mean [95% CI])")
+    print("| variant | " + " | ".join(METRICS) + " |")
+    print("|---" * (len(METRICS) + 1) + "|")
+    for v in args.variants:
+        idx = [i for i in range(args.episodes) if i in done[v] and i in done[ref]]
+        cells = []
+        for m in METRICS:
+            scale = 100.0 if m in ("success", "spl") else 1.0
+            mean = scale * float(np.mean([done[v][i][m] for i in idx]))
+            if v == ref:
+                cells.append(f"{mean:.2f}")
+            else:
+                ci = bootstrap_mean([scale * (done[v][i][m] - done[ref][i][m]) for i in idx]).as_dict()
+                cells.append(f"{mean:.2f} ({ci['mean']:+.2f} [{ci['low']:+.2f}, {ci['high']:+.2f}])")
+        print(f"| {v} | " + " | ".join(cells) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

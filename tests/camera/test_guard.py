@@ -1,0 +1,63 @@
+"""The look-ahead guard: which cells it checks, and when it overrides the camera action."""
+
+import math
+
+import numpy as np
+import pytest
+
+from activenav.camera.base import CameraObservation
+from activenav.camera.guard import GuardConfig, LookAheadGuard, corridor_cells
+from activenav.sim.actions import CameraAction, NavAction
+from mapping.grid import GridSpec
+
+GRID = GridSpec(resolution_m=0.08, rows=40, cols=40)  # the agent at the map centre (0, 0)
+CROP = np.zeros((3, 5, 5), dtype=np.uint8)
+
+
+def obs(nav: NavAction, camera_offset_deg: float) -> CameraObservation:
+    return CameraObservation(CROP, 0.0, 0, nav, 0.0, math.radians(camera_offset_deg))
+
+
+def test_corridor_heading_east_covers_the_cells_ahead_only():
+    cells = corridor_cells(GRID, 0.0, 0.0, 0.0, GuardConfig(look_ahead_m=0.5, half_width_m=0.1))
+    # Samples every 0.04 m from 0.04 to 0.48 m ahead (0.5 / 0.04 is not whole).
+    # East = +col from col 20 (the cell right of the centre corner); x 0.04..0.48 m -> cols 20..26;
+    # across -0.1..+0.1 m -> y in [-0.1, 0.1] -> rows 18..21 (y 0.1 lies in row 18, -0.1 in row 21).
+    assert cells[:, 1].min() == 20 and cells[:, 1].max() == 26
+    assert set(cells[:, 0]) == {18, 19, 20, 21}
+    assert len(cells) == 7 * 4
+
+
+def test_corridor_heading_north_runs_up_the_rows():
+    cells = corridor_cells(GRID, 0.0, 0.0, math.pi / 2, GuardConfig(look_ahead_m=0.5, half_width_m=0.1))
+    # y 0.04 m -> row floor(-0.5) + 20 = 19; y 0.48 m -> row floor(-6) + 20 = 14
+    assert cells[:, 0].max() == 19 and cells[:, 0].min() == 14
+    assert set(cells[:, 1]) == {18, 19, 20, 21}
+
+
+@pytest.fixture
+def guard():
+    return LookAheadGuard(GuardConfig(), pan_deg=30.0, turn_deg=30.0)
+
+
+def test_blind_forward_with_the_camera_behind_turns_it_back(guard):
+    unexplored = np.zeros(GRID.shape, dtype=np.uint8)
+    # camera 90 deg left of the body: NONE would stay at 90, so the guard turns it right (to 60)
+    assert guard.apply(CameraAction.NONE, obs(NavAction.FORWARD, 90), unexplored, GRID, (0, 0, 0)) == CameraAction.RIGHT
+    assert guard.apply(CameraAction.LEFT, obs(NavAction.FORWARD, -120), unexplored, GRID, (0, 0, 0)) == CameraAction.LEFT
+
+
+def test_no_override_when_the_corridor_is_explored_or_in_view_or_not_forward(guard):
+    explored = np.ones(GRID.shape, dtype=np.uint8)
+    unexplored = np.zeros(GRID.shape, dtype=np.uint8)
+    assert guard.apply(CameraAction.NONE, obs(NavAction.FORWARD, 90), explored, GRID, (0, 0, 0)) == CameraAction.NONE
+    # 60 deg + one pan right ends at 30 deg: in view, the policy's action stands
+    assert guard.apply(CameraAction.RIGHT, obs(NavAction.FORWARD, 60), unexplored, GRID, (0, 0, 0)) == CameraAction.RIGHT
+    assert guard.apply(CameraAction.NONE, obs(NavAction.TURN_LEFT, 90), unexplored, GRID, (0, 0, 0)) == CameraAction.NONE
+
+
+def test_one_unexplored_cell_ahead_is_enough(guard):
+    explored = np.ones(GRID.shape, dtype=np.uint8)
+    explored[19, 25] = 0  # inside the corridor of a body heading east
+    assert guard.blind(explored, GRID, (0.0, 0.0, 0.0))
+    assert not guard.blind(explored, GRID, (0.0, 0.0, math.pi))  # heading west: behind the body
