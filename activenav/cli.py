@@ -13,6 +13,7 @@ argument errors answer at once (tests/test_cli.py checks the imports). Paths giv
 
 import argparse
 import logging
+import math
 import sys
 from pathlib import Path
 
@@ -34,6 +35,13 @@ def _positive_int(text: str) -> int:
     value = int(text)
     if value <= 0:
         raise argparse.ArgumentTypeError(f"must be > 0, got {value}")
+    return value
+
+
+def _non_negative_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
     return value
 
 
@@ -107,12 +115,15 @@ def build_parser() -> argparse.ArgumentParser:
                     help="folder of the JSONL results, summary.md/.json and figures (reruns resume)")
 
     rp = sub.add_parser("report", help="paired differences of the eval runs in a folder (same episodes, 95%% intervals)")
-    rp.add_argument("run_dir", type=Path, help="an eval --out folder (its <planner>-<camera>.jsonl files)")
+    rp.add_argument("run_dir", type=Path, nargs="+",
+                    help="eval --out folder(s) (their <planner>-<camera>.jsonl files), e.g. one per m-ON")
     rp.add_argument("--against", choices=("camera", "planner"), default="camera",
                     help="compare each method with the same planner's reference camera, or the reference planner")
     rp.add_argument("--reference-camera", choices=CAMERAS, default="fixed", help="camera compared against")
     rp.add_argument("--reference-planner", choices=PLANNERS, default="fbe", help="planner compared against")
     rp.add_argument("--seed", type=_non_negative_int, default=0, help="seed of the bootstrap resampling")
+    rp.add_argument("--out", type=Path, default=None,
+                    help="markdown file of the tables (default: FIRST_RUN_DIR/paired_<against>.md)")
 
     tc = sub.add_parser("train-camera", help="train the EXPO camera policy with PPO (FBE navigator, resumable)")
     tc.add_argument("--out", type=Path, required=True, help="run folder: checkpoint.pt, metrics.jsonl")
@@ -128,6 +139,14 @@ def build_parser() -> argparse.ArgumentParser:
                     help="multi-room houses of the benchmark's train split (house:0 ... house:N-1)")
     tc.add_argument("--seed", type=_non_negative_int, default=1, help="seed of the whole run")
     tc.add_argument("--max-steps", type=_positive_int, default=500, help="step budget per training episode")
+    tc.add_argument("--heading-weight", type=_non_negative_float, default=10.0,
+                    help="reward per radian the camera turns toward the heuristic point (paper: 10)")
+    tc.add_argument("--turn-weight", type=_non_negative_float, default=1.0,
+                    help="penalty when the camera moves relative to the body (paper: 1)")
+    tc.add_argument("--goal-weight", type=_non_negative_float, default=0.0,
+                    help="bonus per episode goal the camera sees for the first time (not in the paper: 0)")
+    tc.add_argument("--collision-weight", type=_non_negative_float, default=0.0,
+                    help="penalty per step whose body motion collided (not in the paper: 0)")
     tc.add_argument("--checkpoint-every", type=_positive_int, default=10, help="write the checkpoint every N updates")
     tc.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")
 

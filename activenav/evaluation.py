@@ -199,30 +199,41 @@ def read_records(path: Path) -> tuple[dict[int, dict], int]:
 
 
 def report_command(args: argparse.Namespace) -> int:
-    """`activenav report RUN_DIR`: the paired-difference tables of the runs in a folder."""
+    """`activenav report RUN_DIR [RUN_DIR ...]`: Table D and the paired-difference tables of the
+    eval runs in one or more folders (e.g. one per m-ON). Every run must hold the same settings
+    except the number of goals, and no two folders the same method at the same m-ON."""
     from activenav.paired import paired_table
 
-    run_dir: Path = args.run_dir
-    if not run_dir.is_dir():
-        raise InputError(run_dir, "not a folder of eval results")
-    files = sorted(run_dir.glob("*.jsonl"))
-    if not files:
-        raise InputError(run_dir, "holds no <planner>-<camera>.jsonl results of activenav eval")
-    records, runs = [], {}
-    for path in files:
-        found, _ = read_records(path)
-        for record in found.values():
-            runs.setdefault(json.dumps(record.get("run"), sort_keys=True), path)
-        records.extend(found.values())
+    records, runs, owners = [], {}, {}
+    for run_dir in args.run_dir:
+        if not run_dir.is_dir():
+            raise InputError(run_dir, "not a folder of eval results")
+        files = sorted(run_dir.glob("*.jsonl"))
+        if not files:
+            raise InputError(run_dir, "holds no <planner>-<camera>.jsonl results of activenav eval")
+        for path in files:
+            found, _ = read_records(path)
+            for record in found.values():
+                run = dict(record.get("run") or {})
+                goals = run.pop("goals", None)
+                runs.setdefault(json.dumps(run, sort_keys=True), path)
+                key = (record["planner"], record["camera"], goals if goals is not None else record["num_goals"])
+                if owners.setdefault(key, path) != path:
+                    raise InputError(path, f"{owners[key]} holds {key[0]}+{key[1]} {key[2]}-ON results too: "
+                                           "give each method and m-ON once")
+            records.extend(found.values())
     if len(runs) > 1:
         first, second = list(runs.values())[:2]
-        raise InputError(run_dir, f"{first.name} and {second.name} hold runs with other settings: "
-                                  "paired differences need the same episodes")
-    text = paired_table(records, args.against, args.reference_camera, args.reference_planner,
-                        BootstrapConfig(seed=args.seed))
+        raise InputError(second, f"holds runs with other settings than {first}: paired differences need the "
+                                 "same episodes")
+    summary = summarise(records, BootstrapConfig(seed=args.seed))
+    paired = paired_table(records, args.against, args.reference_camera, args.reference_planner,
+                          BootstrapConfig(seed=args.seed))
+    text = f"## Table D\n\n{table_d(summary)}\n\n## Paired differences\n\n{paired}"
     print(text)
-    out = run_dir / f"paired_{args.against}.md"
-    write_atomic(out, f"# Paired differences: {run_dir.name}\n\n{text}\n")
+    out = args.out if args.out is not None else args.run_dir[0] / f"paired_{args.against}.md"
+    names = ", ".join(d.name for d in args.run_dir)
+    write_atomic(out, f"# activenav report: {names}\n\n{text}\n")
     print(f"wrote {out}")
     return 0
 

@@ -20,6 +20,7 @@ import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
+import cv2
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -90,11 +91,31 @@ def _scores(pred: np.ndarray, truth: np.ndarray, region: np.ndarray) -> dict[str
             "accuracy": float(np.mean(p == t)) if p.size else float("nan")}
 
 
+CLOSING_KERNEL_CELLS = 5
+"""Side of the square structuring element of the closing baseline (0.4 m at 0.08 m cells)."""
+
+
+def closing_baseline(windows: np.ndarray, kernel_cells: int = CLOSING_KERNEL_CELLS) -> np.ndarray:
+    """bool (N, C, S, S): a morphological closing of every channel of the depth projections
+    `windows` (nonzero = set). Unlike the projection itself it can score on cells depth did not
+    see: gaps up to kernel_cells - 1 between seen obstacle cells become obstacles (a wall seen
+    in pieces), holes in the seen floor become explored."""
+    kernel = np.ones((kernel_cells, kernel_cells), dtype=np.uint8)
+    pad = kernel_cells  # zero margin: cv2's erosion ignores the border, which would keep dilated edges
+    out = np.empty(windows.shape, dtype=bool)
+    for i in range(windows.shape[0]):
+        for c in range(windows.shape[1]):
+            ch = np.pad((windows[i, c] != 0).astype(np.uint8), pad)
+            out[i, c] = cv2.morphologyEx(ch, cv2.MORPH_CLOSE, kernel)[pad:-pad, pad:-pad] != 0
+    return out
+
+
 def evaluate(model: OccAntModel, data: Dataset, batch_size: int = 256) -> dict:
     """IoU / accuracy of the anticipated windows (model.anticipate, nonzero = set) against the
-    labels, and of the "copy the depth projection" baseline, per channel, over the masked cells
-    depth did not see ("unseen") and over all masked cells ("all"). Also the masked BCE ("loss")."""
-    preds, bases, truths, unseen, masks, loss_sum, weight = [], [], [], [], [], 0.0, 0.0
+    labels, of the "copy the depth projection" baseline and of its morphological closing
+    (`closing_baseline`), per channel, over the masked cells depth did not see ("unseen") and
+    over all masked cells ("all"). Also the masked BCE ("loss")."""
+    preds, bases, closed, truths, unseen, masks, loss_sum, weight = [], [], [], [], [], [], 0.0, 0.0
     for start in range(0, len(data), batch_size):
         idx = np.arange(start, min(start + batch_size, len(data)))
         x, y, m = data.batch(idx)
@@ -105,13 +126,14 @@ def evaluate(model: OccAntModel, data: Dataset, batch_size: int = 256) -> dict:
         windows = (x != 0).astype(np.uint8) * 255
         preds.append(model.threshold(windows, torch.sigmoid(logits).numpy()) != 0)
         bases.append(windows != 0)
+        closed.append(closing_baseline(windows))
         truths.append(y != 0)
         masks.append(m != 0)
         unseen.append((m != 0) & (x[:, EXPLORED] == 0))
     pred, base, truth = np.concatenate(preds), np.concatenate(bases), np.concatenate(truths)
     regions = {"unseen": np.concatenate(unseen), "all": np.concatenate(masks)}
     out = {"loss": loss_sum / max(weight, 1.0), "samples": len(data)}
-    for method, p in (("model", pred), ("depth_copy", base)):
+    for method, p in (("model", pred), ("depth_copy", base), ("closing", np.concatenate(closed))):
         for region, r in regions.items():
             for name, ch in (("occupied", OBSTACLE), ("explored", EXPLORED)):
                 for k, v in _scores(p[:, ch], truth[:, ch], r).items():

@@ -1,5 +1,5 @@
-"""OccAnt-style anticipation: accuracy on held-aside scenes against "copy the depth projection",
-and inference time per window.
+"""OccAnt-style anticipation: accuracy on held-aside scenes against "copy the depth projection"
+and against its morphological closing, and inference time per window.
 
 Held-aside scenes (activenav.occant_data SPLIT_EVAL): all LIFULL "val" plans and unseen procedural
 seeds (900000+), never used for training or for the trainer's validation; frames from random
@@ -9,7 +9,9 @@ with pybullet's tiny renderer (the reference) to check the model does not depend
 Scores (activenav.occant_train.evaluate) per channel (occupied, explored), IoU and accuracy, over
 the inferable cells depth did NOT see ("unseen") and over all inferable cells ("all"). The model's
 window is `anticipate()`'s output (what the planners register: nonzero = set); the baseline is the
-depth projection itself (on unseen cells it says "free, unexplored" everywhere, so its IoU is 0).
+depth projection itself (on unseen cells it says "free, unexplored" everywhere, so its IoU is 0)
+and a baseline that can score there, a 5x5 closing of the projection (activenav.occant_train
+closing_baseline: gaps in seen walls become walls, holes in the seen floor explored).
 
 Timing: one window on one CPU core (torch.set_num_threads(1)): the network forward pass, and the
 whole `anticipate` (forward + thresholds + inferable region), median and p95 over real windows.
@@ -68,7 +70,7 @@ def timings(model, windows: np.ndarray) -> dict:
 def table(name: str, scores: dict) -> str:
     head = f"{'':>12} {'region':>7} {'occ IoU':>8} {'occ acc':>8} {'exp IoU':>8} {'exp acc':>8}"
     lines = [f"{name}: {scores['samples']} frames, {scores['unseen_cells']} unseen inferable cells", head]
-    for method in ("depth_copy", "model"):
+    for method in ("depth_copy", "closing", "model"):
         for region in ("unseen", "all"):
             k = f"{method}/{region}"
             lines.append(f"{method:>12} {region:>7} {scores[f'{k}/occupied_iou']:8.3f} "

@@ -13,8 +13,8 @@ from activenav.report import BootstrapConfig
 RUN = {"source": "procedural", "split": None, "goals": 3, "seed": 0, "max_steps": 500, "checkpoint": None}
 
 
-def rec(index, planner, camera, spl, success=1.0, collisions=0, walked_m=10.0, curve=(0.0, 1.0), run=RUN):
-    return {"episode_index": index, "planner": planner, "camera": camera, "num_goals": 3, "success": success,
+def rec(index, planner, camera, spl, success=1.0, collisions=0, walked_m=10.0, curve=(0.0, 1.0), run=RUN, goals=3):
+    return {"episode_index": index, "planner": planner, "camera": camera, "num_goals": goals, "success": success,
             "progress": 1.0, "spl": spl, "ppl": spl, "steps": 100, "walked_m": walked_m, "collisions": collisions,
             "max_steps": 500, "found_steps": [10, 20, 30], "explored_curve_m2": list(curve), "run": run}
 
@@ -59,8 +59,9 @@ def test_table_rows_and_references():
 
 
 def _args(run_dir, **kw):
-    return argparse.Namespace(run_dir=run_dir, against=kw.get("against", "camera"), reference_camera="fixed",
-                              reference_planner="fbe", seed=0)
+    dirs = run_dir if isinstance(run_dir, list) else [run_dir]
+    return argparse.Namespace(run_dir=dirs, against=kw.get("against", "camera"), reference_camera="fixed",
+                              reference_planner="fbe", seed=0, out=kw.get("out"))
 
 
 def test_report_command_writes_the_table_and_refuses_mixed_runs(tmp_path, capsys):
@@ -80,3 +81,23 @@ def test_report_command_writes_the_table_and_refuses_mixed_runs(tmp_path, capsys
     (tmp_path / "empty").mkdir()
     with pytest.raises(InputError, match="no <planner>-<camera>.jsonl"):
         report_command(_args(tmp_path / "empty"))
+
+
+def test_report_merges_folders_of_several_m_on_into_table_d(tmp_path, capsys):
+    three, one = tmp_path / "3on", tmp_path / "1on"
+    three.mkdir(), one.mkdir()
+    run1 = dict(RUN, goals=1)
+    (three / "fbe-fixed.jsonl").write_text(json.dumps(rec(0, "fbe", "fixed", 0.5)) + "\n")
+    (three / "fbe-expo.jsonl").write_text(json.dumps(rec(0, "fbe", "expo", 0.6)) + "\n")
+    (one / "fbe-fixed.jsonl").write_text(json.dumps(rec(0, "fbe", "fixed", 0.8, run=run1, goals=1)) + "\n")
+    (one / "fbe-expo.jsonl").write_text(json.dumps(rec(0, "fbe", "expo", 0.5, run=run1, goals=1)) + "\n")
+    out = tmp_path / "table.md"
+    assert report_command(_args([three, one], out=out)) == 0
+    text = out.read_text()
+    assert "| Method | 1-ON Success" in text and "3-ON SPL" in text  # both m-ON in one Table D
+    assert "**1-ON**" in text and "-30.0 [-30.0, -30.0] (n=1)" in text  # 0.5 - 0.8 on the 1-ON episode
+    assert "**3-ON**" in text and "+10.0 [+10.0, +10.0] (n=1)" in text
+    # the same method at the same m-ON in two folders is ambiguous
+    (one / "fbe-expo.jsonl").write_text(json.dumps(rec(0, "fbe", "expo", 0.5)) + "\n")
+    with pytest.raises(InputError, match="holds fbe\\+expo 3-ON results too"):
+        report_command(_args([three, one], out=out))

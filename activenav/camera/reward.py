@@ -9,6 +9,14 @@
 - the turn penalty is paid when the camera's offset from the body changed, i.e. the camera did not
   simply turn with the body (a fixed camera never pays it).
 
+Two terms that are not in the paper, 0 by default (the paper's reward), added because on
+multi-room houses the paper's terms do not tell a good camera from a bad one (docs/results.md,
+"Why EXPO loses"): explored area per episode hardly differs between cameras, and the heading term
+is maximised by the rule-based heuristic camera, which navigates worse than a fixed camera:
+- goal: `goal_weight` per goal of the episode the camera sees for the first time (a pixel of its
+  category in the semantic image), the information that ends MultiON episodes sooner;
+- collision: -`collision_weight` when the body bumped into something this step.
+
 The three terms are returned separately, each already weighted, so that logs can show them apart;
 the reward is their sum.
 """
@@ -28,6 +36,10 @@ class RewardConfig:
     """lambda_turn: penalty when the camera moved relative to the body; official code 1."""
     offset_tolerance_rad: float = 1e-6
     """Offset changes smaller than this do not count as a camera move (float noise)."""
+    goal_weight: float = 0.0
+    """Bonus per episode goal seen for the first time (module docstring); 0 in the paper."""
+    collision_weight: float = 0.0
+    """Penalty of a step whose body motion collided; 0 in the paper."""
 
 
 @dataclass(frozen=True)
@@ -38,13 +50,18 @@ class RewardTerms:
     """lambda_he * (|theta_before| - |theta_after|)."""
     turn: float
     """-lambda_turn when the camera moved relative to the body, else 0 (a non-positive number)."""
+    goal: float = 0.0
+    """goal_weight x the goals seen for the first time this step."""
+    collision: float = 0.0
+    """-collision_weight when the step collided, else 0."""
 
     @property
     def total(self) -> float:
-        return self.area + self.heading + self.turn
+        return self.area + self.heading + self.turn + self.goal + self.collision
 
     def as_dict(self) -> dict[str, float]:
-        return {"area": self.area, "heading": self.heading, "turn": self.turn}
+        return {"area": self.area, "heading": self.heading, "turn": self.turn, "goal": self.goal,
+                "collision": self.collision}
 
 
 def camera_moved_relative_to_body(
@@ -64,11 +81,15 @@ def camera_reward(
     theta_after_rad: float,
     camera_moved: bool,
     config: RewardConfig = RewardConfig(),
+    new_goals_seen: int = 0,
+    collided: bool = False,
 ) -> RewardTerms:
-    """The three reward terms of one step (module docstring)."""
+    """The reward terms of one step (module docstring)."""
     heading = config.heading_weight * (abs(wrap_angle(theta_before_rad)) - abs(wrap_angle(theta_after_rad)))
     return RewardTerms(
         area=float(explored_after_m2 - explored_before_m2),
         heading=float(heading),
         turn=-float(config.turn_weight) if camera_moved else 0.0,
+        goal=float(config.goal_weight) * new_goals_seen,
+        collision=-float(config.collision_weight) if collided else 0.0,
     )

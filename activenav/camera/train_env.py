@@ -38,7 +38,7 @@ from activenav.camera.reward import RewardConfig, camera_moved_relative_to_body,
 from activenav.episode_loop import WorldCache
 from activenav.navigation import nav_policy_factory
 from activenav.sim.actions import CameraAction
-from activenav.sim.config import AgentConfig
+from activenav.sim.config import GOAL_COLOURS, AgentConfig
 from activenav.suite import EpisodeSuite, SuiteSpec
 from activenav.task.episodes import Episode, EpisodeConfig, EpisodeGenerationError, generate_episodes
 from activenav.task.multion import MultiONTask, TaskConfig
@@ -92,6 +92,7 @@ class CameraTrainingEnv:
         self.task: MultiONTask | None = None
         self._task_scene: str | None = None
         self._index: np.ndarray | None = None
+        self._unseen_goals: set[int] = set()
 
     @property
     def mapper(self):
@@ -120,12 +121,19 @@ class CameraTrainingEnv:
         rng = np.random.default_rng(seed)
         for _ in range(MAX_RESET_ATTEMPTS):
             episode = self._draw_episode(rng)
-            self.agent.reset(self.task, self.task.reset(episode), rng)
+            first = self.task.reset(episode)
+            self.agent.reset(self.task, first, rng)
+            # semantic values (category + 1) of the episode's goals not seen yet; what the first
+            # frame and the forced sweep show earns nothing
+            self._unseen_goals = {GOAL_COLOURS.index(category) + 1 for category, _, _ in episode.goals}
+            self._new_goals_seen(first.semantic)
             for _ in range(self.config.stack.initial_sweep_steps):
                 if self.task.done:
                     break
                 nav, cam = self.agent.act(self.task)  # the forced sweep (camera LEFT)
-                self.agent.observe(self.task, self.task.step(nav, cam))
+                step = self.task.step(nav, cam)
+                self.agent.observe(self.task, step)
+                self._new_goals_seen(step.observation.semantic)
             try:
                 self._last_obs = self._prepare()
                 return self._last_obs
@@ -157,7 +165,9 @@ class CameraTrainingEnv:
         moved = camera_moved_relative_to_body(before.yaw_rad, before.camera_yaw_rad, after.yaw_rad,
                                               after.camera_yaw_rad, self.config.reward.offset_tolerance_rad)
         terms = camera_reward(area_before, self.mapper.explored_area_m2, decision.theta_before_rad,
-                              heuristic_theta_after(decision, after), moved, self.config.reward)
+                              heuristic_theta_after(decision, after), moved, self.config.reward,
+                              new_goals_seen=self._new_goals_seen(result.observation.semantic),
+                              collided=result.collided)
         done = self.task.done
         failed = False
         if not done:
@@ -174,6 +184,14 @@ class CameraTrainingEnv:
                     "progress": float(m.progress), "spl": float(m.spl), "steps": self.task.steps,
                     "nav_failure": float(failed)}
         return self._last_obs, terms.as_dict(), done, info
+
+    def _new_goals_seen(self, semantic: np.ndarray) -> int:
+        """How many of the episode's goal categories appear in `semantic` for the first time."""
+        if self.config.reward.goal_weight == 0.0:
+            return 0
+        visible = set(np.unique(semantic).tolist()) & self._unseen_goals
+        self._unseen_goals -= visible
+        return len(visible)
 
     def close(self) -> None:
         self._worlds.close()

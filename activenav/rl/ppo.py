@@ -36,7 +36,7 @@ from activenav.rl.vec_env import make_vec_env
 
 log = logging.getLogger(__name__)
 
-TERMS = ("area", "heading", "turn")
+TERMS = ("area", "heading", "turn", "goal", "collision")
 """Reward terms, logged separately."""
 
 

@@ -10,11 +10,14 @@ test splits are never trained on, whatever --scenes names.
 from __future__ import annotations
 
 import argparse
+import hashlib
+import json
 import logging
 import sys
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from activenav.camera.reward import RewardConfig
 from activenav.errors import InputError
 from activenav.sim.scenes import default_lifull_root, lifull_split, scene_ids_from_path
 
@@ -59,12 +62,26 @@ class EnvFactory:
 
     scene_ids: tuple[str, ...]
     max_steps: int = 500
+    reward: RewardConfig = RewardConfig()
 
     def __call__(self, index: int):
         from activenav.camera.train_env import CameraTrainingEnv, TrainEnvConfig
         from activenav.task.multion import TaskConfig
 
-        return CameraTrainingEnv(self.scene_ids, config=TrainEnvConfig(task=TaskConfig(max_steps=self.max_steps)))
+        return CameraTrainingEnv(self.scene_ids, config=TrainEnvConfig(task=TaskConfig(max_steps=self.max_steps),
+                                                                       reward=self.reward))
+
+
+def run_settings(args: argparse.Namespace, ids: list[str]) -> dict:
+    """What decides a run's environments besides the PPO config (kept in OUT/run.json; a resume
+    must ask for the same)."""
+    return {"scenes": len(ids), "scenes_sha256": hashlib.sha256("\n".join(ids).encode()).hexdigest(),
+            "max_steps": args.max_steps, "reward": asdict(reward_from_args(args))}
+
+
+def reward_from_args(args: argparse.Namespace) -> RewardConfig:
+    return RewardConfig(heading_weight=args.heading_weight, turn_weight=args.turn_weight,
+                        goal_weight=args.goal_weight, collision_weight=args.collision_weight)
 
 
 def minibatches_for(num_envs: int, wanted: int = 4) -> int:
@@ -101,6 +118,13 @@ def train_camera_command(args: argparse.Namespace) -> int:
     if workers > args.num_envs:
         raise InputError("--workers", f"{workers} workers for {args.num_envs} envs (at most one worker per env)")
     ids = training_scene_ids(args.scenes, args.procedural, args.houses)
+    settings = run_settings(args, ids)
+    settings_path = out / "run.json"
+    if args.resume and settings_path.is_file():
+        before = json.loads(settings_path.read_text())
+        if before != settings:
+            changed = sorted(k for k in settings if before.get(k) != settings[k])
+            raise InputError(settings_path, f"--resume with other settings than the run's ({', '.join(changed)})")
     if args.resume:
         from activenav.camera.expo import read_checkpoint
 
@@ -110,6 +134,11 @@ def train_camera_command(args: argparse.Namespace) -> int:
     if cfg.num_updates < 1:
         raise InputError("--total-steps", f"{args.total_steps} is less than one rollout "
                          f"({cfg.num_steps} steps x {cfg.num_envs} envs)")
+    if not settings_path.is_file():  # a new run (or one from before run.json was kept)
+        from activenav.evaluation import write_atomic
+
+        out.mkdir(parents=True, exist_ok=True)
+        write_atomic(settings_path, json.dumps(settings, indent=1) + "\n")
     log.info("training on %d scenes, %d updates of %d env steps", len(ids), cfg.num_updates,
              cfg.num_steps * cfg.num_envs)
     per_update = cfg.num_steps * cfg.num_envs
@@ -124,7 +153,8 @@ def train_camera_command(args: argparse.Namespace) -> int:
                          "entropy": f"{m['entropy']:.3f}"}, refresh=False)
 
     try:
-        train(cfg, EnvFactory(tuple(ids), args.max_steps), out, resume=args.resume, on_update=on_update)
+        train(cfg, EnvFactory(tuple(ids), args.max_steps, reward_from_args(args)), out, resume=args.resume,
+              on_update=on_update)
     finally:
         bar.close()
     print(f"checkpoint: {ckpt}\nmetrics: {out / 'metrics.jsonl'}")

@@ -14,7 +14,7 @@ def test_turning_toward_the_heuristic_point():
     assert t.heading == pytest.approx(10 * math.pi / 6)  # 10 * 0.5236
     assert t.turn == -1.0
     assert t.total == pytest.approx(0.64 + 5.235988 - 1.0, abs=1e-6)
-    assert t.as_dict() == {"area": t.area, "heading": t.heading, "turn": -1.0}
+    assert t.as_dict() == {"area": t.area, "heading": t.heading, "turn": -1.0, "goal": 0.0, "collision": 0.0}
 
 
 def test_turning_away_and_sign_symmetry():

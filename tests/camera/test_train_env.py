@@ -11,7 +11,9 @@ import torch
 from activenav.camera.expo import ExpoNet, ExpoNetConfig
 from activenav.camera.train_env import crop_sample_index
 
+from activenav.camera.reward import RewardConfig
 from activenav.camera.train_env import CameraTrainingEnv, TrainEnvConfig
+from activenav.sim.config import GOAL_COLOURS
 from activenav.rl.vec_env import SerialVecEnv, episode_seed
 from activenav.sim.actions import NavAction
 from planners.errors import NoPathFound
@@ -67,7 +69,8 @@ def test_observation_and_reward_terms():
         rng = np.random.default_rng(0)
         while not done:
             obs, terms, done, info = env.step(int(rng.integers(0, 3)))
-            assert set(terms) == {"area", "heading", "turn"}
+            assert set(terms) == {"area", "heading", "turn", "goal", "collision"}
+            assert terms["goal"] == 0.0 and terms["collision"] == 0.0  # the paper's reward by default
             assert terms["area"] >= 0.0 and terms["turn"] in (0.0, -1.0)
             total_area += terms["area"]
             steps += 1
@@ -197,5 +200,34 @@ def test_scenes_that_cannot_host_an_episode_are_skipped(monkeypatch):
         for seed in range(6):
             env.reset(seed)
             assert env.task.episode.scene_id == "procedural:1"
+    finally:
+        env.close()
+
+
+def test_goal_bonus_once_per_goal_and_collision_penalty():
+    """With goal / collision weights: each episode goal pays goal_weight once, on the first learner
+    step whose frame shows it (not for what the first frame and the sweep showed); every step that
+    collided pays -collision_weight. The reference is rebuilt from the task's own step results."""
+    reward = RewardConfig(goal_weight=7.0, collision_weight=3.0)
+    env = CameraTrainingEnv(["procedural:1", "procedural:2"], BumpAndTurn,
+                            TrainEnvConfig(task=TaskConfig(max_steps=300), reward=reward))
+    try:
+        env.reset(6)  # an episode where a goal comes into view after the sweep
+        goal_values = {GOAL_COLOURS.index(c) + 1 for c, _, _ in env.task.episode.goals}
+        unseen = set(env._unseen_goals)  # after the first frame and the sweep
+        results = []
+        real_step = env.task.step
+        env.task.step = lambda nav, cam: results.append(real_step(nav, cam)) or results[-1]
+        done, rng, got = False, np.random.default_rng(1), []
+        while not done:
+            _, terms, done, _ = env.step(int(rng.integers(0, 3)))
+            got.append((terms["goal"], terms["collision"]))
+        want = []
+        for r in results:
+            new = unseen & set(np.unique(r.observation.semantic).tolist())
+            unseen -= new
+            want.append((7.0 * len(new), -3.0 if r.collided else 0.0))
+        assert got == want
+        assert any(c for _, c in want) and any(g for g, _ in want)  # both terms were exercised
     finally:
         env.close()

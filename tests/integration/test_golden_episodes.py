@@ -85,7 +85,8 @@ def record_train_env() -> dict:
             for key in sorted(obs):
                 digest.update(np.ascontiguousarray(obs[key]).tobytes())
             obs, terms, done, _ = env.step((0, 1, 2, 2, 1, 0)[t % 6])
-            rewards.append([float(terms[k]) for k in sorted(terms)])
+            rewards.append([float(terms[k]) for k in ("area", "heading", "turn")])  # recorded before goal / collision
+            assert terms["goal"] == 0.0 and terms["collision"] == 0.0
             if done:
                 obs = env.reset(8)
     finally:

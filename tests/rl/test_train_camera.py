@@ -62,6 +62,12 @@ def test_short_real_run_and_resume(tmp_path, capsys):
     # a second fresh run into the same folder is refused; resuming a finished run is a no-op
     assert main(args) == 2
     assert "pass --resume" in capsys.readouterr().err
+    # the run's settings are kept; resuming with another reward is refused before any worker starts
+    settings = json.loads((out / "run.json").read_text())
+    assert settings["reward"]["heading_weight"] == 10.0 and settings["reward"]["goal_weight"] == 0.0
+    assert main([*args, "--resume", "--goal-weight", "5"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "run.json" in err and "(reward)" in err
     assert main([*args, "--resume"]) == 0
 
 
