@@ -19,6 +19,10 @@ from pathlib import Path
 
 from activenav.errors import InputError
 
+DESCRIPTION = ("activenav: multi-object navigation with an active camera (mapping, frontier exploration, "
+               "A*, the EXPO camera policy). Run one episode, evaluate methods on many, report paired "
+               "differences, train the camera policy or the anticipation model.")
+
 PLANNERS = ("fbe", "occant", "occant-gt", "oracle")
 CAMERAS = ("fixed", "naive", "random", "heuristic", "expo", "expo-sample", "multi-fixed")
 SPLITS = ("train", "val", "test")
@@ -86,7 +90,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="activenav", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="activenav", description=DESCRIPTION)
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress of the library")
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -114,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--out", type=Path, default=Path("eval-results"),
                     help="folder of the JSONL results, summary.md/.json and figures (reruns resume)")
 
-    rp = sub.add_parser("report", help="paired differences of the eval runs in a folder (same episodes, 95%% intervals)")
+    rp = sub.add_parser("report", help="Table D and paired differences of eval runs (same episodes, 95%% intervals)")
     rp.add_argument("run_dir", type=Path, nargs="+",
                     help="eval --out folder(s) (their <planner>-<camera>.jsonl files), e.g. one per m-ON")
     rp.add_argument("--against", choices=("camera", "planner"), default="camera",

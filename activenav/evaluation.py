@@ -24,6 +24,7 @@ import logging
 import multiprocessing as mp
 import os
 import sys
+import time
 from dataclasses import dataclass
 from itertools import product
 from pathlib import Path
@@ -293,16 +294,42 @@ def eval_command(args: argparse.Namespace) -> int:
     return 0
 
 
+class ProgressLines:
+    """Progress for logs (stderr not a terminal: CI, nohup): one line per tenth of the episodes,
+    or per minute when slower, and one at the end."""
+
+    def __init__(self, total: int, done: int, every_s: float = 60.0):
+        self.total, self.done, self.every_s = total, done, every_s
+        self._start = self._last = time.monotonic()
+        self._next = self._step_after(done)
+
+    def _step_after(self, done: int) -> int:
+        tenth = max(1, self.total // 10)
+        return (done // tenth + 1) * tenth
+
+    def update(self) -> None:
+        self.done += 1
+        now = time.monotonic()
+        if self.done >= self._next or self.done == self.total or now - self._last >= self.every_s:
+            elapsed = now - self._start
+            print(f"eval: {self.done}/{self.total} episodes ({100 * self.done / self.total:.0f}%), "
+                  f"{elapsed / 60:.1f} min", file=sys.stderr, flush=True)
+            self._last, self._next = now, self._step_after(self.done)
+
+
 def _run_with_progress(jobs, setup, workers, total, logs, done) -> None:
     from tqdm import tqdm
 
+    lines = ProgressLines(total, total - len(jobs)) if not sys.stderr.isatty() else None
     with tqdm(total=total, initial=total - len(jobs), unit="episode", desc="eval", file=sys.stderr,
-              dynamic_ncols=True, disable=None) as bar:  # disable=None: no bar when stderr is not a terminal
+              dynamic_ncols=True, disable=lines is not None) as bar:  # a bar on a terminal, else lines
         def on_record(record: dict) -> None:
             method = (record["planner"], record["camera"])
             logs[method].append(record)
             done[method][record["episode_index"]] = record
             bar.update(1)
+            if lines is not None:
+                lines.update()
 
         execute(jobs, setup, workers, on_record)
 

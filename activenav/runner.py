@@ -64,7 +64,7 @@ def run_command(args: argparse.Namespace) -> int:
 
     rng = np.random.default_rng([args.seed, args.episode])
     agent = build_agent(args.planner, args.camera, args.checkpoint, rng)
-    print(f"episode {episode.episode_id} on {episode.scene_id}: {episode.num_goals} goals "
+    print(f"episode {episode.episode_id} on {episode.scene_id}: {episode.num_goals} goal{'s' if episode.num_goals != 1 else ''} "
           f"({', '.join(c for c, _, _ in episode.goals)}), geodesic {episode.geodesic_distance_m:.2f} m, "
           f"planner {args.planner}, camera {args.camera}")
 

@@ -4,7 +4,9 @@
         --variants fixed expo expo+guard heuristic heuristic+guard --out runs/diagnose-val
 
 Each variant is a camera policy (`activenav eval --camera` names) with optional modifiers:
-`+guard` turns on the look-ahead guard (activenav.camera.guard). Every variant runs the same
+`+guard` turns on the look-ahead guard (activenav.camera.guard); `expo:NAME` (or
+`expo-sample:NAME`) loads the EXPO checkpoint given as `--checkpoints NAME=PATH` instead of the
+shipped one. Every variant runs the same
 episodes as `activenav eval` with the same --scenes / --goals / --seed (episode N, agent rng
 seeded with (seed, N)), FBE planner. Per episode it counts, besides the eval metrics:
 
@@ -46,12 +48,16 @@ COUNTS = ("blind_forward", "blind_collisions", "frontier_switches", "reward_area
 METRICS = ("success", "spl", "collisions", "walked_m") + COUNTS
 
 
-def parse_variant(name: str) -> tuple[str, bool]:
-    camera, *mods = name.split("+")
+def parse_variant(name: str, checkpoints: dict[str, str]) -> tuple[str, str | None, bool]:
+    """(camera, checkpoint path or None, guard) of a variant name."""
+    policy, *mods = name.split("+")
     unknown = set(mods) - {"guard"}
     if unknown:
         raise SystemExit(f"variant {name!r}: unknown modifier(s) {sorted(unknown)}; known: guard")
-    return camera, "guard" in mods
+    camera, _, tag = policy.partition(":")
+    if tag and tag not in checkpoints:
+        raise SystemExit(f"variant {name!r}: no --checkpoints {tag}=PATH given")
+    return camera, checkpoints.get(tag) if tag else None, "guard" in mods
 
 
 class Counters:
@@ -120,12 +126,12 @@ def run_one(job: tuple) -> dict:
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(1)
-    spec, seed, variant, index, max_steps = job
+    spec, seed, variant, checkpoints, index, max_steps = job
     if _SUITE is None:
         _SUITE = EpisodeSuite(spec)
-    camera, guard = parse_variant(variant)
+    camera, checkpoint, guard = parse_variant(variant, checkpoints)
     rng = np.random.default_rng([seed, index])
-    policy = camera_policy_from_args(argparse.Namespace(camera=camera, checkpoint=None), rng)
+    policy = camera_policy_from_args(argparse.Namespace(camera=camera, checkpoint=checkpoint), rng)
     agent = CountingAgent(nav_policy_factory("fbe"), policy, StackConfig(guard=GuardConfig() if guard else None),
                           always_heuristic=True)
     agent.counters = Counters()
@@ -144,10 +150,13 @@ def main(argv=None) -> int:
     p.add_argument("--max-steps", type=int, default=500)
     p.add_argument("--variants", nargs="+", default=["fixed", "expo", "expo+guard"])
     p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--checkpoints", nargs="*", default=[], metavar="NAME=PATH",
+                   help="EXPO checkpoints the variants name as expo:NAME")
     p.add_argument("--out", type=Path, required=True)
     args = p.parse_args(argv)
+    checkpoints = dict(item.split("=", 1) for item in args.checkpoints)
     for v in args.variants:
-        parse_variant(v)
+        parse_variant(v, checkpoints)
     spec = SuiteSpec(scenes=args.scenes, num_goals=args.goals, seed=args.seed)
     args.out.mkdir(parents=True, exist_ok=True)
     done: dict[str, dict[int, dict]] = {}
@@ -156,7 +165,7 @@ def main(argv=None) -> int:
         path = args.out / f"{v}.jsonl"
         rows = [json.loads(line) for line in path.read_text().splitlines()] if path.exists() else []
         done[v] = {r["episode_index"]: r for r in rows}
-        jobs += [(spec, args.seed, v, i, args.max_steps) for i in range(args.episodes) if i not in done[v]]
+        jobs += [(spec, args.seed, v, checkpoints, i, args.max_steps) for i in range(args.episodes) if i not in done[v]]
     with ProcessPoolExecutor(args.workers) as pool:
         for job, record in zip(jobs, pool.map(run_one, jobs)):
             v = job[2]

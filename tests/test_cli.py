@@ -69,6 +69,9 @@ def test_eval_with_two_workers_writes_table_and_jsonl(tmp_path):
     assert summary["summary"]["oracle+fixed"]["1-ON"]["episodes"] == 4
     assert "| oracle+fixed |" in (out / "summary.md").read_text()
     assert (out / "explored_area.png").exists() and (out / "success_vs_budget.png").exists()
+    # stderr is a pipe here, not a terminal: progress comes as lines (one per tenth: 1, 2, 3, 4 of 4)
+    progress = [line for line in done.stderr.splitlines() if line.startswith("eval: ")]
+    assert [line.split()[1] for line in progress] == ["1/4", "2/4", "3/4", "4/4"]
 
 
 def test_compare_prints_table_d_and_one_jsonl_per_method(capsys, tmp_path):

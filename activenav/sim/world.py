@@ -27,7 +27,27 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
+
+
+def _import_pybullet():
+    """pybullet, imported without the 'pybullet build time: ...' line its C code writes to stderr
+    on import (noise in every command's output); errors still raise as usual."""
+    import os
+    import sys
+
+    sys.stderr.flush()
+    saved, devnull = os.dup(2), os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 2)
+        import pybullet
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(devnull)
+    return pybullet
+
+
+p = _import_pybullet()
 
 from activenav.sim.actions import CameraAction, NavAction
 from activenav.sim.camera import ClipPlanes, clip_depth, linearise_depth, vertical_fov_deg
