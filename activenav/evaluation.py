@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from activenav import atomic
 from activenav.episode_loop import EpisodeResult, run_episode
 from activenav.errors import InputError
 from activenav.heap import return_freed_memory
@@ -146,16 +147,25 @@ class ResultLog:
         self._fd: int | None = None
 
     def open(self, run_config: dict) -> dict[int, dict]:
-        """Read the finished episodes {index: record}, cut off a torn last line, open for appending."""
-        records, torn = read_records(self.path)
-        for record in records.values():
-            if record.get("run") != run_config:
-                raise InputError(self.path, f"holds episodes run with other settings ({record.get('run')} vs "
-                                            f"{run_config}); use another --out or delete the file")
-        if torn:
-            log.warning("%s: ignoring a torn last line (%d bytes) left by an interrupted run", self.path, torn)
-            os.truncate(self.path, self.path.stat().st_size - torn)
-        self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        """Open for appending (a link at the path is refused before anything is read), read the
+        finished episodes {index: record}, cut off a torn last line."""
+        try:
+            fd = atomic.open_append(self.path)
+        except OSError as err:
+            raise InputError(self.path, f"cannot append results ({err.strerror}; a link is never followed)") from None
+        try:
+            records, torn = read_records(self.path)
+            for record in records.values():
+                if record.get("run") != run_config:
+                    raise InputError(self.path, f"holds episodes run with other settings ({record.get('run')} vs "
+                                                f"{run_config}); use another --out or delete the file")
+            if torn:
+                log.warning("%s: ignoring a torn last line (%d bytes) left by an interrupted run", self.path, torn)
+                os.ftruncate(fd, os.fstat(fd).st_size - torn)
+        except BaseException:
+            os.close(fd)
+            raise
+        self._fd = fd
         return records
 
     def append(self, record: dict) -> None:
@@ -240,12 +250,7 @@ def report_command(args: argparse.Namespace) -> int:
 
 
 def write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", encoding="utf-8") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    atomic.write_text(path, text)
 
 
 def select_indices(suite: EpisodeSuite, episodes: int | None, from_dataset: bool) -> list[int]:

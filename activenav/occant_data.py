@@ -27,12 +27,12 @@ Shards: npz files with bit-packed bool arrays `inputs` (N, 2, n, n), `labels` (N
 import hashlib
 import logging
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from activenav.atomic import replacing
 from activenav.errors import SceneFormatError
 from activenav.sim.camera import mapping_sensor
 from activenav.sim.config import CameraConfig
@@ -206,10 +206,10 @@ def scene_samples(scene: Scene, count: int, rng: np.random.Generator, config: Da
 def _write_shard(path: Path, parts: list[dict], ids: list[str]) -> None:
     arrays = {k: np.concatenate([p[k] for p in parts]) for k in ("inputs", "labels", "mask")}
     shape = np.array(arrays["inputs"].shape[1:], dtype=np.int64)
-    tmp = path.with_name(path.name + ".tmp.npz")
-    np.savez_compressed(tmp, inputs=np.packbits(arrays["inputs"], axis=-1), labels=np.packbits(arrays["labels"], axis=-1),
-                        mask=np.packbits(arrays["mask"], axis=-1), window_shape=shape, scene_ids=np.array(ids))
-    os.replace(tmp, path)
+    with replacing(path, ".npz") as tmp:
+        np.savez_compressed(tmp, inputs=np.packbits(arrays["inputs"], axis=-1),
+                            labels=np.packbits(arrays["labels"], axis=-1), mask=np.packbits(arrays["mask"], axis=-1),
+                            window_shape=shape, scene_ids=np.array(ids))
 
 
 def generate_split(split: str, out_dir: str | Path, config: DataConfig = DataConfig(),

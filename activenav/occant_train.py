@@ -15,7 +15,6 @@ and augmentation draws an uninterrupted run would have had.
 
 import json
 import logging
-import os
 import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -25,6 +24,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from activenav.atomic import replacing, write_text
 from activenav.errors import CheckpointError, InputError
 from activenav.occant_data import SPLIT_TRAIN, SPLIT_VAL, DataConfig, Dataset, generate_split, load_split
 from mapping.cells import EXPLORED, OBSTACLE
@@ -152,9 +152,7 @@ def _load_or_generate(cfg: TrainConfig) -> tuple[Dataset, Dataset]:
             for old in data_dir.glob(f"{split}-[0-9][0-9][0-9].npz"):
                 old.unlink()
             generate_split(split, data_dir, data_cfg, progress=cfg.progress)
-            tmp = stamp.with_name(stamp.name + ".tmp")
-            tmp.write_text(wanted)
-            os.replace(tmp, stamp)
+            write_text(stamp, wanted)
         try:
             out.append(load_split(data_dir, split))
         except ValueError as err:
@@ -170,9 +168,8 @@ def _save_trainer(path: Path, model, optimizer, scheduler, epoch: int, rng, cfg:
     payload = {"format": TRAINER_FORMAT, "epoch": epoch, "model_config": asdict(cfg.model),
                "model": model.state_dict(), "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
                "rng": _rng_state(rng), "history": history}
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(payload, tmp)
-    os.replace(tmp, path)
+    with replacing(path) as tmp:
+        torch.save(payload, tmp)
 
 
 def _load_trainer(path: Path, cfg: TrainConfig) -> dict:
@@ -192,9 +189,7 @@ def _load_trainer(path: Path, cfg: TrainConfig) -> dict:
 
 def _write_log(path: Path, history: list[dict]) -> None:
     """Rewrite the JSONL log atomically with the given epochs (drops lines of epochs not checkpointed)."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text("".join(json.dumps(h, sort_keys=True) + "\n" for h in history))
-    os.replace(tmp, path)
+    write_text(path, "".join(json.dumps(h, sort_keys=True) + "\n" for h in history))
 
 
 def train(config: TrainConfig) -> TrainResult:

@@ -16,6 +16,8 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from activenav.atomic import replacing
+
 import numpy as np
 
 METRICS = ("success", "progress", "spl", "ppl")
@@ -177,9 +179,8 @@ def write_figures(records: Sequence[dict], out_dir: Path, budgets: Sequence[int]
 def _save(fig, path: Path) -> Path:
     import matplotlib.pyplot as plt
 
-    tmp = path.with_name(path.name + ".tmp.png")
     fig.tight_layout()
-    fig.savefig(tmp, dpi=120)
+    with replacing(path, ".png") as tmp:
+        fig.savefig(tmp, dpi=120)
     plt.close(fig)
-    tmp.replace(path)
     return path

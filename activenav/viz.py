@@ -32,6 +32,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from activenav.atomic import replacing
 from activenav.errors import InputError
 from activenav.sim.config import GOAL_RGB
 from activenav.task.episodes import Episode
@@ -269,11 +270,10 @@ def render_snapshot(frame: Frame, path: str | Path, title: str | None = None) ->
     fig.suptitle(title or f"step {frame.step}: explored {s.get('explored_m2', 0):.1f} m², "
                           f"goals found {int(s.get('goals_found', 0))}/{len(frame.goals)}, walked {s.get('walked_m', 0):.1f} m")
     fig.tight_layout()
-    tmp = path.with_name(path.name + ".tmp.png")
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(tmp, dpi=110)
+    with replacing(path, ".png") as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
-    tmp.replace(path)
     return path
 
 

@@ -25,13 +25,13 @@ over the stretches between episode starts (`_gru_segments`), so checkpoints keep
 
 from __future__ import annotations
 
-import os
 from dataclasses import asdict
 from pathlib import Path
 
 import torch
 from torch import nn
 
+from activenav.atomic import replacing
 from activenav.camera.expo_policy import (CHECKPOINT_FORMAT, KERNELS, NUM_CATEGORIES, ExpoNetConfig,
                                           resize_index)
 from activenav.errors import CheckpointError
@@ -135,9 +135,8 @@ def save_expo_checkpoint(path: str | Path, net: ExpoNet, **extra) -> None:
     """Write {format, net_config, model, **extra} atomically (temporary file + os.replace)."""
     path = Path(path)
     payload = {"format": CHECKPOINT_FORMAT, "net_config": asdict(net.config), "model": net.state_dict(), **extra}
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(payload, tmp)
-    os.replace(tmp, path)
+    with replacing(path) as tmp:
+        torch.save(payload, tmp)
 
 
 def read_checkpoint(path: str | Path) -> dict:

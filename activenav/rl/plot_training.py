@@ -7,12 +7,12 @@ Run: python -m activenav.rl.plot_training RUN/metrics.jsonl docs/expo_training.p
 from __future__ import annotations
 
 import json
-import os
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from activenav.atomic import replacing
 from activenav.errors import InputError
 
 
@@ -77,10 +77,9 @@ def plot_training(rows: list[dict], png: str | Path, window: int = 10) -> None:
     fig.tight_layout()
     png = Path(png)
     png.parent.mkdir(parents=True, exist_ok=True)
-    tmp = png.with_name(png.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=100)
+    with replacing(png, ".png") as tmp:
+        fig.savefig(tmp, dpi=100)
     plt.close(fig)
-    os.replace(tmp, png)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 import random
 import time
 from collections.abc import Callable
@@ -29,6 +28,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from activenav.atomic import write_text
 from activenav.camera.expo import ExpoNet, ExpoNetConfig, read_checkpoint, save_expo_checkpoint
 from activenav.errors import CheckpointError
 from activenav.heap import keep_freed_memory_in_the_heap
@@ -241,9 +241,7 @@ def _keep_metrics_until(path: Path, update: int) -> None:
     if not path.exists():
         return
     lines = [ln for ln in path.read_text().splitlines() if ln and json.loads(ln)["update"] <= update]
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text("".join(ln + "\n" for ln in lines))
-    os.replace(tmp, path)
+    write_text(path, "".join(ln + "\n" for ln in lines))
 
 
 def train(

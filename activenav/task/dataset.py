@@ -25,12 +25,11 @@ from __future__ import annotations
 import gzip
 import json
 import math
-import os
-import tempfile
 import zlib
 from pathlib import Path
 from typing import Any
 
+from activenav.atomic import replacing
 from activenav.errors import EpisodeFormatError
 from activenav.sim.config import GOAL_COLOURS
 from activenav.task.episodes import Episode
@@ -77,16 +76,9 @@ def save_dataset(path: str | Path, episodes: list[Episode]) -> None:
     """
     path = Path(path)
     payload = json.dumps({"episodes": [episode_to_dict(e) for e in episodes]}, indent=1)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as raw, gzip.GzipFile(
-            filename="", mode="wb", fileobj=raw, mtime=0
-        ) as gz:
-            gz.write(payload.encode("utf-8"))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with replacing(path) as tmp, open(tmp, "wb") as raw, gzip.GzipFile(filename="", mode="wb", fileobj=raw,
+                                                                        mtime=0) as gz:
+        gz.write(payload.encode("utf-8"))
 
 
 class _Bad(Exception):

@@ -213,8 +213,8 @@ def test_goal_bonus_once_per_goal_and_collision_penalty():
                             TrainEnvConfig(task=TaskConfig(max_steps=300), reward=reward))
     try:
         env.reset(6)  # an episode where a goal comes into view after the sweep
-        goal_values = {GOAL_COLOURS.index(c) + 1 for c, _, _ in env.task.episode.goals}
         unseen = set(env._unseen_goals)  # after the first frame and the sweep
+        assert unseen <= {GOAL_COLOURS.index(c) + 1 for c, _, _ in env.task.episode.goals}
         results = []
         real_step = env.task.step
         env.task.step = lambda nav, cam: results.append(real_step(nav, cam)) or results[-1]

@@ -1,0 +1,48 @@
+"""Files written so that nothing is half-written and no planted link is followed (the one place).
+
+- `replacing(path, suffix)`: a context manager yielding a fresh temporary path in `path`'s folder
+  (`tempfile.mkstemp`: a random name created with O_EXCL, so a link planted in advance cannot be
+  at it); when the block ends normally the file is fsynced and `os.replace`d onto `path`, which
+  replaces a link standing at `path` instead of writing through it; on an error it is removed.
+  `suffix` keeps the extension writers that pick a format by name need (".png", ".npz").
+- `write_text` / `write_bytes`: whole files through `replacing`.
+- `open_append(path)`: a file descriptor for appending lines (results JSONL), opened with
+  O_NOFOLLOW: a link at `path` is refused (OSError ELOOP), never appended through.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+
+@contextmanager
+def replacing(path: str | Path, suffix: str = "") -> Iterator[Path]:
+    path = Path(path)
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{suffix}", dir=path.parent)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        with open(tmp, "rb+") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def write_bytes(path: str | Path, data: bytes) -> None:
+    with replacing(path) as tmp:
+        tmp.write_bytes(data)
+
+
+def write_text(path: str | Path, text: str) -> None:
+    write_bytes(path, text.encode("utf-8"))
+
+
+def open_append(path: str | Path, mode: int = 0o644) -> int:
+    return os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT | os.O_NOFOLLOW, mode)

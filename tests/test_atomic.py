@@ -1,0 +1,66 @@
+"""Safe writes: whole files replace a link planted at their name instead of writing through it,
+results are never appended through a link, and a failed write leaves nothing behind."""
+
+import os
+
+import pytest
+
+from activenav import atomic
+from activenav.cli import main
+
+
+def test_write_replaces_a_planted_link_and_leaves_its_target_alone(tmp_path):
+    outside = tmp_path / "outside.txt"
+    outside.write_text("precious")
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "summary.md").symlink_to(outside)
+    atomic.write_text(out / "summary.md", "table")
+    assert outside.read_text() == "precious"
+    assert not (out / "summary.md").is_symlink() and (out / "summary.md").read_text() == "table"
+    assert sorted(p.name for p in out.iterdir()) == ["summary.md"]  # no temporary file left
+
+
+def test_a_failed_write_keeps_the_old_file_and_removes_the_temporary(tmp_path):
+    path = tmp_path / "checkpoint.pt"
+    path.write_bytes(b"old")
+    with pytest.raises(RuntimeError):
+        with atomic.replacing(path) as tmp:
+            tmp.write_bytes(b"half")
+            raise RuntimeError("killed mid-write")
+    assert path.read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == ["checkpoint.pt"]
+
+
+def test_append_refuses_a_link(tmp_path):
+    outside = tmp_path / "outside.jsonl"
+    outside.write_text("")
+    (tmp_path / "results.jsonl").symlink_to(outside)
+    with pytest.raises(OSError):
+        atomic.open_append(tmp_path / "results.jsonl")
+    fd = atomic.open_append(tmp_path / "fresh.jsonl")
+    os.write(fd, b"{}\n")
+    os.close(fd)
+    assert (tmp_path / "fresh.jsonl").read_text() == "{}\n"
+
+
+def test_eval_never_writes_outside_its_out_folder_through_planted_links(tmp_path, capsys):
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    victims = {name: outside / name for name in ("a.jsonl", "b.md", "c.json", "d.png")}
+    for victim in victims.values():
+        victim.write_text("precious")
+    out = tmp_path / "out"
+    out.mkdir()
+    args = ["eval", "--planner", "oracle", "--camera", "fixed", "--episodes", "1", "--max-steps", "5",
+            "--out", str(out)]
+    (out / "oracle-fixed.jsonl").symlink_to(victims["a.jsonl"])
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "oracle-fixed.jsonl" in err and "link" in err
+    (out / "oracle-fixed.jsonl").unlink()
+    (out / "summary.md").symlink_to(victims["b.md"])
+    (out / "summary.json").symlink_to(victims["c.json"])
+    (out / "explored_area.png").symlink_to(victims["d.png"])
+    assert main(args) == 0
+    assert all(v.read_text() == "precious" for v in victims.values())
+    assert not any(p.is_symlink() for p in out.iterdir())
