@@ -8,6 +8,8 @@
 - `write_text` / `write_bytes`: whole files through `replacing`.
 - `open_append(path)`: a file descriptor for appending lines (results JSONL), opened with
   O_NOFOLLOW: a link at `path` is refused (OSError ELOOP), never appended through.
+- `output_folder(path)`: the results folder of a command, created when missing, or one line
+  saying why it cannot be.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+
+from activenav.errors import InputError
 
 
 @contextmanager
@@ -46,3 +50,19 @@ def write_text(path: str | Path, text: str) -> None:
 
 def open_append(path: str | Path, mode: int = 0o644) -> int:
     return os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT | os.O_NOFOLLOW, mode)
+
+
+def output_folder(path: str | Path) -> Path:
+    """`path` as a folder to write results in, created with its parents when missing; an
+    InputError (one line) when it cannot be: a file is there or above it, no permission, a
+    read-only or virtual filesystem."""
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise InputError(path, "is a file, not a folder for results") from None
+    except OSError as err:
+        raise InputError(path, f"cannot create the results folder ({err.strerror})") from None
+    if not os.access(path, os.W_OK):
+        raise InputError(path, "results folder is not writable")
+    return path

@@ -53,6 +53,8 @@ def _existing_path(text: str) -> Path:
     path = Path(text)
     if not path.exists():
         raise argparse.ArgumentTypeError(f"{path}: no such file or folder")
+    if not (path.is_file() or path.is_dir()):
+        raise argparse.ArgumentTypeError(f"{path}: not a regular file or folder (a FIFO, device or socket)")
     return path
 
 
@@ -171,7 +173,7 @@ def _add_train_occant_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--epochs", type=int, default=5, help="passes over the training samples")
     p.add_argument("--batch-size", type=int, default=96, help="samples per optimizer step")
     p.add_argument("--lr", type=float, default=2e-3, help="initial Adam learning rate (cosine decay)")
-    p.add_argument("--seed", type=int, default=0, help="seed of data, initialisation and batches")
+    p.add_argument("--seed", type=_non_negative_int, default=0, help="seed of data, initialisation and batches")
     p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bars")
 

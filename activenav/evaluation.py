@@ -244,13 +244,9 @@ def report_command(args: argparse.Namespace) -> int:
     print(text)
     out = args.out if args.out is not None else args.run_dir[0] / f"paired_{args.against}.md"
     names = ", ".join(d.name for d in args.run_dir)
-    write_atomic(out, f"# activenav report: {names}\n\n{text}\n")
+    atomic.write_text(out, f"# activenav report: {names}\n\n{text}\n")
     print(f"wrote {out}")
     return 0
-
-
-def write_atomic(path: Path, text: str) -> None:
-    atomic.write_text(path, text)
 
 
 def select_indices(suite: EpisodeSuite, episodes: int | None, from_dataset: bool) -> list[int]:
@@ -279,8 +275,7 @@ def eval_command(args: argparse.Namespace) -> int:
     probe = np.random.default_rng(0)
     for planner, camera in methods:  # bad planner / missing or corrupt checkpoint: fail before any work
         build_agent(planner, camera, args.checkpoint, probe)
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
+    out = atomic.output_folder(args.out)
     logs = {m: ResultLog(out / f"{m[0]}-{m[1]}.jsonl") for m in methods}
     done: dict[tuple[str, str], dict[int, dict]] = {}
     try:
@@ -347,10 +342,10 @@ def _report(records: list[dict], setup: EvalSetup, methods, out: Path, args: arg
         for method, by_m in summary.items():
             print(method_table(method, by_m))
     title = f"activenav eval: {len(records) // len(methods)} episodes, max_steps {setup.max_steps}, seed {setup.seed}"
-    write_atomic(out / "summary.md", report_markdown(summary, title) + "\n")
+    atomic.write_text(out / "summary.md", report_markdown(summary, title) + "\n")
     payload = {"title": title, "run": setup.run_config(), "methods": [f"{p}+{c}" for p, c in methods],
                "bootstrap": {"resamples": BootstrapConfig().resamples, "level": BootstrapConfig().level, "seed": args.seed},
                "summary": {method: {f"{m}-ON": row for m, row in by_m.items()} for method, by_m in summary.items()}}
-    write_atomic(out / "summary.json", json.dumps(payload, indent=2) + "\n")
+    atomic.write_text(out / "summary.json", json.dumps(payload, indent=2) + "\n")
     figures = write_figures(records, out)
     print(f"wrote {out / 'summary.md'}, {out / 'summary.json'}, " + ", ".join(str(p) for p in figures))

@@ -24,7 +24,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from activenav.atomic import replacing, write_text
+from activenav.atomic import output_folder, replacing, write_text
 from activenav.errors import CheckpointError, InputError
 from activenav.occant_data import SPLIT_TRAIN, SPLIT_VAL, DataConfig, Dataset, generate_split, load_split
 from mapping.cells import EXPLORED, OBSTACLE
@@ -201,8 +201,7 @@ def train(config: TrainConfig) -> TrainResult:
         if data_cfg.inferable_radius_m != cfg.model.inferable_radius_m:
             raise InputError("train-occant", f"data inferable_radius_m {data_cfg.inferable_radius_m} != model "
                              f"{cfg.model.inferable_radius_m}: the loss mask must be the region the model claims")
-    out = Path(cfg.out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(cfg.out_dir)
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)

@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 
 from activenav.cli import main
-from activenav.evaluation import write_atomic
+from activenav.atomic import write_text
 from activenav.report import BootstrapConfig, summarise, table_d
 from activenav.sim.scenes import default_lifull_root
 
@@ -61,8 +61,8 @@ def test_quality_table_d():
     text = (f"# Quality benchmark (Table D layout)\n\n{EPISODES} episodes per source and m-ON; sources: {sources}; "
             f"max 500 steps, seed 0. Made by `pytest benchmarks/bench_quality.py -s`"
             f"{' with ACTIVENAV_FULL=1' if FULL else ''}.\n\n{table}\n")
-    write_atomic(RESULTS / "quality.md", text)
-    write_atomic(RESULTS / "quality.json", json.dumps({"episodes_per_cell": EPISODES, "summary": {
+    write_text(RESULTS / "quality.md", text)
+    write_text(RESULTS / "quality.json", json.dumps({"episodes_per_cell": EPISODES, "summary": {
         method: {f"{m}-ON": row for m, row in by_m.items()} for method, by_m in summary.items()}}, indent=2) + "\n")
     for method, by_m in summary.items():
         for row in by_m.values():

@@ -2,6 +2,7 @@
 results are never appended through a link, and a failed write leaves nothing behind."""
 
 import os
+from pathlib import Path
 
 import pytest
 
@@ -64,3 +65,22 @@ def test_eval_never_writes_outside_its_out_folder_through_planted_links(tmp_path
     assert main(args) == 0
     assert all(v.read_text() == "precious" for v in victims.values())
     assert not any(p.is_symlink() for p in out.iterdir())
+
+
+@pytest.mark.parametrize("where", ["a file", "under a file", "in /proc"])
+def test_results_folders_that_cannot_be_made_are_one_line(tmp_path, capsys, where):
+    (tmp_path / "f").write_text("x")
+    out = {"a file": tmp_path / "f", "under a file": tmp_path / "f" / "out", "in /proc": Path("/proc/activenav-out")}[where]
+    assert main(["eval", "--planner", "oracle", "--camera", "fixed", "--episodes", "1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith(f"activenav: error: {out}")
+
+
+def test_a_fifo_as_scenes_is_refused_without_reading_it(tmp_path, capsys):
+    fifo = tmp_path / "plans.txt"
+    os.mkfifo(fifo)
+    with pytest.raises(SystemExit) as exit_:  # an argument error: argparse exits
+        main(["eval", "--scenes", str(fifo), "--episodes", "1", "--out", str(tmp_path / "o")])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "not a regular file or folder" in err

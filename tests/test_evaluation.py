@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from activenav.errors import InputError
-from activenav.evaluation import EpisodeRunner, EvalJob, EvalSetup, ResultLog, write_atomic
+from activenav.atomic import write_text
+from activenav.evaluation import EpisodeRunner, EvalJob, EvalSetup, ResultLog
 from activenav.report import (
     BootstrapConfig,
     bootstrap_mean,
@@ -79,8 +80,8 @@ def test_other_settings_or_garbage_are_refused(tmp_path):
         ResultLog(path).open(RUN)
 
 
-def test_write_atomic_leaves_no_temporary(tmp_path):
-    write_atomic(tmp_path / "a.md", "hello\n")
+def test_write_text_leaves_no_temporary(tmp_path):
+    write_text(tmp_path / "a.md", "hello\n")
     assert [p.name for p in tmp_path.iterdir()] == ["a.md"]
     assert (tmp_path / "a.md").read_text() == "hello\n"
 

@@ -135,10 +135,10 @@ def train_camera_command(args: argparse.Namespace) -> int:
         raise InputError("--total-steps", f"{args.total_steps} is less than one rollout "
                          f"({cfg.num_steps} steps x {cfg.num_envs} envs)")
     if not settings_path.is_file():  # a new run (or one from before run.json was kept)
-        from activenav.evaluation import write_atomic
+        from activenav.atomic import output_folder, write_text
 
-        out.mkdir(parents=True, exist_ok=True)
-        write_atomic(settings_path, json.dumps(settings, indent=1) + "\n")
+        output_folder(out)
+        write_text(settings_path, json.dumps(settings, indent=1) + "\n")
     log.info("training on %d scenes, %d updates of %d env steps", len(ids), cfg.num_updates,
              cfg.num_steps * cfg.num_envs)
     per_update = cfg.num_steps * cfg.num_envs

@@ -152,6 +152,8 @@ def scene_ids_from_path(path: Path) -> Sequence[str]:
         files = [path]
     elif path.is_dir():
         files = sorted(p for p in path.iterdir() if p.is_file() and p.suffix in (".txt", *ROS_SUFFIXES))
+    elif path.exists():
+        raise SceneFormatError(path, "not a regular file or folder (a FIFO, device or socket)")
     else:
         raise SceneFormatError(path, "no such file or folder")
     ids = []
