@@ -240,8 +240,24 @@ def _keep_metrics_until(path: Path, update: int) -> None:
     """Drop metric lines written after the checkpoint being resumed (atomic rewrite)."""
     if not path.exists():
         return
-    lines = [ln for ln in path.read_text().splitlines() if ln and json.loads(ln)["update"] <= update]
-    write_text(path, "".join(ln + "\n" for ln in lines))
+    lines = path.read_text().splitlines()
+    kept = []
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            row_update = int(json.loads(line)["update"])
+        except (ValueError, KeyError, TypeError):
+            if number == len(lines):  # a torn last line of a killed run
+                break
+            raise CheckpointError(path, f"line {number} is not a metrics record; remove it to resume") from None
+        if row_update <= update:
+            kept.append(line)
+    write_text(path, "".join(ln + "\n" for ln in kept))
+
+
+RESUME_KEYS = ("model", "optimizer", "rng", "update", "env_steps", "envs", "done", "hidden")
+"""What a training checkpoint must hold to be resumed."""
 
 
 def train(
@@ -271,15 +287,20 @@ def train(
     trainer_rng = np.random.default_rng(cfg.seed)
     net = ExpoNet(net_config)
     optimizer = torch.optim.Adam(net.parameters(), lr=cfg.learning_rate, eps=1e-5)
+    payload = None
+    if resume:  # checked before any worker starts
+        payload = read_checkpoint(ckpt_path)
+        missing = [k for k in RESUME_KEYS if k not in payload]
+        if missing:
+            raise CheckpointError(ckpt_path, f"not a resumable training checkpoint (no {missing[0]!r})")
+        saved = payload.get("ppo_config", {})
+        for key in ("num_envs", "num_steps", "seed"):
+            if saved.get(key) != getattr(cfg, key):
+                raise CheckpointError(ckpt_path, f"{key} is {saved.get(key)} in the checkpoint, {getattr(cfg, key)} now")
     envs = make_vec_env(make_env, cfg.num_envs, cfg.seed, cfg.num_workers, cfg.start_method)
     try:
         first_update, env_steps = 1, 0
-        if resume:
-            payload = read_checkpoint(ckpt_path)
-            saved = payload.get("ppo_config", {})
-            for key in ("num_envs", "num_steps", "seed"):
-                if saved.get(key) != getattr(cfg, key):
-                    raise CheckpointError(ckpt_path, f"{key} is {saved.get(key)} in the checkpoint, {getattr(cfg, key)} now")
+        if payload is not None:
             net.load_state_dict(payload["model"])
             optimizer.load_state_dict(payload["optimizer"])
             _set_rng_states(payload["rng"], trainer_rng)

@@ -209,6 +209,25 @@ def test_resume_errors(tmp_path):
     train(small_config(), ToyEnv, tmp_path, NET, stop_after_updates=2)
     with pytest.raises(CheckpointError, match="num_envs is 4 in the checkpoint, 2 now"):
         train(small_config(num_envs=2), ToyEnv, tmp_path, NET, resume=True)
+    # a killed run can leave a torn last metrics line: the resume drops it and goes on
+    metrics = tmp_path / "metrics.jsonl"
+    metrics.write_text(metrics.read_text() + '{"update": 3, "rew')
+    train(small_config(), ToyEnv, tmp_path, NET, resume=True, stop_after_updates=1)
+    assert [json.loads(x)["update"] for x in metrics.read_text().splitlines()] == [1, 2, 3]
+    # a corrupt line in the middle is not guessed at
+    metrics.write_text("not json\n" + metrics.read_text())
+    with pytest.raises(CheckpointError, match="line 1 is not a metrics record"):
+        train(small_config(), ToyEnv, tmp_path, NET, resume=True)
+
+
+def test_a_checkpoint_that_cannot_resume_fails_before_any_worker_starts(tmp_path, monkeypatch):
+    from activenav.camera.expo import ExpoNet, save_expo_checkpoint
+    from activenav.rl import ppo
+
+    save_expo_checkpoint(tmp_path / "checkpoint.pt", ExpoNet(NET), update=2, env_steps=128)  # an exported policy
+    monkeypatch.setattr(ppo, "make_vec_env", lambda *a, **k: pytest.fail("workers started"))
+    with pytest.raises(CheckpointError, match="not a resumable training checkpoint"):
+        train(small_config(), ToyEnv, tmp_path, NET, resume=True)
 
 
 def test_ppo_learns_the_toy_task(tmp_path):
