@@ -14,6 +14,7 @@ argument errors answer at once (tests/test_cli.py checks the imports). Paths giv
 import argparse
 import logging
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -178,11 +179,26 @@ def _add_train_occant_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="hide the progress bars")
 
 
+def check_conflicts(args: argparse.Namespace) -> None:
+    """Options that would be silently ignored are refused instead; too many workers are capped."""
+    if getattr(args, "dataset", None) is not None and getattr(args, "scenes", None) is not None:
+        raise InputError("--scenes", "a --dataset names its own scenes: give one of --scenes and --dataset")
+    cameras = args.camera if isinstance(getattr(args, "camera", None), list) else [getattr(args, "camera", None)]
+    if getattr(args, "checkpoint", None) is not None and not any(c in ("expo", "expo-sample") for c in cameras):
+        raise InputError("--checkpoint", "is an EXPO checkpoint, but no --camera expo or expo-sample is asked for")
+    if args.command == "eval":
+        cores = os.cpu_count() or 1
+        if args.workers > cores:
+            print(f"activenav: note: --workers {args.workers} capped to this machine's {cores} cores", file=sys.stderr)
+            args.workers = cores
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     try:
+        check_conflicts(args)
         if args.command == "run":
             from activenav.runner import run_command
 

@@ -19,6 +19,7 @@ and agents; results come back per episode to the parent, the only writer of the 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import logging
 import multiprocessing as mp
@@ -57,6 +58,8 @@ class EvalSetup:
     """Seed of the agents' rngs (with the episode index)."""
     checkpoint: Path | None
     """EXPO checkpoint (None = the shipped one)."""
+    checkpoint_sha256: str | None = None
+    """SHA-256 of that checkpoint's bytes: a file replaced between two runs makes them differ."""
 
     def run_config(self) -> dict:
         """The settings that make two result lines comparable (stored in every line)."""
@@ -64,7 +67,8 @@ class EvalSetup:
         source = str(spec.dataset) if spec.dataset else str(spec.scenes) if spec.scenes else "procedural"
         return {"source": source, "split": spec.split, "goals": None if spec.dataset else spec.num_goals,
                 "seed": self.seed, "max_steps": self.max_steps,
-                "checkpoint": None if self.checkpoint is None else str(self.checkpoint)}
+                "checkpoint": None if self.checkpoint is None else str(self.checkpoint),
+                "checkpoint_sha256": self.checkpoint_sha256}
 
 
 @dataclass(frozen=True)
@@ -264,12 +268,24 @@ def _methods(args: argparse.Namespace) -> list[tuple[str, str]]:
     return list(product(planners, cameras))
 
 
+def checkpoint_digest(checkpoint: Path | None) -> str | None:
+    """SHA-256 of the EXPO checkpoint the run uses (`checkpoint`, or the shipped one); None when
+    it cannot be read (the agent built next reports why)."""
+    from activenav.camera import SHIPPED_EXPO_CHECKPOINT
+
+    try:
+        return hashlib.sha256(Path(checkpoint or SHIPPED_EXPO_CHECKPOINT).read_bytes()).hexdigest()
+    except OSError:
+        return None
+
+
 def eval_command(args: argparse.Namespace) -> int:
     if args.split is not None and args.scenes is None:
         raise InputError("--split", "selects LIFULL plans: give --scenes with a LIFULL folder")
     methods = _methods(args)
     setup = EvalSetup(SuiteSpec(scenes=args.scenes, dataset=args.dataset, num_goals=args.goals, seed=args.seed,
-                                split=args.split), args.max_steps, args.seed, args.checkpoint)
+                                split=args.split), args.max_steps, args.seed, args.checkpoint,
+                      checkpoint_digest(args.checkpoint))
     suite = EpisodeSuite(setup.spec)
     indices = select_indices(suite, args.episodes, args.dataset is not None)
     probe = np.random.default_rng(0)

@@ -252,3 +252,44 @@ def test_an_episode_out_of_range_is_answered_before_the_agent_is_loaded():
     assert done.returncode == 0, done.stderr
     assert done.stdout.splitlines()[-1] == "[]"
     assert "--episode: 99999999 is out of range" in done.stderr
+
+
+def test_options_that_would_be_ignored_are_refused(capsys, missing_scene_dataset, tmp_path):
+    line = one_line_error(capsys, ["eval", "--dataset", str(missing_scene_dataset), "--scenes", str(tmp_path),
+                                   "--out", str(tmp_path / "o")])
+    assert "--scenes" in line and "one of --scenes and --dataset" in line
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(b"random bytes")
+    line = one_line_error(capsys, ["run", "--episode", "0", "--camera", "fixed", "--checkpoint", str(junk)])
+    assert "--checkpoint" in line and "no --camera expo" in line
+    line = one_line_error(capsys, ["eval", "--camera", "fixed", "naive", "--compare", "--checkpoint", str(junk),
+                                   "--out", str(tmp_path / "o")])
+    assert "--checkpoint" in line
+
+
+def test_workers_are_capped_by_the_cores(capsys, tmp_path, monkeypatch):
+    import os
+
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    assert main(["eval", *FAST, "--episodes", "1", "--max-steps", "3", "--workers", "1000",
+                 "--out", str(tmp_path / "o")]) == 0
+    captured = capsys.readouterr()
+    assert "--workers 1000 capped to this machine's 2 cores" in captured.err
+    assert "1 to run on 2 worker(s)" in captured.out
+
+
+def test_a_checkpoint_replaced_between_runs_is_not_mixed_into_its_results(capsys, tmp_path):
+    import shutil
+
+    from activenav.camera import SHIPPED_EXPO_CHECKPOINT
+    from activenav.camera.expo import ExpoNet, load_expo_net, save_expo_checkpoint
+
+    ckpt = tmp_path / "expo.pt"
+    shutil.copy(SHIPPED_EXPO_CHECKPOINT, ckpt)
+    args = ["eval", "--planner", "oracle", "--camera", "expo", "--checkpoint", str(ckpt), "--episodes", "1",
+            "--max-steps", "3", "--out", str(tmp_path / "o")]
+    assert main(args) == 0
+    capsys.readouterr()
+    save_expo_checkpoint(ckpt, ExpoNet(load_expo_net(SHIPPED_EXPO_CHECKPOINT).config))  # same path, other weights
+    line = one_line_error(capsys, args)
+    assert "oracle-expo.jsonl" in line and "other settings" in line
