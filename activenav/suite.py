@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
-from activenav.errors import InputError
+from activenav.errors import EpisodeFormatError, InputError
 from activenav.sim.config import AgentConfig
 from activenav.sim.navgrid import NavGrid, build_navgrid
 from activenav.sim.scene import Scene
@@ -93,9 +93,11 @@ class EpisodeSuite:
         if not 0 <= index < len(self):
             raise InputError("--episode", f"{index} is out of range: this source has {len(self)} episodes (0..{len(self) - 1})")
         if self._episodes is not None:
-            episode = self._episodes[index]
-            self.scene(episode.scene_id)  # fail early and clearly when the scene is not there
-            return episode
+            if index not in self._generated:
+                episode = self._episodes[index]
+                self.scene(episode.scene_id)  # fail early and clearly when the scene is not there
+                self._generated[index] = checked_episode(episode, self.navgrid(episode.scene_id), self.spec.dataset)
+            return self._generated[index]
         if index not in self._generated:
             scene_id = self.scene_id_for(index)
             rng = np.random.default_rng([self.spec.seed, index])
@@ -109,6 +111,39 @@ class EpisodeSuite:
 
     def navgrid(self, scene_id: str) -> NavGrid:
         return _navgrid_cached(scene_id, self.agent.radius_m)
+
+
+GEODESIC_TOLERANCE = 0.1
+"""Stored leg lengths that differ from the NavGrid's by more than this fraction are replaced (with
+a warning): SPL's d must be the shortest path of the scene the agent walks in."""
+
+
+def checked_episode(episode: Episode, navgrid: NavGrid, source) -> Episode:
+    """A dataset episode checked against its scene: the start on the navigable floor, every goal
+    on it (within the NavGrid's snap radius) and reachable from the previous point; the leg
+    lengths recomputed on the NavGrid. EpisodeFormatError naming the file and episode otherwise."""
+    name = f"episode {episode.episode_id}"
+    x, y = episode.start_xy_m
+    if not navgrid.is_navigable(x, y):
+        raise EpisodeFormatError(source, f"{name}: start ({x:.2f}, {y:.2f}) is not on the navigable floor of "
+                                         f"{episode.scene_id}")
+    points = [episode.start_xy_m] + [(gx, gy) for _, gx, gy in episode.goals]
+    legs = []
+    for k, (a, b) in enumerate(zip(points[:-1], points[1:]), start=1):
+        if navgrid.snap_cell(*b) is None:
+            raise EpisodeFormatError(source, f"{name}: goal {k} ({b[0]:.2f}, {b[1]:.2f}) is off the navigable floor "
+                                             f"of {episode.scene_id}")
+        leg = navgrid.geodesic_distance_m(a, b)
+        if not np.isfinite(leg):
+            raise EpisodeFormatError(source, f"{name}: goal {k} cannot be reached from the "
+                                             f"{'start' if k == 1 else f'goal {k - 1}'}")
+        legs.append(leg)
+    stored = np.asarray(episode.geodesic_distances_m, dtype=np.float64)
+    if len(stored) != len(legs) or np.any(np.abs(stored - legs) > GEODESIC_TOLERANCE * np.maximum(legs, 1.0)):
+        log.warning("%s, %s: stored leg lengths %s replaced by the scene's %s", source, name,
+                    np.round(stored, 2).tolist(), np.round(legs, 2).tolist())
+        return replace(episode, geodesic_distances_m=tuple(float(v) for v in legs))
+    return episode
 
 
 SCENE_CACHE = 2
