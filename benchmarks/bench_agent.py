@@ -101,9 +101,8 @@ def test_bench_agent():
         print(line)
         rows[method] = row
     print(f"goal: the whole step <= {TARGET_RENDER_MULTIPLE:.0f}x the render; reference = commit {REFERENCE_COMMIT}")
-    if os.environ.get("ACTIVENAV_RECORD") == "1":
-        write_json(RESULTS, {"episodes": EPISODES, "rounds": ROUNDS, "load_average_1min": load,
-                             "reference_commit": REFERENCE_COMMIT, "methods": rows})
+    write_json(RESULTS, {"episodes": EPISODES, "rounds": ROUNDS, "load_average_1min": load,
+                         "reference_commit": REFERENCE_COMMIT, "methods": rows})
     if ref is not None:
         assert all(row["same_episodes"] for row in rows.values()), "episodes differ from the reference commit"
     assert all(row["steps_per_s"] > 0 for row in rows.values())

@@ -79,8 +79,7 @@ def test_bench_eval():
     print(f"  worker peak RSS {worker_peak_mb:.0f} MB (goal <= {TARGET_WORKER_RSS_MB:.0f})")
     print(f"  one worker, {len(rss)} episodes in a row: RSS {early:.0f} MB (2nd tenth) -> {late:.0f} MB "
           f"(last tenth), peak {series['peak_mb']:.0f} MB (flat: within {SERIES_TOLERANCE_MB:.0f} MB)")
-    if os.environ.get("ACTIVENAV_RECORD") == "1":
-        write_json(RESULTS, result)
+    write_json(RESULTS, result)
     assert len(records) == EPISODES
     assert late - early <= SERIES_TOLERANCE_MB, f"worker memory grows: {early:.0f} -> {late:.0f} MB"
 

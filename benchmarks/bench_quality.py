@@ -5,7 +5,7 @@ Small by default (2 procedural + 2 LIFULL-test episodes per m-ON, when ../shared
 10-20 minutes on 2 cores; ACTIVENAV_FULL=1 runs 20 + 20 per m-ON. Each (source, m) runs
 `activenav eval --compare` into benchmarks/results/quality/<source>-<m>on/ (resumable: a rerun
 reuses finished episodes), then all records are merged into one table written to
-benchmarks/results/quality.md and quality.json. Asserts only that the metrics are in range and
+benchmarks/results/quality.md and quality.json (with ACTIVENAV_RECORD=1, benchmarks/results_io.py). Asserts only that the metrics are in range and
 that the oracle finds goals; no timing or ranking is asserted.
 """
 
@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 
 from activenav.cli import main
-from activenav.atomic import write_text
+from results_io import record_text
 from activenav.report import BootstrapConfig, summarise, table_d
 from activenav.sim.scenes import default_lifull_root
 
@@ -56,13 +56,12 @@ def test_quality_table_d():
     summary = summarise(records, BootstrapConfig(seed=0))
     table = table_d(summary)
     print("\n" + table)
-    RESULTS.mkdir(exist_ok=True)
     sources = ", ".join(s for s, _ in _sources())
     text = (f"# Quality benchmark (Table D layout)\n\n{EPISODES} episodes per source and m-ON; sources: {sources}; "
             f"max 500 steps, seed 0. Made by `pytest benchmarks/bench_quality.py -s`"
             f"{' with ACTIVENAV_FULL=1' if FULL else ''}.\n\n{table}\n")
-    write_text(RESULTS / "quality.md", text)
-    write_text(RESULTS / "quality.json", json.dumps({"episodes_per_cell": EPISODES, "summary": {
+    record_text(RESULTS / "quality.md", text)
+    record_text(RESULTS / "quality.json", json.dumps({"episodes_per_cell": EPISODES, "summary": {
         method: {f"{m}-ON": row for m, row in by_m.items()} for method, by_m in summary.items()}}, indent=2) + "\n")
     for method, by_m in summary.items():
         for row in by_m.values():
