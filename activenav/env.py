@@ -16,6 +16,8 @@ from activenav.task.episodes import Episode, generate_episodes
 from activenav.task.multion import MultiONTask, TaskConfig
 
 ENV_ID = "activenav/MultiON-v0"
+NO_BUDGET = 2**62
+"""The task's step budget when the env has none of its own (max_steps=None: a TimeLimit wrapper ends episodes)."""
 POSE_LIMIT_M = 10_000.0
 """Bound of the pose's x/y in the observation space (any real scene lies well inside)."""
 
@@ -35,15 +37,18 @@ class MultiONEnv(gym.Env):
     must be sent the same turn).
 
     ## Observation Space
-    `Dict`: "rgb" uint8 (H, W, 3); "depth" float32 (H, W) metres in [0.5, 5.0] (5.0 = no return);
-    "semantic" uint8 (H, W), 0 = no goal, k + 1 = goal category k; "pose" float32 (4,) = body x_m,
+    `Dict`: "rgb" uint8 (H, W, 3); "depth" float32 (H, W, 1) metres in [0.5, 5.0] (5.0 = no return);
+    "semantic" uint8 (H, W, 1), 0 = no goal, k + 1 = goal category k (images with a channel axis,
+    so CNN feature extractors such as SB3's take them as images); "pose" float32 (4,) = body x_m,
     y_m, yaw_rad, camera yaw_rad (world frame, exact; yaws in [-pi, pi]); "goal_category" Discrete(8), the category
     of the goal to find now (GOAL_COLOURS order); "goal_index" Discrete(num_goals + 1), how many
     goals are found (num_goals once all are).
 
     ## Reward
     Decrease of the geodesic distance to the current goal (metres) each step, +`found_reward` when a
-    goal is found, -`step_penalty` per step. (The camera-policy reward of the paper is in
+    goal is found, -`step_penalty` per step. The step that finds a goal also gets the distance that
+    was still left to it (found within 1.5 m counts as reaching it), so the progress terms of one
+    goal sum to its whole starting distance. (The camera-policy reward of the paper is in
     activenav.camera.reward; this one rewards the task itself.)
 
     ## Starting State
@@ -51,23 +56,31 @@ class MultiONEnv(gym.Env):
     episode in it drawn from `self.np_random` (with `scenes` given, a scene of that source).
 
     ## Episode End
-    Terminated when the last goal is found; truncated after `max_steps` steps.
+    Terminated when the last goal is found; truncated after `max_steps` steps. The registered id
+    leaves the budget to Gymnasium's TimeLimit (max_steps=None, `max_episode_steps=500`), so
+    `gym.make(ENV_ID, max_episode_steps=N)` or `TimeLimit(env, N)` sets it.
 
     ## Arguments
     num_goals (m of m-ON, default 3), max_steps (500), scenes (a SuiteSpec for LIFULL/ROS scenes;
     None = procedural houses), camera (CameraConfig: resolution), found_reward (2.5), step_penalty
     (0.01), render_rgb (False skips RGB rendering: "rgb" is then all zeros).
-    `info`: the step's collided flag, distance moved, goals found, and the episode's metrics
-    (success, progress, spl, ppl, ...).
+    `info`: the step's collided flag, distance moved, goals found, the episode's metrics
+    (success, progress, spl, ppl, ...) and "is_success" (all goals found so far; what SB3 reads at
+    an episode's end).
+    `render()` (render_mode "rgb_array") is the camera's RGB frame, rendered on demand when
+    render_rgb is False.
     """
 
-    metadata = {"render_modes": ["rgb_array"]}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
-    def __init__(self, num_goals: int = 3, max_steps: int = 500, scenes: SuiteSpec | None = None,
+    def __init__(self, num_goals: int = 3, max_steps: int | None = 500, scenes: SuiteSpec | None = None,
                  camera: CameraConfig = CameraConfig(), found_reward: float = 2.5, step_penalty: float = 0.01,
                  render_rgb: bool = True, render_mode: str | None = None):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode {render_mode!r} is not supported; choose one of "
+                             f"{self.metadata['render_modes']} (the viewer of a run is `activenav run --viz`)")
         self.num_goals = num_goals
-        self.task_config = TaskConfig(max_steps=max_steps)
+        self.task_config = TaskConfig(max_steps=max_steps if max_steps is not None else NO_BUDGET)
         self.camera_config = camera
         self.found_reward = found_reward
         self.step_penalty = step_penalty
@@ -77,8 +90,8 @@ class MultiONEnv(gym.Env):
         h, w = camera.height_px, camera.width_px
         self.observation_space = spaces.Dict({
             "rgb": spaces.Box(0, 255, (h, w, 3), np.uint8),
-            "depth": spaces.Box(camera.min_depth_m, camera.max_depth_m, (h, w), np.float32),
-            "semantic": spaces.Box(0, len(GOAL_COLOURS), (h, w), np.uint8),
+            "depth": spaces.Box(camera.min_depth_m, camera.max_depth_m, (h, w, 1), np.float32),
+            "semantic": spaces.Box(0, len(GOAL_COLOURS), (h, w, 1), np.uint8),
             "pose": spaces.Box(np.array([-POSE_LIMIT_M, -POSE_LIMIT_M, -np.pi, -np.pi], np.float32),
                                np.array([POSE_LIMIT_M, POSE_LIMIT_M, np.pi, np.pi], np.float32), dtype=np.float32),
             "goal_category": spaces.Discrete(len(GOAL_COLOURS)),
@@ -89,16 +102,21 @@ class MultiONEnv(gym.Env):
         self._task: MultiONTask | None = None
         self._last_obs = None
         self._distance_m = 0.0
+        self._episodes = 0
 
     def _draw_episode(self) -> Episode:
         if self.suite.spec.scenes is None and self.suite.spec.dataset is None:
             scene_id = f"procedural:{int(self.np_random.integers(PROCEDURAL_HOUSES))}"
         else:
             scene_id = self.suite.scene_id_for(int(self.np_random.integers(1 << 30)))
-        return generate_episodes(scene_id, self.suite.navgrid(scene_id), 1, self.num_goals, self.np_random)[0]
+        self._episodes += 1
+        return generate_episodes(scene_id, self.suite.navgrid(scene_id), 1, self.num_goals, self.np_random,
+                                 first_episode_index=self._episodes - 1)[0]
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
+        if seed is not None:
+            self._episodes = 0  # episode ids count the episodes drawn since the last seed
         episode = (options or {}).get("episode") or self._draw_episode()
         world = self._worlds.get(self.suite, episode.scene_id)
         world.render_rgb = self.render_rgb
@@ -134,8 +152,8 @@ class MultiONEnv(gym.Env):
         self._last_obs = rgb
         return {
             "rgb": rgb,
-            "depth": observation.depth.astype(np.float32, copy=False),
-            "semantic": observation.semantic,
+            "depth": observation.depth.astype(np.float32, copy=False)[..., None],
+            "semantic": observation.semantic[..., None],
             "pose": np.array([pose.x_m, pose.y_m, pose.yaw_rad, pose.camera_yaw_rad], dtype=np.float32),
             "goal_category": GOAL_COLOURS.index(category),
             "goal_index": self._task.goals_found,
@@ -143,12 +161,24 @@ class MultiONEnv(gym.Env):
 
     def _info(self, collided: bool, moved_m: float) -> dict:
         return {"collided": collided, "moved_m": moved_m, "goals_found": self._task.goals_found,
+                "is_success": self._task.goals_found == self._task.episode.num_goals,
                 "scene_id": self._task.episode.scene_id, "episode_id": self._task.episode.episode_id,
                 **self._task.metrics().as_dict()}
 
     def render(self):
+        if self._task is None:
+            return None
+        if not self.render_rgb:  # no RGB rendered per step: render this frame now
+            pose = self._task.world.pose
+            return self._task.world.observe_view(pose.camera_yaw_rad, rgb=True).rgb
         return self._last_obs
 
     def close(self) -> None:
         self._worlds.close()
         self._task = None
+
+    def __del__(self):  # an env dropped without close() must not keep its pybullet connection
+        try:
+            self.close()
+        except Exception:
+            pass

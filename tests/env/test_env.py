@@ -23,8 +23,36 @@ def test_check_env_passes(env):
 def test_registered_id_makes_the_env():
     e = gym.make(ENV_ID, num_goals=1, max_steps=5)
     obs, info = e.reset(seed=3)
-    assert obs["depth"].shape == (128, 128) and info["goals_found"] == 0
+    assert obs["depth"].shape == (128, 128, 1) and obs["semantic"].shape == (128, 128, 1)
+    assert info["goals_found"] == 0 and e.spec.max_episode_steps == 500
     e.close()
+
+
+def test_time_limit_of_make_is_the_env_budget():
+    e = gym.make(ENV_ID, num_goals=3, max_episode_steps=7)
+    e.reset(seed=1)
+    for step in range(1, 8):
+        _, _, term, trunc, info = e.step(np.array([0, 0]))  # FOUND: stand still
+    assert trunc and not term and step == 7
+    assert info["is_success"] is False and info["episode_id"] == "0"
+    e.reset()
+    e.step(np.array([0, 0]))
+    assert e.unwrapped._task.episode.episode_id == "1"  # ids count the episodes drawn
+    e.close()
+
+
+def test_render_modes_and_on_demand_rgb():
+    with pytest.raises(ValueError, match="render_mode 'human' is not supported"):
+        MultiONEnv(render_mode="human")
+    e = MultiONEnv(num_goals=1, max_steps=5, render_rgb=False, render_mode="rgb_array")
+    try:
+        obs, _ = e.reset(seed=2)
+        assert not obs["rgb"].any()  # no RGB per step ...
+        frame = e.render()  # ... but render() draws one
+        assert frame.shape == (128, 128, 3) and frame.any()
+        assert e.metadata["render_fps"] > 0
+    finally:
+        e.close()
 
 
 def test_same_seed_same_episode_and_trajectory(env):
