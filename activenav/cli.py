@@ -83,6 +83,9 @@ def _add_agent_args(p: argparse.ArgumentParser, planner_default: str, camera_def
     p.add_argument("--camera", choices=CAMERAS, default=camera_default, help="camera policy")
     p.add_argument("--checkpoint", type=Path, default=None,
                    help="EXPO checkpoint (default: the one shipped in the package)")
+    p.add_argument("--occant-checkpoint", type=Path, default=None,
+                   help="anticipation model of --planner occant (default: the shipped one; train-occant "
+                        "writes OUT/occant.pt)")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -117,6 +120,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="run every planner x camera combination on the same episodes (Table D layout)")
     ev.add_argument("--checkpoint", type=Path, default=None,
                     help="EXPO checkpoint (default: the one shipped in the package)")
+    ev.add_argument("--occant-checkpoint", type=Path, default=None,
+                    help="anticipation model of --planner occant (default: the shipped one)")
     ev.add_argument("--workers", type=_positive_int, default=1, help="worker processes")
     ev.add_argument("--out", type=Path, default=Path("eval-results"),
                     help="folder of the JSONL results, summary.md/.json and figures (reruns resume)")
@@ -186,6 +191,9 @@ def check_conflicts(args: argparse.Namespace) -> None:
     cameras = args.camera if isinstance(getattr(args, "camera", None), list) else [getattr(args, "camera", None)]
     if getattr(args, "checkpoint", None) is not None and not any(c in ("expo", "expo-sample") for c in cameras):
         raise InputError("--checkpoint", "is an EXPO checkpoint, but no --camera expo or expo-sample is asked for")
+    planners = args.planner if isinstance(getattr(args, "planner", None), list) else [getattr(args, "planner", None)]
+    if getattr(args, "occant_checkpoint", None) is not None and "occant" not in planners:
+        raise InputError("--occant-checkpoint", "is an anticipation model, but no --planner occant is asked for")
     if args.command == "eval":
         cores = os.cpu_count() or 1
         if args.workers > cores:

@@ -60,6 +60,10 @@ class EvalSetup:
     """EXPO checkpoint (None = the shipped one)."""
     checkpoint_sha256: str | None = None
     """SHA-256 of that checkpoint's bytes: a file replaced between two runs makes them differ."""
+    occant_checkpoint: Path | None = None
+    """Anticipation model of the occant planner (None = the shipped one)."""
+    occant_sha256: str | None = None
+    """SHA-256 of that model's bytes."""
 
     def run_config(self) -> dict:
         """The settings that make two result lines comparable (stored in every line)."""
@@ -68,7 +72,9 @@ class EvalSetup:
         return {"source": source, "split": spec.split, "goals": None if spec.dataset else spec.num_goals,
                 "seed": self.seed, "max_steps": self.max_steps,
                 "checkpoint": None if self.checkpoint is None else str(self.checkpoint),
-                "checkpoint_sha256": self.checkpoint_sha256}
+                "checkpoint_sha256": self.checkpoint_sha256,
+                "occant_checkpoint": None if self.occant_checkpoint is None else str(self.occant_checkpoint),
+                "occant_sha256": self.occant_sha256}
 
 
 @dataclass(frozen=True)
@@ -100,7 +106,7 @@ class EpisodeRunner:
     def __call__(self, job: EvalJob) -> dict:
         episode = self.suite.episode(job.index)
         rng = np.random.default_rng([self.setup.seed, job.index])
-        agent = build_agent(job.planner, job.camera, self.setup.checkpoint, rng)
+        agent = build_agent(job.planner, job.camera, self.setup.checkpoint, rng, self.setup.occant_checkpoint)
         result = run_episode(self.suite, episode, agent, rng, max_steps=self.setup.max_steps)
         del agent
         return_freed_memory()  # one episode's footprint, not the heap's high-water mark (activenav.heap)
@@ -268,29 +274,36 @@ def _methods(args: argparse.Namespace) -> list[tuple[str, str]]:
     return list(product(planners, cameras))
 
 
-def checkpoint_digest(checkpoint: Path | None) -> str | None:
-    """SHA-256 of the EXPO checkpoint the run uses (`checkpoint`, or the shipped one); None when
-    it cannot be read (the agent built next reports why)."""
-    from activenav.camera import SHIPPED_EXPO_CHECKPOINT
-
+def file_digest(path: Path) -> str | None:
+    """SHA-256 of a checkpoint's bytes; None when it cannot be read (the agent built next says why)."""
     try:
-        return hashlib.sha256(Path(checkpoint or SHIPPED_EXPO_CHECKPOINT).read_bytes()).hexdigest()
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
     except OSError:
         return None
 
 
+def checkpoint_digest(checkpoint: Path | None) -> str | None:
+    """SHA-256 of the EXPO checkpoint the run uses (`checkpoint`, or the shipped one)."""
+    from activenav.camera import SHIPPED_EXPO_CHECKPOINT
+
+    return file_digest(checkpoint or SHIPPED_EXPO_CHECKPOINT)
+
+
 def eval_command(args: argparse.Namespace) -> int:
+    from activenav.navigation import DEFAULT_OCCANT_CHECKPOINT
+
     if args.split is not None and args.scenes is None:
         raise InputError("--split", "selects LIFULL plans: give --scenes with a LIFULL folder")
     methods = _methods(args)
     setup = EvalSetup(SuiteSpec(scenes=args.scenes, dataset=args.dataset, num_goals=args.goals, seed=args.seed,
                                 split=args.split), args.max_steps, args.seed, args.checkpoint,
-                      checkpoint_digest(args.checkpoint))
+                      checkpoint_digest(args.checkpoint), args.occant_checkpoint,
+                      file_digest(args.occant_checkpoint or DEFAULT_OCCANT_CHECKPOINT))
     suite = EpisodeSuite(setup.spec)
     indices = select_indices(suite, args.episodes, args.dataset is not None)
     probe = np.random.default_rng(0)
     for planner, camera in methods:  # bad planner / missing or corrupt checkpoint: fail before any work
-        build_agent(planner, camera, args.checkpoint, probe)
+        build_agent(planner, camera, args.checkpoint, probe, args.occant_checkpoint)
     out = atomic.output_folder(args.out)
     logs = {m: ResultLog(out / f"{m[0]}-{m[1]}.jsonl") for m in methods}
     done: dict[tuple[str, str], dict[int, dict]] = {}

@@ -39,11 +39,21 @@ DEFAULT_OCCANT_CHECKPOINT = Path(__file__).resolve().parent / "data" / "occant.p
 """The shipped anticipation model (trained by `activenav train-occant`, log beside it)."""
 
 
-@lru_cache(maxsize=4)
 def load_occant_checkpoint(path: Path = DEFAULT_OCCANT_CHECKPOINT):
     """The anticipation model (planners.occant.OccAntModel) in `path`; CheckpointError (one line)
-    when missing or corrupt. torch is imported here, by the planner that needs it, not by every
-    process that runs episodes."""
+    when missing or corrupt. Cached per file version (path, size, modification time), so a file
+    rewritten in place is read again. torch is imported here, by the planner that needs it, not by
+    every process that runs episodes."""
+    try:
+        stat = Path(path).stat()
+        version = (stat.st_size, stat.st_mtime_ns)
+    except OSError:
+        version = None  # the loader reports the missing file
+    return _load_occant_version(Path(path), version)
+
+
+@lru_cache(maxsize=4)
+def _load_occant_version(path: Path, version):
     from planners.occant import load_occant
 
     try:
@@ -52,11 +62,12 @@ def load_occant_checkpoint(path: Path = DEFAULT_OCCANT_CHECKPOINT):
         raise CheckpointError(path, str(err).removeprefix(f"{path}: ")) from None
 
 
-def occant_factory() -> NavPolicyFactory:
-    """OccAnt-style: FBE on the depth map plus the shipped model's confident predicted obstacles."""
+def occant_factory(checkpoint: Path | None = None) -> NavPolicyFactory:
+    """OccAnt-style: FBE on the depth map plus the confident predicted obstacles of the model in
+    `checkpoint` (None: the shipped one)."""
     from planners.occant_nav import OccAntExplorer
 
-    model = load_occant_checkpoint(DEFAULT_OCCANT_CHECKPOINT)
+    model = load_occant_checkpoint(Path(checkpoint) if checkpoint is not None else DEFAULT_OCCANT_CHECKPOINT)
 
     def make(task, grid, rng):
         return OccAntExplorer(model, rng, grid, mapping_sensor(task.world.camera_cfg))
@@ -75,8 +86,9 @@ def occant_gt_factory() -> NavPolicyFactory:
     return make
 
 
-def nav_policy_factory(planner: str) -> NavPolicyFactory:
+def nav_policy_factory(planner: str, occant_checkpoint: Path | None = None) -> NavPolicyFactory:
+    """The factory of `planner`; `occant_checkpoint` is the anticipation model of "occant"."""
     makers = {"oracle": oracle_factory, "fbe": fbe_factory, "occant": occant_factory, "occant-gt": occant_gt_factory}
     if planner not in makers:
         raise InputError("--planner", f"unknown planner {planner!r}; choose one of {', '.join(sorted(makers))}")
-    return makers[planner]()
+    return occant_factory(occant_checkpoint) if planner == "occant" else makers[planner]()

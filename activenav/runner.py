@@ -36,7 +36,7 @@ def camera_policy_from_args(args: argparse.Namespace, rng: np.random.Generator):
     return make_camera_policy(args.camera, **kwargs)
 
 
-def build_agent(planner: str, camera: str, checkpoint, rng: np.random.Generator) -> Agent:
+def build_agent(planner: str, camera: str, checkpoint, rng: np.random.Generator, occant_checkpoint=None) -> Agent:
     """The agent of one episode (`run` and `eval` build it the same way, so their results agree).
 
     The per-step networks (EXPO in numpy, OccAnt in torch) see one frame at a time: one BLAS /
@@ -54,7 +54,7 @@ def build_agent(planner: str, camera: str, checkpoint, rng: np.random.Generator)
 
         torch.set_num_threads(1)
     camera_args = argparse.Namespace(camera=camera, checkpoint=checkpoint)
-    return Agent(nav_policy_factory(planner), camera_policy_from_args(camera_args, rng))
+    return Agent(nav_policy_factory(planner, occant_checkpoint), camera_policy_from_args(camera_args, rng))
 
 
 def run_command(args: argparse.Namespace) -> int:
@@ -63,7 +63,7 @@ def run_command(args: argparse.Namespace) -> int:
     from activenav.episode_loop import run_episode
 
     rng = np.random.default_rng([args.seed, args.episode])
-    agent = build_agent(args.planner, args.camera, args.checkpoint, rng)
+    agent = build_agent(args.planner, args.camera, args.checkpoint, rng, args.occant_checkpoint)
     print(f"episode {episode.episode_id} on {episode.scene_id}: {episode.num_goals} goal{'s' if episode.num_goals != 1 else ''} "
           f"({', '.join(c for c, _, _ in episode.goals)}), geodesic {episode.geodesic_distance_m:.2f} m, "
           f"planner {args.planner}, camera {args.camera}")

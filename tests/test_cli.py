@@ -293,3 +293,22 @@ def test_a_checkpoint_replaced_between_runs_is_not_mixed_into_its_results(capsys
     save_expo_checkpoint(ckpt, ExpoNet(load_expo_net(SHIPPED_EXPO_CHECKPOINT).config))  # same path, other weights
     line = one_line_error(capsys, args)
     assert "oracle-expo.jsonl" in line and "other settings" in line
+
+
+def test_a_trained_occant_model_is_used_by_the_occant_planner(capsys, tmp_path):
+    import shutil
+
+    from activenav.navigation import DEFAULT_OCCANT_CHECKPOINT
+
+    model = tmp_path / "occant.pt"
+    shutil.copy(DEFAULT_OCCANT_CHECKPOINT, model)
+    assert main(["eval", "--planner", "occant", "--camera", "fixed", "--occant-checkpoint", str(model), "--episodes",
+                 "1", "--max-steps", "3", "--out", str(tmp_path / "o")]) == 0
+    record = json.loads((tmp_path / "o" / "occant-fixed.jsonl").read_text().splitlines()[0])
+    assert record["run"]["occant_checkpoint"] == str(model) and len(record["run"]["occant_sha256"]) == 64
+    capsys.readouterr()
+    model.write_bytes(b"not a model")
+    line = one_line_error(capsys, ["run", "--episode", "0", "--planner", "occant", "--occant-checkpoint", str(model)])
+    assert str(model) in line
+    line = one_line_error(capsys, ["run", "--episode", "0", "--planner", "fbe", "--occant-checkpoint", str(model)])
+    assert "no --planner occant" in line
