@@ -128,7 +128,9 @@ def train_camera_command(args: argparse.Namespace) -> int:
     if args.resume:
         from activenav.camera.expo import read_checkpoint
 
-        read_checkpoint(ckpt)  # a corrupt file fails here, before any worker starts
+        done_steps = int(read_checkpoint(ckpt).get("env_steps", 0))  # a corrupt file fails here, before the workers
+    else:
+        done_steps = 0
     cfg = PPOConfig(num_envs=args.num_envs, num_workers=workers, num_minibatches=minibatches_for(args.num_envs),
                     total_env_steps=args.total_steps, checkpoint_every=args.checkpoint_every, seed=args.seed)
     if cfg.num_updates < 1:
@@ -142,12 +144,13 @@ def train_camera_command(args: argparse.Namespace) -> int:
     log.info("training on %d scenes, %d updates of %d env steps", len(ids), cfg.num_updates,
              cfg.num_steps * cfg.num_envs)
     per_update = cfg.num_steps * cfg.num_envs
-    bar = tqdm(total=cfg.num_updates * per_update, unit="step", desc="train-camera", file=sys.stderr,
-               dynamic_ncols=True)
+    if done_steps >= cfg.num_updates * per_update:
+        print(f"{ckpt}: the run is finished ({done_steps} of {cfg.num_updates * per_update} env steps); nothing to do")
+        return 0
+    bar = tqdm(total=cfg.num_updates * per_update, initial=done_steps, unit="step", desc="train-camera",
+               file=sys.stderr, dynamic_ncols=True)  # a resumed run starts where it is
 
     def on_update(m: dict) -> None:
-        if bar.n == 0 and m["env_steps"] > per_update:
-            bar.update(m["env_steps"] - per_update)  # resumed: start the bar where the run is
         bar.update(per_update)
         bar.set_postfix({"env-steps/s": f"{m['env_steps_per_s']:.0f}", "reward": f"{m['reward_total']:.3f}",
                          "entropy": f"{m['entropy']:.3f}"}, refresh=False)

@@ -69,6 +69,7 @@ def test_short_real_run_and_resume(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "run.json" in err and "(reward)" in err
     assert main([*args, "--resume"]) == 0
+    assert "the run is finished (256 of 256 env steps); nothing to do" in capsys.readouterr().out
 
 
 def test_bad_input_is_one_line(tmp_path, capsys):
