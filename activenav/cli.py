@@ -16,6 +16,7 @@ import logging
 import math
 import os
 import sys
+import tempfile
 from pathlib import Path
 
 from activenav.errors import InputError
@@ -48,6 +49,22 @@ def _non_negative_float(text: str) -> float:
     if not math.isfinite(value) or value < 0:
         raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
     return value
+
+
+def _output_file(text: str) -> Path:
+    """A file to write: its folder must exist and be writable (nothing is created on the way)."""
+    path = Path(text)
+    folder = path.parent
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{path}: is a folder, not a file to write")
+    if not folder.is_dir():
+        raise argparse.ArgumentTypeError(f"{folder}: no such folder (create it first)")
+    try:  # a file can be made there (permissions, read-only or virtual filesystems such as /proc)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as err:
+        raise argparse.ArgumentTypeError(f"{folder}: cannot write there ({err.strerror})") from None
+    return path
 
 
 def _existing_path(text: str) -> Path:
@@ -105,8 +122,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scene_args(run)
     _add_agent_args(run, planner_default="fbe", camera_default="expo")
     run.add_argument("--viz", action="store_true", help="spawn the rerun viewer (needs a display)")
-    run.add_argument("--save", type=Path, default=None, help="write the rerun recording to this .rrd file")
-    run.add_argument("--snapshot", type=Path, default=None,
+    run.add_argument("--save", type=_output_file, default=None, help="write the rerun recording to this .rrd file")
+    run.add_argument("--snapshot", type=_output_file, default=None,
                      help="draw the last step's view (map, crop, RGB, depth) with matplotlib to this PNG")
 
     ev = sub.add_parser("eval", help="evaluate methods on many episodes: JSONL, tables with 95%% intervals, figures")

@@ -92,7 +92,6 @@ def open_recording(save: Path | None, spawn: bool):
         rr.spawn(connect=False, recording=rec, executable_path=str(local) if local.exists() else shutil.which("rerun"))
         sinks.append(rr.GrpcSink())
     if save is not None:
-        Path(save).parent.mkdir(parents=True, exist_ok=True)
         sinks.append(rr.FileSink(str(save)))
     rec.set_sinks(*sinks, default_blueprint=blueprint())
     return rec
@@ -270,7 +269,6 @@ def render_snapshot(frame: Frame, path: str | Path, title: str | None = None) ->
     fig.suptitle(title or f"step {frame.step}: explored {s.get('explored_m2', 0):.1f} m², "
                           f"goals found {int(s.get('goals_found', 0))}/{len(frame.goals)}, walked {s.get('walked_m', 0):.1f} m")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
     with replacing(path, ".png") as tmp:
         fig.savefig(tmp, dpi=110)
     plt.close(fig)

@@ -312,3 +312,14 @@ def test_a_trained_occant_model_is_used_by_the_occant_planner(capsys, tmp_path):
     assert str(model) in line
     line = one_line_error(capsys, ["run", "--episode", "0", "--planner", "fbe", "--occant-checkpoint", str(model)])
     assert "no --planner occant" in line
+
+
+def test_save_and_snapshot_need_an_existing_folder(capsys, tmp_path):
+    for option in ("--save", "--snapshot"):
+        line = one_line_error(capsys, ["run", "--episode", "0", option, str(tmp_path / "missing" / "x.out")])
+        assert "missing: no such folder" in line
+        line = one_line_error(capsys, ["run", "--episode", "0", option, str(tmp_path)])
+        assert "is a folder, not a file" in line
+    assert not (tmp_path / "missing").exists()
+    line = one_line_error(capsys, ["run", "--episode", "0", "--snapshot", "/proc/x.png"])
+    assert "/proc" in line
