@@ -22,6 +22,7 @@ import numpy as np
 
 from activenav.camera.base import CameraObservation, CameraPolicy
 from activenav.camera.guard import GuardConfig, LookAheadGuard
+from activenav.camera.reward import RewardConfig, RewardTerms, camera_moved_relative_to_body, camera_reward
 from activenav.camera.heuristic import (
     HeuristicConfig,
     HeuristicDirection,
@@ -194,6 +195,18 @@ class Agent:
         path = self._window_path_length(self.mapper.obstacle, start)
         return heuristic_direction(self.mapper.explored, grid, (pose.x_m, pose.y_m), pose.camera_yaw_rad,
                                    body_after, path, self.config.heuristic)
+
+
+def step_reward(decision: Decision, explored_before_m2: float, explored_after_m2: float, pose_after,
+                config: RewardConfig = RewardConfig(), new_goals_seen: int = 0, collided: bool = False) -> RewardTerms:
+    """The camera reward of the step `decision` was taken for (camera.reward), given the explored
+    area before and after it and the pose after it: the one computation training, the viewer and
+    the diagnosis share."""
+    before = decision.camera_obs
+    moved = camera_moved_relative_to_body(before.body_yaw_rad, before.camera_yaw_rad, pose_after.yaw_rad,
+                                          pose_after.camera_yaw_rad, config.offset_tolerance_rad)
+    return camera_reward(explored_before_m2, explored_after_m2, decision.theta_before_rad,
+                         heuristic_theta_after(decision, pose_after), moved, config, new_goals_seen, collided)
 
 
 def heuristic_theta_after(decision: Decision, pose) -> float:

@@ -19,8 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from activenav.agent import heuristic_theta_after
-from activenav.camera.reward import camera_moved_relative_to_body, camera_reward
+from activenav.agent import step_reward
 from activenav.sim.config import GOAL_COLOURS, GOAL_RGB
 from activenav.task.episodes import Episode
 from mapping.cells import EXPLORED, GOAL, OBSTACLE, goal_bit
@@ -190,11 +189,7 @@ class FrameBuilder:
         if step is not None:
             scalars["collided"] = float(step.collided)
             if decision is not None and decision.camera_obs is not None:
-                before = decision.camera_obs
-                moved = camera_moved_relative_to_body(before.body_yaw_rad, before.camera_yaw_rad,
-                                                      pose.yaw_rad, pose.camera_yaw_rad)
-                terms = camera_reward(self._explored_before, explored, decision.theta_before_rad,
-                                      heuristic_theta_after(decision, pose), moved)
+                terms = step_reward(decision, self._explored_before, explored, pose)
                 scalars.update({f"reward/{k}": v for k, v in terms.as_dict().items()})
                 scalars["reward/total"] = terms.total
         self._explored_before = explored

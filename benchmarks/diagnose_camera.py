@@ -32,9 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
-from activenav.agent import Agent, StackConfig, heuristic_theta_after
+from activenav.agent import Agent, StackConfig, step_reward
 from activenav.camera.guard import GuardConfig, LookAheadGuard
-from activenav.camera.reward import camera_moved_relative_to_body, camera_reward
 from activenav.episode_loop import run_episode
 from activenav.navigation import nav_policy_factory
 from activenav.report import bootstrap_mean
@@ -69,7 +68,6 @@ class Counters:
         self.counts = dict.fromkeys(COUNTS, 0.0)
         self._target = None
         self._blind = False
-        self._pose = None
         self._area = 0.0
 
     def __call__(self, step_index, task, agent, step) -> None:
@@ -79,11 +77,7 @@ class Counters:
             c["blind_collisions"] += float(self._blind and step.collided)
             c["guarded"] += float(decision.guarded)
             if agent._steps > agent.config.initial_sweep_steps and decision.heuristic is not None:
-                after = step.observation.pose
-                moved = camera_moved_relative_to_body(self._pose.yaw_rad, self._pose.camera_yaw_rad, after.yaw_rad,
-                                                      after.camera_yaw_rad)
-                terms = camera_reward(self._area, agent.mapper.explored_area_m2, decision.theta_before_rad,
-                                      heuristic_theta_after(decision, after), moved)
+                terms = step_reward(decision, self._area, agent.mapper.explored_area_m2, step.observation.pose)
                 c["reward_area"] += terms.area
                 c["reward_heading"] += terms.heading
                 c["reward_turn"] += terms.turn
@@ -93,7 +87,6 @@ class Counters:
                 c["frontier_switches"] += 1
             if cell is not None:
                 self._target = cell
-        self._pose = task.world.pose
         self._area = agent.mapper.explored_area_m2
         self._blind = False
 

@@ -33,8 +33,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from activenav.agent import Agent, NavPolicyFactory, StackConfig, heuristic_theta_after
-from activenav.camera.reward import RewardConfig, camera_moved_relative_to_body, camera_reward
+from activenav.agent import Agent, NavPolicyFactory, StackConfig, step_reward
+from activenav.camera.reward import RewardConfig
 from activenav.episode_loop import WorldCache
 from activenav.navigation import nav_policy_factory
 from activenav.sim.actions import CameraAction
@@ -157,17 +157,11 @@ class CameraTrainingEnv:
         if self.task.done:  # only when the episode ended inside the sweep (never in practice)
             raise RuntimeError("the episode is over; call reset(seed)")
         decision = self.agent.decision
-        before = self.task.world.pose
         area_before = self.mapper.explored_area_m2
         result = self.task.step(decision.nav, self.agent.coordinate(CameraAction(int(action))))
         self.agent.observe(self.task, result)
-        after = result.observation.pose
-        moved = camera_moved_relative_to_body(before.yaw_rad, before.camera_yaw_rad, after.yaw_rad,
-                                              after.camera_yaw_rad, self.config.reward.offset_tolerance_rad)
-        terms = camera_reward(area_before, self.mapper.explored_area_m2, decision.theta_before_rad,
-                              heuristic_theta_after(decision, after), moved, self.config.reward,
-                              new_goals_seen=self._new_goals_seen(result.observation.semantic),
-                              collided=result.collided)
+        terms = step_reward(decision, area_before, self.mapper.explored_area_m2, result.observation.pose,
+                            self.config.reward, self._new_goals_seen(result.observation.semantic), result.collided)
         done = self.task.done
         failed = False
         if not done:
