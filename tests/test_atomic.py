@@ -22,6 +22,15 @@ def test_write_replaces_a_planted_link_and_leaves_its_target_alone(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["summary.md"]  # no temporary file left
 
 
+def test_written_files_get_the_usual_permissions(tmp_path):
+    mask = os.umask(0o022)
+    try:
+        atomic.write_text(tmp_path / "summary.md", "x")
+    finally:
+        os.umask(mask)
+    assert (tmp_path / "summary.md").stat().st_mode & 0o777 == 0o644  # not mkstemp's 0600
+
+
 def test_a_failed_write_keeps_the_old_file_and_removes_the_temporary(tmp_path):
     path = tmp_path / "checkpoint.pt"
     path.write_bytes(b"old")
