@@ -4,7 +4,28 @@ A scene is a set of oriented boxes standing on a flat floor at z = 0: walls (ful
 fixtures/furniture (their own height). World frame: x east, y north, z up, metres.
 """
 
+import math
 from dataclasses import dataclass, field
+
+
+MAX_EXTENT_M = 240.0
+"""Largest side of a scene's bounding box: the side of the agent's global map (3000 cells of
+0.08 m, DESIGN.md). A larger floor cannot be mapped, and rasterising one (a plan with a wall to
+x = 1e7) would take gigabytes, so loaders refuse it before any raster is made."""
+
+
+def check_extent(source, bounds_m) -> None:
+    """SceneFormatError (one line naming `source`) when the (xmin, ymin, xmax, ymax) box is not
+    finite or a side exceeds MAX_EXTENT_M."""
+    from activenav.errors import SceneFormatError
+
+    xmin, ymin, xmax, ymax = (float(v) for v in bounds_m)
+    if not all(math.isfinite(v) for v in (xmin, ymin, xmax, ymax)):
+        raise SceneFormatError(source, "coordinates are not finite numbers")
+    width, height = xmax - xmin, ymax - ymin
+    if max(width, height) > MAX_EXTENT_M:
+        raise SceneFormatError(source, f"spans {width:.0f} x {height:.0f} m; at most {MAX_EXTENT_M:.0f} m a side "
+                                       "(the agent's map) is supported")
 
 
 @dataclass(frozen=True)

@@ -114,3 +114,10 @@ def test_no_walls_is_an_error(tmp_path):
 def test_missing_file_is_an_error(tmp_path):
     with pytest.raises(SceneFormatError, match="cannot read"):
         load_lifull(tmp_path / "nope.txt")
+
+
+@pytest.mark.parametrize("far", ["1e7", "1e300", "inf"])
+def test_a_plan_with_a_far_away_wall_is_refused_before_rasterising(tmp_path, far):
+    path = write(tmp_path, TWO_ROOMS + [f"0\t0\t{far}\t0\twall\t1\t1"])
+    with pytest.raises(SceneFormatError, match=r"plan.txt: (spans .* at most 240 m a side|line 10: non-finite coordinate)"):
+        load_lifull(path)

@@ -116,3 +116,21 @@ def test_invalid_yaml(tmp_path):
     yaml_path = tmp_path / "m.yaml"
     yaml_path.write_text("image: [unclosed\n")
     check_error(yaml_path, "invalid yaml")
+
+
+@pytest.mark.parametrize("resolution, message", [("0.000001", "'resolution' must be in [0.005, 1.0]"),
+                                                  ("1000000.0", "'resolution' must be in [0.005, 1.0]")])
+def test_resolution_out_of_range(tmp_path, resolution, message):
+    text = YAML.format(image="m.pgm", negate=0).replace("resolution: 0.1", f"resolution: {resolution}")
+    check_error(write_map(tmp_path, room_image(), name="m", text=text), message)
+
+
+def test_a_map_larger_than_the_agent_map_is_refused_before_decoding(tmp_path):
+    # 2600 px at 0.1 m = 260 m wide: refused from the header (no pixel decoded)
+    text = YAML.format(image="big.pgm", negate=0)
+    (tmp_path / "big.pgm").write_bytes(b"P5\n2600 10\n255\n" + bytes(2600 * 10))
+    (tmp_path / "big.yaml").write_text(text)
+    check_error(tmp_path / "big.yaml", "spans 260 x 1 m; at most 240 m a side")
+    (tmp_path / "huge.pgm").write_bytes(b"P5\n9000 9000\n255\n")  # header only: 81 M pixels announced
+    (tmp_path / "huge.yaml").write_text(YAML.format(image="huge.pgm", negate=0).replace("0.1", "0.01"))
+    check_error(tmp_path / "huge.yaml", "9000 x 9000 px; at most 64000000 pixels")

@@ -28,7 +28,7 @@ import numpy as np
 from activenav.errors import SceneFormatError
 from activenav.sim.config import WorldConfig
 from activenav.sim.navgrid import INTERIOR_MASK_KEY, InteriorMask, rasterize_boxes
-from activenav.sim.scene import Box, Scene
+from activenav.sim.scene import Box, Scene, check_extent
 
 log = logging.getLogger(__name__)
 
@@ -215,6 +215,7 @@ def load_lifull(path: str | Path, world: WorldConfig = WorldConfig(), scene_id: 
     margin = t
     bounds = (float(all_pts[:, 0].min() - margin), float(all_pts[:, 1].min() - margin),
               float(all_pts[:, 0].max() + margin), float(all_pts[:, 1].max() + margin))
+    check_extent(path, bounds)
 
     whole_walls = [_segment_box(p, q, t, h, t / 2, t / 2) for p, q in walls]
     door_boxes = [_segment_box(p, q, t, h, 0.0, 0.0) for p, q in doors]

@@ -35,7 +35,7 @@ import yaml
 from activenav.errors import SceneFormatError
 from activenav.sim.config import WorldConfig
 from activenav.sim.navgrid import INTERIOR_MASK_KEY, InteriorMask
-from activenav.sim.scene import Box, Scene
+from activenav.sim.scene import MAX_EXTENT_M, Box, Scene
 
 log = logging.getLogger(__name__)
 
@@ -84,17 +84,47 @@ def _read_yaml(path: Path) -> dict:
         raise SceneFormatError(path, f"key 'negate' must be 0 or 1, got {meta['negate']!r}")
     res = _number(path, meta, "resolution")
     occ, free = _number(path, meta, "occupied_thresh"), _number(path, meta, "free_thresh")
-    if res <= 0:
-        raise SceneFormatError(path, f"key 'resolution' must be positive, got {res}")
+    if not MIN_RESOLUTION_M <= res <= MAX_RESOLUTION_M:
+        raise SceneFormatError(path, f"key 'resolution' must be in [{MIN_RESOLUTION_M}, {MAX_RESOLUTION_M}] m per "
+                                     f"pixel, got {res}")
     if not 0.0 <= free <= occ <= 1.0:
         raise SceneFormatError(path, f"need 0 <= free_thresh <= occupied_thresh <= 1, got {free}, {occ}")
     return {"image": meta["image"], "resolution": res, "origin": [float(v) for v in origin],
             "negate": int(meta["negate"]), "occupied_thresh": occ, "free_thresh": free}
 
 
-def _read_image(yaml_path: Path, image_path: Path) -> np.ndarray:
+MIN_RESOLUTION_M = 0.005
+"""Finest map resolution accepted (map_server maps are 0.01-0.1 m per pixel)."""
+MAX_RESOLUTION_M = 1.0
+"""Coarsest: a pixel larger than a metre cannot show a door."""
+MAX_IMAGE_PIXELS = 64_000_000
+"""Largest image decoded (8000 x 8000 px; willow is 540 x 587): bounds the memory of a load."""
+
+
+def _image_size(yaml_path: Path, image_path: Path) -> tuple[int, int]:
+    """(width, height) in pixels from the image header, without decoding the pixels."""
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(image_path) as im:
+            return im.size
+    except Image.DecompressionBombError:
+        raise SceneFormatError(yaml_path, f"image '{image_path}' has more than {MAX_IMAGE_PIXELS} pixels") from None
+    except (OSError, UnidentifiedImageError):
+        raise SceneFormatError(yaml_path, f"cannot decode image '{image_path}'") from None
+
+
+def _read_image(yaml_path: Path, image_path: Path, resolution_m: float) -> np.ndarray:
     if not image_path.is_file():
         raise SceneFormatError(yaml_path, f"image file '{image_path}' not found")
+    width, height = _image_size(yaml_path, image_path)
+    if width * height > MAX_IMAGE_PIXELS:
+        raise SceneFormatError(yaml_path, f"image '{image_path}' is {width} x {height} px; at most "
+                                          f"{MAX_IMAGE_PIXELS} pixels are decoded")
+    if max(width, height) * resolution_m > MAX_EXTENT_M:
+        raise SceneFormatError(yaml_path, f"image {width} x {height} px at {resolution_m} m per pixel spans "
+                                          f"{width * resolution_m:.0f} x {height * resolution_m:.0f} m; at most "
+                                          f"{MAX_EXTENT_M:.0f} m a side (the agent's map) is supported")
     img = cv2.imread(str(image_path), cv2.IMREAD_UNCHANGED)
     if img is None or img.size == 0:
         raise SceneFormatError(yaml_path, f"cannot decode image '{image_path}'")
@@ -164,7 +194,7 @@ def load_rosmap(yaml_path: str | Path, world: WorldConfig = WorldConfig(), cfg: 
     image_path = Path(meta["image"])
     if not image_path.is_absolute():
         image_path = yaml_path.parent / image_path
-    img = _read_image(yaml_path, image_path)
+    img = _read_image(yaml_path, image_path, meta["resolution"])
     res = meta["resolution"]
     ox, oy, yaw = meta["origin"]
     occupied, free = classify(meta, img)
