@@ -95,6 +95,7 @@ class EpisodeSuite:
         if self._episodes is not None:
             if index not in self._generated:
                 episode = self._episodes[index]
+                check_dataset_scene_id(episode, self.spec.dataset)
                 self.scene(episode.scene_id)  # fail early and clearly when the scene is not there
                 self._generated[index] = checked_episode(episode, self.navgrid(episode.scene_id), self.spec.dataset)
             return self._generated[index]
@@ -116,6 +117,20 @@ class EpisodeSuite:
 GEODESIC_TOLERANCE = 0.1
 """Stored leg lengths that differ from the NavGrid's by more than this fraction are replaced (with
 a warning): SPL's d must be the shortest path of the scene the agent walks in."""
+
+
+def check_dataset_scene_id(episode: Episode, source) -> None:
+    """A dataset is untrusted input: its scene ids name the project's own scenes (procedural,
+    house), a LIFULL plan by stem (looked up in the LIFULL folder) or a ROS map by a relative path
+    without '..' (under the current folder or the shared folder), never an arbitrary file."""
+    scheme, _, rest = episode.scene_id.partition(":")
+    name = f"episode {episode.episode_id}: scene id {episode.scene_id!r}"
+    if scheme == "lifull" and ("/" in rest or "\\" in rest or rest.endswith(".txt")):
+        raise EpisodeFormatError(source, f"{name}: a LIFULL plan is named by its stem (lifull:<stem>), not a path")
+    if scheme == "rosmap":
+        path = Path(rest)
+        if path.is_absolute() or ".." in path.parts:
+            raise EpisodeFormatError(source, f"{name}: a ROS map is named by a relative path without '..'")
 
 
 def checked_episode(episode: Episode, navgrid: NavGrid, source) -> Episode:

@@ -148,7 +148,7 @@ def test_corrupt_checkpoint(capsys, tmp_path):
 def missing_scene_dataset(tmp_path_factory):
     """Two episodes: the first on a procedural house, the second on a ROS map that is not there."""
     episode = EpisodeSuite(SuiteSpec(num_goals=1)).episode(0)
-    lost = dataclasses.replace(episode, episode_id="1", scene_id="rosmap:/nonexistent/office.yaml")
+    lost = dataclasses.replace(episode, episode_id="1", scene_id="rosmap:nonexistent/office.yaml")
     path = tmp_path_factory.mktemp("data") / "missing.json.gz"
     save_dataset(path, [episode, lost])
     return path
@@ -156,14 +156,14 @@ def missing_scene_dataset(tmp_path_factory):
 
 def test_dataset_for_a_scene_that_is_not_there(capsys, missing_scene_dataset):
     line = one_line_error(capsys, ["run", "--episode", "1", "--dataset", str(missing_scene_dataset)])
-    assert "/nonexistent/office.yaml" in line
+    assert "nonexistent/office.yaml" in line
 
 
 def test_worker_input_error_is_one_line(capsys, missing_scene_dataset, tmp_path):
     # the missing scene is met inside a worker process; its InputError must come back as one line
     line = one_line_error(capsys, ["eval", "--dataset", str(missing_scene_dataset), "--workers", "2", *FAST,
                                    "--max-steps", "5", "--out", str(tmp_path / "o")])
-    assert "/nonexistent/office.yaml" in line
+    assert "nonexistent/office.yaml" in line
 
 
 def test_episode_out_of_range(capsys, missing_scene_dataset):

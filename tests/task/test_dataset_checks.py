@@ -44,3 +44,14 @@ def test_wrong_stored_geodesics_are_replaced_by_the_scene_s(tmp_path, generated)
     fixed = suite_of(tmp_path, wrong).episode(0)
     assert fixed.geodesic_distances_m == pytest.approx(generated.geodesic_distances_m)
     assert fixed.goals == generated.goals and fixed.start_xy_m == generated.start_xy_m
+
+
+@pytest.mark.parametrize("scene_id, message", [
+    ("lifull:/etc/passwd", "a LIFULL plan is named by its stem"),
+    ("lifull:../secret.txt", "a LIFULL plan is named by its stem"),
+    ("rosmap:../../etc/passwd", "relative path without '..'"),
+    ("rosmap:/etc/hosts.yaml", "relative path without '..'"),
+])
+def test_a_dataset_cannot_name_files_outside_the_scene_roots(tmp_path, generated, scene_id, message):
+    with pytest.raises(EpisodeFormatError, match=f"d.json.gz: episode 0: scene id .*{message}"):
+        suite_of(tmp_path, dataclasses.replace(generated, scene_id=scene_id)).episode(0)

@@ -83,7 +83,7 @@ def _parse(path: Path) -> list[tuple[int, float, float, float, float, str]]:
         try:
             x1, y1, x2, y2 = (float(v) for v in fields[:4])
         except ValueError:
-            raise SceneFormatError(path, f"line {lineno}: non-numeric coordinate in {fields[:4]}") from None
+            raise SceneFormatError(path, f"line {lineno}: a coordinate (fields 1-4) is not a number") from None  # no file content echoed
         if not all(math.isfinite(v) for v in (x1, y1, x2, y2)):
             raise SceneFormatError(path, f"line {lineno}: non-finite coordinate")
         rows.append((lineno, x1, y1, x2, y2, fields[4]))
