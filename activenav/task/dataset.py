@@ -183,10 +183,16 @@ def _parse_episode(record: Any) -> Episode:
     )
 
 
+MAX_DATASET_BYTES = 256 * 2**20
+"""Largest decompressed dataset read (MultiON's largest split is ~20 MiB of JSON)."""
+
+
 def _read_json(path: Path) -> Any:
     try:
         with gzip.open(path, "rb") as gz:
-            raw = gz.read()
+            raw = gz.read(MAX_DATASET_BYTES + 1)  # bounded: a gzip bomb stops here
+        if len(raw) > MAX_DATASET_BYTES:
+            raise EpisodeFormatError(path, f"decompresses to more than {MAX_DATASET_BYTES // 2**20} MiB")
     except FileNotFoundError:
         raise EpisodeFormatError(path, "no such file") from None
     except IsADirectoryError:

@@ -119,5 +119,12 @@ def test_missing_file_is_an_error(tmp_path):
 @pytest.mark.parametrize("far", ["1e7", "1e300", "inf"])
 def test_a_plan_with_a_far_away_wall_is_refused_before_rasterising(tmp_path, far):
     path = write(tmp_path, TWO_ROOMS + [f"0\t0\t{far}\t0\twall\t1\t1"])
-    with pytest.raises(SceneFormatError, match=r"plan.txt: (spans .* at most 240 m a side|line 10: non-finite coordinate)"):
+    with pytest.raises(SceneFormatError, match=r"plan.txt: (spans .* at most 240 m a side|line 10: a coordinate .* is not a number)"):
+        load_lifull(path)
+
+
+@pytest.mark.parametrize("token", ["3_90", "nan", "infinity", "0x10"])
+def test_coordinates_are_plain_numbers(tmp_path, token):
+    path = write(tmp_path, TWO_ROOMS + [f"0\t0\t{token}\t0\twall\t1\t1"])
+    with pytest.raises(SceneFormatError, match="line 10: a coordinate .* is not a number"):
         load_lifull(path)

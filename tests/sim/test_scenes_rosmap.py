@@ -134,3 +134,8 @@ def test_a_map_larger_than_the_agent_map_is_refused_before_decoding(tmp_path):
     (tmp_path / "huge.pgm").write_bytes(b"P5\n9000 9000\n255\n")  # header only: 81 M pixels announced
     (tmp_path / "huge.yaml").write_text(YAML.format(image="huge.pgm", negate=0).replace("0.1", "0.01"))
     check_error(tmp_path / "huge.yaml", "9000 x 9000 px; at most 64000000 pixels")
+
+
+def test_negate_must_be_an_integer_not_a_boolean(tmp_path):
+    text = YAML.format(image="m.pgm", negate="true")
+    check_error(write_map(tmp_path, room_image(), name="m", text=text), "'negate' must be 0 or 1")

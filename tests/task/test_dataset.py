@@ -156,3 +156,13 @@ def test_extra_habitat_keys_are_ignored(tmp_path):
     path = tmp_path / "extra.json.gz"
     _write(path, doc)
     assert load_dataset(path)[0].goals == EP.goals
+
+
+def test_a_gzip_bomb_is_refused_after_a_bounded_read(tmp_path, monkeypatch):
+    from activenav.task import dataset
+
+    monkeypatch.setattr(dataset, "MAX_DATASET_BYTES", 10_000)
+    path = tmp_path / "bomb.json.gz"
+    path.write_bytes(gzip.compress(b"[" + b" " * 1_000_000 + b"]"))  # 1 MB of JSON from 1 kB of gzip
+    with pytest.raises(EpisodeFormatError, match="bomb.json.gz: decompresses to more than"):
+        load_dataset(path)

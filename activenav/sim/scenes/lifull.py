@@ -21,6 +21,7 @@ Each line: `x1 y1 x2 y2 category d1 d2` (tabs or spaces; d1/d2 may be missing) i
 
 import logging
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -68,6 +69,10 @@ IGNORED = frozenset({"point"})
 """Annotation rows that are neither walls, doors, fixtures nor labels."""
 
 
+
+_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+"""A plan coordinate: a plain decimal number (no digit separators, nan or inf)."""
+
 def _parse(path: Path) -> list[tuple[int, float, float, float, float, str]]:
     try:
         text = path.read_text()
@@ -81,6 +86,8 @@ def _parse(path: Path) -> list[tuple[int, float, float, float, float, str]]:
         if not 5 <= len(fields) <= 7:
             raise SceneFormatError(path, f"line {lineno}: expected 'x1 y1 x2 y2 category [d1 d2]', got {len(fields)} fields")
         try:
+            if not all(_NUMBER.fullmatch(v) for v in fields[:4]):
+                raise ValueError  # float() would also take "3_90" (as 390), "nan", "infinity"
             x1, y1, x2, y2 = (float(v) for v in fields[:4])
         except ValueError:
             raise SceneFormatError(path, f"line {lineno}: a coordinate (fields 1-4) is not a number") from None  # no file content echoed

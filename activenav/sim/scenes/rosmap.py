@@ -80,7 +80,7 @@ def _read_yaml(path: Path) -> dict:
         isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in origin
     ):
         raise SceneFormatError(path, f"key 'origin' must be [x, y, yaw], got {origin!r}")
-    if meta["negate"] not in (0, 1) or isinstance(meta["negate"], float):
+    if meta["negate"] not in (0, 1) or isinstance(meta["negate"], (bool, float)):
         raise SceneFormatError(path, f"key 'negate' must be 0 or 1, got {meta['negate']!r}")
     res = _number(path, meta, "resolution")
     occ, free = _number(path, meta, "occupied_thresh"), _number(path, meta, "free_thresh")
