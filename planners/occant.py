@@ -198,6 +198,9 @@ def load_occant(path: str | Path) -> OccAntModel:
         raw["widths"] = tuple(raw["widths"])
         model = OccAntModel(OccAntConfig(**raw))
         model.load_state_dict(payload["state_dict"])
+        bad = [name for name, t in model.state_dict().items() if t.is_floating_point() and not torch.isfinite(t).all()]
+        if bad:
+            raise ValueError(f"{bad[0]} holds NaN or infinite values")
     except (KeyError, TypeError, ValueError, RuntimeError) as err:
         problem = str(err).splitlines()[0][:200]
         raise ValueError(f"{path}: checkpoint does not match the OccAnt model: {problem}") from None

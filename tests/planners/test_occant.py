@@ -127,6 +127,13 @@ def test_load_errors_name_the_file(tmp_path):
     torch.save(payload, mismatched)
     with pytest.raises(ValueError, match="mismatched.pt: checkpoint does not match"):
         load_occant(mismatched)
+    poisoned = tmp_path / "nan.pt"
+    model = OccAntModel(OccAntConfig(widths=(4, 8, 16)))
+    with torch.no_grad():
+        next(model.parameters()).view(-1)[0] = float("nan")
+    save_occant(model, poisoned)
+    with pytest.raises(ValueError, match="nan.pt: checkpoint does not match the OccAnt model: .* NaN or infinite"):
+        load_occant(poisoned)
 
 
 def test_few_steps_reduce_masked_bce_on_synthetic_windows():
