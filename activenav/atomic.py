@@ -33,14 +33,24 @@ def replacing(path: str | Path, suffix: str = "") -> Iterator[Path]:
         yield tmp
         with open(tmp, "rb+") as f:
             os.fsync(f.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; the file gets what open() would give it
+        try:  # mkstemp makes 0600: keep the mode of the file replaced, else what open() would give
+            mode = os.stat(path, follow_symlinks=False).st_mode & 0o777 if not path.is_symlink() else None
+        except FileNotFoundError:
+            mode = None
+        os.chmod(tmp, mode if mode is not None else 0o666 & ~_umask())
         os.replace(tmp, path)
+        folder = os.open(path.parent, os.O_RDONLY)
+        try:  # the rename itself survives a crash
+            os.fsync(folder)
+        finally:
+            os.close(folder)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
 
 
 def _umask() -> int:
+    """The process umask (read by setting it and back: the CLI writes from one thread)."""
     mask = os.umask(0)
     os.umask(mask)
     return mask

@@ -57,6 +57,8 @@ def _output_file(text: str) -> Path:
     folder = path.parent
     if path.is_dir():
         raise argparse.ArgumentTypeError(f"{path}: is a folder, not a file to write")
+    if path.is_symlink():
+        raise argparse.ArgumentTypeError(f"{path}: is a link; files are never written through one")
     if not folder.is_dir():
         raise argparse.ArgumentTypeError(f"{folder}: no such folder (create it first)")
     try:  # a file can be made there (permissions, read-only or virtual filesystems such as /proc)
@@ -151,7 +153,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--reference-camera", choices=CAMERAS, default="fixed", help="camera compared against")
     rp.add_argument("--reference-planner", choices=PLANNERS, default="fbe", help="planner compared against")
     rp.add_argument("--seed", type=_non_negative_int, default=0, help="seed of the bootstrap resampling")
-    rp.add_argument("--out", type=Path, default=None,
+    rp.add_argument("--out", type=_output_file, default=None,
                     help="markdown file of the tables (default: FIRST_RUN_DIR/paired_<against>.md)")
 
     tc = sub.add_parser("train-camera", help="train the EXPO camera policy with PPO (FBE navigator, resumable)")
@@ -212,7 +214,7 @@ def check_conflicts(args: argparse.Namespace) -> None:
     if getattr(args, "occant_checkpoint", None) is not None and "occant" not in planners:
         raise InputError("--occant-checkpoint", "is an anticipation model, but no --planner occant is asked for")
     if args.command == "eval":
-        cores = os.cpu_count() or 1
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
         if args.workers > cores:
             print(f"activenav: note: --workers {args.workers} capped to this machine's {cores} cores", file=sys.stderr)
             args.workers = cores

@@ -59,11 +59,11 @@ class EvalSetup:
     checkpoint: Path | None
     """EXPO checkpoint (None = the shipped one)."""
     checkpoint_sha256: str | None = None
-    """SHA-256 of that checkpoint's bytes: a file replaced between two runs makes them differ."""
+    """SHA-256 of that checkpoint's bytes (recorded with the methods that use it)."""
     occant_checkpoint: Path | None = None
     """Anticipation model of the occant planner (None = the shipped one)."""
     occant_sha256: str | None = None
-    """SHA-256 of that model's bytes."""
+    """SHA-256 of that model's bytes (recorded with the occant methods)."""
 
     def run_config(self) -> dict:
         """The settings that make two result lines comparable (stored in every line)."""
@@ -71,10 +71,19 @@ class EvalSetup:
         source = str(spec.dataset) if spec.dataset else str(spec.scenes) if spec.scenes else "procedural"
         return {"source": source, "split": spec.split, "goals": None if spec.dataset else spec.num_goals,
                 "seed": self.seed, "max_steps": self.max_steps,
-                "checkpoint": None if self.checkpoint is None else str(self.checkpoint),
-                "checkpoint_sha256": self.checkpoint_sha256,
-                "occant_checkpoint": None if self.occant_checkpoint is None else str(self.occant_checkpoint),
-                "occant_sha256": self.occant_sha256}
+                "checkpoint": None if self.checkpoint is None else str(self.checkpoint)}
+
+    def models_of(self, planner: str, camera: str) -> dict:
+        """The learned models method planner+camera loads, by content: a file replaced between two
+        runs gives other records (kept beside "run", which stays the same for every method so that
+        methods pair in `report`)."""
+        models = {}
+        if camera in ("expo", "expo-sample"):
+            models["expo_sha256"] = self.checkpoint_sha256
+        if planner == "occant":
+            models["occant_checkpoint"] = None if self.occant_checkpoint is None else str(self.occant_checkpoint)
+            models["occant_sha256"] = self.occant_sha256
+        return models
 
 
 @dataclass(frozen=True)
@@ -93,6 +102,7 @@ def record_from_result(result: EpisodeResult, job: EvalJob, setup: EvalSetup) ->
         "steps": result.steps, "walked_m": round(result.walked_m, 4), "explored_m2": round(result.explored_m2, 4),
         "collisions": result.collisions, "max_steps": setup.max_steps, "found_steps": list(result.found_steps),
         "explored_curve_m2": [round(float(v), 3) for v in result.explored_curve_m2], "run": setup.run_config(),
+        "models": setup.models_of(job.planner, job.camera),
     }
 
 
@@ -156,19 +166,26 @@ class ResultLog:
         self.path = Path(path)
         self._fd: int | None = None
 
-    def open(self, run_config: dict) -> dict[int, dict]:
-        """Open for appending (a link at the path is refused before anything is read), read the
-        finished episodes {index: record}, cut off a torn last line."""
+    def open(self, run_config: dict, models: dict | None = None) -> dict[int, dict]:
+        """Open for appending (a link or a non-regular file at the path is refused before anything
+        is read), read the finished episodes {index: record}, cut off a torn last line. Records of
+        other settings, or of other model files (`models`; records from before models were kept
+        are taken as they are), are refused."""
+        if self.path.is_symlink() or (self.path.exists() and not self.path.is_file()):
+            raise InputError(self.path, "is a link or not a regular file; results are never written through one")
         try:
             fd = atomic.open_append(self.path)
         except OSError as err:
-            raise InputError(self.path, f"cannot append results ({err.strerror}; a link is never followed)") from None
+            raise InputError(self.path, f"cannot append results ({err.strerror})") from None
         try:
             records, torn = read_records(self.path)
             for record in records.values():
                 if record.get("run") != run_config:
                     raise InputError(self.path, f"holds episodes run with other settings ({record.get('run')} vs "
                                                 f"{run_config}); use another --out or delete the file")
+                if models is not None and record.get("models", models) != models:
+                    raise InputError(self.path, f"holds episodes of other model files ({record['models']} vs "
+                                                f"{models}); use another --out or delete the file")
             if torn:
                 log.warning("%s: ignoring a torn last line (%d bytes) left by an interrupted run", self.path, torn)
                 os.ftruncate(fd, os.fstat(fd).st_size - torn)
@@ -309,7 +326,7 @@ def eval_command(args: argparse.Namespace) -> int:
     done: dict[tuple[str, str], dict[int, dict]] = {}
     try:
         for m, result_log in logs.items():
-            done[m] = result_log.open(setup.run_config())
+            done[m] = result_log.open(setup.run_config(), setup.models_of(*m))
         jobs = [EvalJob(p, c, i) for i in indices for p, c in methods if i not in done[(p, c)]]
         total = len(indices) * len(methods)
         print(f"eval: {len(methods)} method(s) x {len(indices)} episodes; {total - len(jobs)} already in {out}, "

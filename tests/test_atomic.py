@@ -31,6 +31,23 @@ def test_written_files_get_the_usual_permissions(tmp_path):
     assert (tmp_path / "summary.md").stat().st_mode & 0o777 == 0o644  # not mkstemp's 0600
 
 
+def test_a_replaced_file_keeps_its_mode(tmp_path):
+    path = tmp_path / "checkpoint.pt"
+    path.write_bytes(b"old")
+    path.chmod(0o600)
+    atomic.write_bytes(path, b"new")
+    assert path.read_bytes() == b"new" and path.stat().st_mode & 0o777 == 0o600
+
+
+def test_a_fifo_at_the_results_file_is_refused_without_blocking(tmp_path):
+    from activenav.errors import InputError
+    from activenav.evaluation import ResultLog
+
+    os.mkfifo(tmp_path / "fbe-fixed.jsonl")
+    with pytest.raises(InputError, match="is a link or not a regular file"):
+        ResultLog(tmp_path / "fbe-fixed.jsonl").open({})
+
+
 def test_a_failed_write_keeps_the_old_file_and_removes_the_temporary(tmp_path):
     path = tmp_path / "checkpoint.pt"
     path.write_bytes(b"old")
@@ -66,7 +83,7 @@ def test_eval_never_writes_outside_its_out_folder_through_planted_links(tmp_path
     (out / "oracle-fixed.jsonl").symlink_to(victims["a.jsonl"])
     assert main(args) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "oracle-fixed.jsonl" in err and "link" in err
+    assert len(err.splitlines()) == 1 and "oracle-fixed.jsonl" in err and "is a link or not a regular file" in err
     (out / "oracle-fixed.jsonl").unlink()
     (out / "summary.md").symlink_to(victims["b.md"])
     (out / "summary.json").symlink_to(victims["c.json"])

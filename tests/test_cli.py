@@ -270,7 +270,7 @@ def test_options_that_would_be_ignored_are_refused(capsys, missing_scene_dataset
 def test_workers_are_capped_by_the_cores(capsys, tmp_path, monkeypatch):
     import os
 
-    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1})
     assert main(["eval", *FAST, "--episodes", "1", "--max-steps", "3", "--workers", "1000",
                  "--out", str(tmp_path / "o")]) == 0
     captured = capsys.readouterr()
@@ -292,7 +292,7 @@ def test_a_checkpoint_replaced_between_runs_is_not_mixed_into_its_results(capsys
     capsys.readouterr()
     save_expo_checkpoint(ckpt, ExpoNet(load_expo_net(SHIPPED_EXPO_CHECKPOINT).config))  # same path, other weights
     line = one_line_error(capsys, args)
-    assert "oracle-expo.jsonl" in line and "other settings" in line
+    assert "oracle-expo.jsonl" in line and "other model files" in line
 
 
 def test_a_trained_occant_model_is_used_by_the_occant_planner(capsys, tmp_path):
@@ -305,7 +305,8 @@ def test_a_trained_occant_model_is_used_by_the_occant_planner(capsys, tmp_path):
     assert main(["eval", "--planner", "occant", "--camera", "fixed", "--occant-checkpoint", str(model), "--episodes",
                  "1", "--max-steps", "3", "--out", str(tmp_path / "o")]) == 0
     record = json.loads((tmp_path / "o" / "occant-fixed.jsonl").read_text().splitlines()[0])
-    assert record["run"]["occant_checkpoint"] == str(model) and len(record["run"]["occant_sha256"]) == 64
+    assert record["models"]["occant_checkpoint"] == str(model) and len(record["models"]["occant_sha256"]) == 64
+    assert "expo_sha256" not in record["models"]  # a fixed camera loads no EXPO model
     capsys.readouterr()
     model.write_bytes(b"not a model")
     line = one_line_error(capsys, ["run", "--episode", "0", "--planner", "occant", "--occant-checkpoint", str(model)])

@@ -20,7 +20,7 @@ from activenav.report import (
 )
 from activenav.suite import SuiteSpec
 
-RUN = {"source": "procedural", "split": None, "goals": 3, "seed": 0, "max_steps": 500, "checkpoint": None, "checkpoint_sha256": None}
+RUN = {"source": "procedural", "split": None, "goals": 3, "seed": 0, "max_steps": 500, "checkpoint": None}
 
 
 def record(index, planner="oracle", camera="fixed", num_goals=3, found_steps=(), max_steps=500, curve=(1.0,), **kw):

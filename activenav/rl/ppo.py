@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import random
 import time
 from collections.abc import Callable
@@ -28,7 +29,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from activenav.atomic import write_text
+from activenav.atomic import open_append, write_text
 from activenav.camera.expo import ExpoNet, ExpoNetConfig, read_checkpoint, save_expo_checkpoint
 from activenav.errors import CheckpointError
 from activenav.heap import keep_freed_memory_in_the_heap
@@ -338,7 +339,7 @@ def train(
             metrics["episode_return_mean"] = float(np.mean([e["return"] for e in state.episodes])) if state.episodes else None
             metrics["env_steps_per_s"] = cfg.num_steps * cfg.num_envs / dt
             metrics["rollout_env_steps_per_s"] = cfg.num_steps * cfg.num_envs / t_env
-            with metrics_path.open("a") as fh:
+            with os.fdopen(open_append(metrics_path), "a") as fh:  # never through a planted link
                 fh.write(json.dumps(metrics) + "\n")
             if update % cfg.checkpoint_every == 0 or update == cfg.num_updates:
                 save_expo_checkpoint(

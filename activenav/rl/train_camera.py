@@ -76,7 +76,7 @@ def run_settings(args: argparse.Namespace, ids: list[str]) -> dict:
     """What decides a run's environments besides the PPO config (kept in OUT/run.json; a resume
     must ask for the same)."""
     return {"scenes": len(ids), "scenes_sha256": hashlib.sha256("\n".join(ids).encode()).hexdigest(),
-            "max_steps": args.max_steps, "reward": asdict(reward_from_args(args))}
+            "max_steps": args.max_steps, "reward": asdict(reward_from_args(args)), "total_steps": args.total_steps}
 
 
 def reward_from_args(args: argparse.Namespace) -> RewardConfig:
@@ -121,9 +121,12 @@ def train_camera_command(args: argparse.Namespace) -> int:
     settings = run_settings(args, ids)
     settings_path = out / "run.json"
     if args.resume and settings_path.is_file():
-        before = json.loads(settings_path.read_text())
-        if before != settings:
-            changed = sorted(k for k in settings if before.get(k) != settings[k])
+        try:
+            before = json.loads(settings_path.read_text())
+        except (OSError, ValueError):
+            raise InputError(settings_path, "is not the run's settings (unreadable JSON)") from None
+        changed = sorted(k for k in settings if not isinstance(before, dict) or before.get(k, settings[k]) != settings[k])
+        if changed:  # a key the file lacks (written by an older version) is not held against it
             raise InputError(settings_path, f"--resume with other settings than the run's ({', '.join(changed)})")
     if args.resume:
         from activenav.camera.expo import read_checkpoint
@@ -136,7 +139,7 @@ def train_camera_command(args: argparse.Namespace) -> int:
     if cfg.num_updates < 1:
         raise InputError("--total-steps", f"{args.total_steps} is less than one rollout "
                          f"({cfg.num_steps} steps x {cfg.num_envs} envs)")
-    if not settings_path.is_file():  # a new run (or one from before run.json was kept)
+    if not args.resume or not settings_path.is_file():  # a new run (a stale file of a killed one is replaced)
         from activenav.atomic import output_folder, write_text
 
         output_folder(out)
