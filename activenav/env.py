@@ -16,7 +16,7 @@ from activenav.task.episodes import Episode, generate_episodes
 from activenav.task.multion import MultiONTask, TaskConfig
 
 ENV_ID = "activenav/MultiON-v0"
-NO_BUDGET = 2**62
+NO_BUDGET_STEPS = 2**62
 """The task's step budget when the env has none of its own (max_steps=None: a TimeLimit wrapper ends episodes)."""
 POSE_LIMIT_M = 10_000.0
 """Bound of the pose's x/y in the observation space (any real scene lies well inside)."""
@@ -80,7 +80,7 @@ class MultiONEnv(gym.Env):
             raise ValueError(f"render_mode {render_mode!r} is not supported; choose one of "
                              f"{self.metadata['render_modes']} (the viewer of a run is `activenav run --viz`)")
         self.num_goals = num_goals
-        self.task_config = TaskConfig(max_steps=max_steps if max_steps is not None else NO_BUDGET)
+        self.task_config = TaskConfig(max_steps=max_steps if max_steps is not None else NO_BUDGET_STEPS)
         self.camera_config = camera
         self.found_reward = found_reward
         self.step_penalty = step_penalty

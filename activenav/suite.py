@@ -74,7 +74,7 @@ class EpisodeSuite:
                 raise InputError(spec.scenes, f"no scenes found{' in split ' + spec.split if spec.split else ''}")
             self._scene_ids = ids
         self._size = size
-        self._generated: dict[int, Episode] = {}
+        self._episode_cache: dict[int, Episode] = {}
 
     def __len__(self) -> int:
         if self._episodes is not None:
@@ -93,19 +93,19 @@ class EpisodeSuite:
         if not 0 <= index < len(self):
             raise InputError("--episode", f"{index} is out of range: this source has {len(self)} episodes (0..{len(self) - 1})")
         if self._episodes is not None:
-            if index not in self._generated:
+            if index not in self._episode_cache:
                 episode = self._episodes[index]
                 check_dataset_scene_id(episode, self.spec.dataset)
                 self.scene(episode.scene_id)  # fail early and clearly when the scene is not there
-                self._generated[index] = checked_episode(episode, self.navgrid(episode.scene_id), self.spec.dataset)
-            return self._generated[index]
-        if index not in self._generated:
+                self._episode_cache[index] = checked_episode(episode, self.navgrid(episode.scene_id), self.spec.dataset)
+            return self._episode_cache[index]
+        if index not in self._episode_cache:
             scene_id = self.scene_id_for(index)
             rng = np.random.default_rng([self.spec.seed, index])
             (episode,) = generate_episodes(scene_id, self.navgrid(scene_id), 1, self.spec.num_goals, rng,
                                            first_episode_index=index)
-            self._generated[index] = episode
-        return self._generated[index]
+            self._episode_cache[index] = episode
+        return self._episode_cache[index]
 
     def scene(self, scene_id: str) -> Scene:
         return _load_scene_cached(scene_id)
@@ -114,7 +114,7 @@ class EpisodeSuite:
         return _navgrid_cached(scene_id, self.agent.radius_m)
 
 
-GEODESIC_TOLERANCE = 0.1
+GEODESIC_TOLERANCE_FRACTION = 0.1
 """Stored leg lengths that differ from the NavGrid's by more than this fraction are replaced (with
 a warning): SPL's d must be the shortest path of the scene the agent walks in."""
 
@@ -154,7 +154,7 @@ def checked_episode(episode: Episode, navgrid: NavGrid, source) -> Episode:
                                              f"{'start' if k == 1 else f'goal {k - 1}'}")
         legs.append(leg)
     stored = np.asarray(episode.geodesic_distances_m, dtype=np.float64)
-    if len(stored) != len(legs) or np.any(np.abs(stored - legs) > GEODESIC_TOLERANCE * np.maximum(legs, 1.0)):
+    if len(stored) != len(legs) or np.any(np.abs(stored - legs) > GEODESIC_TOLERANCE_FRACTION * np.maximum(legs, 1.0)):
         log.warning("%s, %s: stored leg lengths %s replaced by the scene's %s", source, name,
                     np.round(stored, 2).tolist(), np.round(legs, 2).tolist())
         return replace(episode, geodesic_distances_m=tuple(float(v) for v in legs))

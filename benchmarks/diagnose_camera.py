@@ -17,8 +17,9 @@ seeded with (seed, N)), FBE planner. Per episode it counts, besides the eval met
 - hypothesis (f), the camera reward's terms summed over the episode (area, heading, turn), as
   training computes them (camera.reward).
 
-Records go to OUT/<variant>.jsonl (one line per episode; a rerun skips finished episodes), then a
-table of means and paired 95% bootstrap intervals against the first variant is printed.
+Records go to OUT/<variant>.jsonl (one line per episode with the run's settings and the EXPO
+file's SHA-256; a rerun skips finished episodes and refuses other settings), then a table of
+means and paired 95% bootstrap intervals against the first variant is printed.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -33,14 +35,19 @@ from pathlib import Path
 import numpy as np
 
 from activenav.agent import Agent, StackConfig, step_reward
+from activenav.atomic import open_append, write_text
+from activenav.camera import SHIPPED_EXPO_CHECKPOINT
+from activenav.camera.base import pan_steps
 from activenav.camera.guard import GuardConfig, LookAheadGuard
 from activenav.episode_loop import run_episode
+from activenav.evaluation import file_digest
 from activenav.navigation import nav_policy_factory
 from activenav.report import bootstrap_mean
 from activenav.runner import camera_policy_from_args
 from activenav.sim.actions import NavAction
-from activenav.sim.config import CameraConfig
+from activenav.sim.config import AgentConfig, CameraConfig
 from activenav.suite import EpisodeSuite, SuiteSpec
+from mapping.grid import wrap_angle
 
 COUNTS = ("blind_forward", "blind_collisions", "frontier_switches", "reward_area", "reward_heading", "reward_turn",
           "guarded")
@@ -63,7 +70,7 @@ class Counters:
     """The StepHook that counts what the module docstring lists."""
 
     def __init__(self):
-        self.probe = LookAheadGuard(GuardConfig(), CameraConfig().pan_deg, 30.0)
+        self.probe = LookAheadGuard(GuardConfig(), CameraConfig().pan_deg, AgentConfig().turn_deg)
         self.max_offset_rad = math.radians(GuardConfig().max_offset_deg)
         self.counts = dict.fromkeys(COUNTS, 0.0)
         self._target = None
@@ -105,9 +112,8 @@ class CountingAgent(Agent):
     def act(self, task):
         nav, cam = super().act(task)
         if self._steps >= self.config.initial_sweep_steps:
-            pan = {0: 0, 1: 1, 2: -1}[int(cam)]
-            offset = self.decision.camera_obs.camera_offset_rad + pan * math.radians(CameraConfig().pan_deg)
-            self.counters.before_step(self, math.remainder(offset, 2 * math.pi))
+            offset = self.decision.camera_obs.camera_offset_rad + pan_steps(cam) * math.radians(CameraConfig().pan_deg)
+            self.counters.before_step(self, wrap_angle(offset))
         return nav, cam
 
 
@@ -130,8 +136,30 @@ def run_one(job: tuple) -> dict:
     agent.counters = Counters()
     result = run_episode(_SUITE, _SUITE.episode(index), agent, rng, max_steps=max_steps, hook=agent.counters)
     record = {"episode_index": index, "success": float(result.metrics.success), "spl": float(result.metrics.spl),
-              "collisions": float(result.collisions), "walked_m": result.walked_m, **agent.counters.counts}
+              "collisions": float(result.collisions), "walked_m": result.walked_m, "steps": result.steps,
+              **agent.counters.counts}
     return record
+
+
+def read_records(path: Path, run: dict) -> dict[int, dict]:
+    """{episode_index: record} of a variant's JSONL; a torn last line (a killed run) is cut off;
+    records of other settings are refused (records written before settings were kept pass)."""
+    if not path.exists():
+        return {}
+    lines = path.read_text().splitlines()
+    records = {}
+    for number, line in enumerate(lines, start=1):
+        try:
+            record = json.loads(line)
+        except ValueError:
+            if number < len(lines):
+                raise SystemExit(f"{path}: line {number} is not a record")
+            write_text(path, "".join(ln + "\n" for ln in lines[:-1]))
+            break
+        if record.get("run", run) != run:
+            raise SystemExit(f"{path}: holds episodes of other settings ({record['run']} vs {run}); use another --out")
+        records[record["episode_index"]] = record
+    return records
 
 
 def main(argv=None) -> int:
@@ -153,17 +181,21 @@ def main(argv=None) -> int:
     spec = SuiteSpec(scenes=args.scenes, num_goals=args.goals, seed=args.seed)
     args.out.mkdir(parents=True, exist_ok=True)
     done: dict[str, dict[int, dict]] = {}
+    runs: dict[str, dict] = {}
     jobs = []
     for v in args.variants:
-        path = args.out / f"{v}.jsonl"
-        rows = [json.loads(line) for line in path.read_text().splitlines()] if path.exists() else []
-        done[v] = {r["episode_index"]: r for r in rows}
+        _, checkpoint, _ = parse_variant(v, checkpoints)
+        runs[v] = {"scenes": args.scenes, "goals": args.goals, "seed": args.seed, "max_steps": args.max_steps,
+                   "checkpoint_sha256": file_digest(checkpoint or SHIPPED_EXPO_CHECKPOINT)}
+        done[v] = read_records(args.out / f"{v}.jsonl", runs[v])
         jobs += [(spec, args.seed, v, checkpoints, i, args.max_steps) for i in range(args.episodes) if i not in done[v]]
     with ProcessPoolExecutor(args.workers) as pool:
         for job, record in zip(jobs, pool.map(run_one, jobs)):
             v = job[2]
+            record["run"] = runs[v]
             done[v][record["episode_index"]] = record
-            with open(args.out / f"{v}.jsonl", "a") as f:
+            fd = open_append(args.out / f"{v}.jsonl")
+            with os.fdopen(fd, "a") as f:
                 f.write(json.dumps(record) + "\n")
     ref = args.variants[0]
     print(f"{args.scenes}, {args.episodes} {args.goals}-ON episodes, seed {args.seed}, FBE; "

@@ -264,7 +264,7 @@ def test_options_that_would_be_ignored_are_refused(capsys, missing_scene_dataset
     assert "--checkpoint" in line and "no --camera expo" in line
     line = one_line_error(capsys, ["eval", "--camera", "fixed", "naive", "--compare", "--checkpoint", str(junk),
                                    "--out", str(tmp_path / "o")])
-    assert "--checkpoint" in line
+    assert "--checkpoint: is an EXPO checkpoint, but no --camera expo or expo-sample is asked for" in line
 
 
 def test_workers_are_capped_by_the_cores(capsys, tmp_path, monkeypatch):
@@ -323,4 +323,8 @@ def test_save_and_snapshot_need_an_existing_folder(capsys, tmp_path):
         assert "is a folder, not a file" in line
     assert not (tmp_path / "missing").exists()
     line = one_line_error(capsys, ["run", "--episode", "0", "--snapshot", "/proc/x.png"])
-    assert "/proc" in line
+    assert "/proc: cannot write there" in line
+    (tmp_path / "target.png").write_bytes(b"")
+    (tmp_path / "link.png").symlink_to(tmp_path / "target.png")
+    line = one_line_error(capsys, ["run", "--episode", "0", "--snapshot", str(tmp_path / "link.png")])
+    assert "is a link; files are never written through one" in line

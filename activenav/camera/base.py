@@ -56,6 +56,11 @@ def body_turn_steps(nav_action: NavAction) -> int:
     return 0
 
 
+def pan_steps(action: CameraAction) -> int:
+    """Camera turn of a camera action in pan steps: +1 LEFT (CCW), -1 RIGHT, 0 NONE."""
+    return {CameraAction.NONE: 0, CameraAction.LEFT: 1, CameraAction.RIGHT: -1}[CameraAction(action)]
+
+
 def action_from_steps(steps: int) -> CameraAction:
     """Camera action turning the camera by `steps` pan steps (must be -1, 0 or +1)."""
     return {0: CameraAction.NONE, 1: CameraAction.LEFT, -1: CameraAction.RIGHT}[steps]

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from activenav.camera.base import CameraObservation, offset_tracking_action
+from activenav.camera.base import CameraObservation, offset_tracking_action, pan_steps
 from activenav.sim.actions import CameraAction, NavAction
 from mapping.grid import GridSpec, wrap_angle
 
@@ -69,8 +69,7 @@ class LookAheadGuard:
         """`action`, or the action back toward the body heading when the step would be blind."""
         if obs.nav_action != NavAction.FORWARD:
             return action
-        pan = {CameraAction.NONE: 0, CameraAction.LEFT: 1, CameraAction.RIGHT: -1}[CameraAction(action)]
-        offset_after = wrap_angle(obs.camera_offset_rad + pan * self._pan_rad)  # FORWARD: the body keeps its yaw
+        offset_after = wrap_angle(obs.camera_offset_rad + pan_steps(action) * self._pan_rad)  # FORWARD: the body keeps its yaw
         if abs(offset_after) <= self._max_offset_rad + 1e-9:
             return action
         if not self.blind(explored, grid, pose_xy_yaw):

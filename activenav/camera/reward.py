@@ -17,8 +17,8 @@ is maximised by the rule-based heuristic camera, which navigates worse than a fi
   category in the semantic image), the information that ends MultiON episodes sooner;
 - collision: -`collision_weight` when the body bumped into something this step.
 
-The three terms are returned separately, each already weighted, so that logs can show them apart;
-the reward is their sum.
+The terms are returned separately, each already weighted, so that logs can show them apart; the
+reward is their sum.
 """
 
 from __future__ import annotations

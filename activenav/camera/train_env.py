@@ -17,9 +17,12 @@ needs for the *next* step: the egocentric crop at the current camera pose (sampl
 network's resolution, `crop_sample_index`), the heuristic direction (computed after the next nav
 action is known, for the fallback) and that nav action.
 
-Reward (activenav.camera.reward): dA from the mapper, heading term with theta measured toward the
-heuristic direction chosen before the step (`agent.heuristic_theta_after`), turn penalty when the
-camera moved relative to the body. The episode ends when the task ends (all goals found, or the
+Reward (activenav.camera.reward, `agent.step_reward`): dA from the mapper, heading term with theta
+measured toward the heuristic direction chosen before the step, turn penalty when the camera moved
+relative to the body, and (0 unless their weights are set) a bonus per episode goal first seen in
+the semantic image after the sweep and a penalty per colliding step. With a look-ahead guard in
+`config.stack` the executed camera action can differ from the learner's (`Agent.coordinate`): PPO
+then treats the guard as part of the environment (it stores the learner's action). The episode ends when the task ends (all goals found, or the
 step budget), or early when the navigation policy raises a PlanningError (a typed failure of the
 planners, e.g. a goal it cannot reach); a reset whose episode fails before its first learner step draws another
 episode from the same seeded rng, so the env stays deterministic.

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from activenav.camera.base import CameraObservation
+from activenav.camera.base import CameraObservation, offset_tracking_action
 from activenav.camera.guard import GuardConfig, LookAheadGuard, corridor_cells
 from activenav.sim.actions import CameraAction, NavAction
 from mapping.grid import GridSpec
@@ -44,7 +44,8 @@ def test_blind_forward_with_the_camera_behind_turns_it_back(guard):
     unexplored = np.zeros(GRID.shape, dtype=np.uint8)
     # camera 90 deg left of the body: NONE would stay at 90, so the guard turns it right (to 60)
     assert guard.apply(CameraAction.NONE, obs(NavAction.FORWARD, 90), unexplored, GRID, (0, 0, 0)) == CameraAction.RIGHT
-    assert guard.apply(CameraAction.LEFT, obs(NavAction.FORWARD, -120), unexplored, GRID, (0, 0, 0)) == CameraAction.LEFT
+    # camera 120 deg right: the policy's RIGHT would take it to -150, the guard turns it LEFT (to -90)
+    assert guard.apply(CameraAction.RIGHT, obs(NavAction.FORWARD, -120), unexplored, GRID, (0, 0, 0)) == CameraAction.LEFT
 
 
 def test_no_override_when_the_corridor_is_explored_or_in_view_or_not_forward(guard):
@@ -61,3 +62,35 @@ def test_one_unexplored_cell_ahead_is_enough(guard):
     explored[19, 25] = 0  # inside the corridor of a body heading east
     assert guard.blind(explored, GRID, (0.0, 0.0, 0.0))
     assert not guard.blind(explored, GRID, (0.0, 0.0, math.pi))  # heading west: behind the body
+
+
+def test_the_guard_inside_an_episode_overrides_only_blind_forward_steps():
+    from activenav.agent import Agent, StackConfig
+    from activenav.camera.base import CameraPolicy
+    from activenav.episode_loop import run_episode
+    from activenav.navigation import nav_policy_factory
+    from activenav.suite import EpisodeSuite, SuiteSpec
+
+    class LookBack(CameraPolicy):  # keeps the camera behind the body: every FORWARD into the unknown is blind
+        def act(self, obs):
+            return offset_tracking_action(obs, math.pi, math.radians(30), math.radians(30))
+
+    agent = Agent(nav_policy_factory("fbe"), LookBack(), StackConfig(guard=GuardConfig()))
+    seen = []
+    real_act = Agent.act
+
+    def act(task):
+        nav, cam = real_act(agent, task)
+        want = agent.camera_policy.act(agent.decision.camera_obs)  # what the policy asked for (stateless)
+        seen.append((agent.decision.guarded, nav, cam, want))
+        return nav, cam
+
+    agent.act = act
+    suite = EpisodeSuite(SuiteSpec(num_goals=1))
+    rng = np.random.default_rng(0)
+    run_episode(suite, suite.episode(0), agent, rng, max_steps=80)
+    sweep = StackConfig().initial_sweep_steps
+    guarded = [(nav, cam, want) for g, nav, cam, want in seen[sweep:] if g]
+    free = [(cam, want) for g, nav, cam, want in seen[sweep:] if not g]
+    assert guarded and all(nav == NavAction.FORWARD and cam != want for nav, cam, want in guarded)
+    assert free and all(cam == want for cam, want in free)  # otherwise the policy's action stands

@@ -17,7 +17,7 @@ from activenav.sim.config import GOAL_COLOURS
 from activenav.rl.vec_env import SerialVecEnv, episode_seed
 from activenav.sim.actions import NavAction
 from planners.errors import NoPathFound
-from activenav.task.multion import TaskConfig
+from activenav.task.multion import MultiONTask, TaskConfig
 
 
 class BumpAndTurn:
@@ -204,26 +204,34 @@ def test_scenes_that_cannot_host_an_episode_are_skipped(monkeypatch):
         env.close()
 
 
-def test_goal_bonus_once_per_goal_and_collision_penalty():
+def test_goal_bonus_once_per_goal_and_collision_penalty(monkeypatch):
     """With goal / collision weights: each episode goal pays goal_weight once, on the first learner
-    step whose frame shows it (not for what the first frame and the sweep showed); every step that
-    collided pays -collision_weight. The reference is rebuilt from the task's own step results."""
+    step whose frame shows it (nothing for what the first frame and the sweep showed); every step
+    that collided pays -collision_weight. The reference is rebuilt from every frame the task
+    returned, recorded by wrapping MultiONTask itself."""
+    frames = []  # (is a learner step, TaskStep or first observation)
+    real_reset, real_step = MultiONTask.reset, MultiONTask.step
+    monkeypatch.setattr(MultiONTask, "reset", lambda self, ep: frames.append(("reset", real_reset(self, ep))) or frames[-1][1])
+    monkeypatch.setattr(MultiONTask, "step", lambda self, n, c: frames.append(("step", real_step(self, n, c))) or frames[-1][1])
     reward = RewardConfig(goal_weight=7.0, collision_weight=3.0)
     env = CameraTrainingEnv(["procedural:1", "procedural:2"], BumpAndTurn,
                             TrainEnvConfig(task=TaskConfig(max_steps=300), reward=reward))
     try:
         env.reset(6)  # an episode where a goal comes into view after the sweep
-        unseen = set(env._unseen_goals)  # after the first frame and the sweep
-        assert unseen <= {GOAL_COLOURS.index(c) + 1 for c, _, _ in env.task.episode.goals}
-        results = []
-        real_step = env.task.step
-        env.task.step = lambda nav, cam: results.append(real_step(nav, cam)) or results[-1]
+        start = max(i for i, (kind, _) in enumerate(frames) if kind == "reset")
+        before = frames[start:]  # the first frame and the 3 sweep steps of this episode
+        assert len(before) == 4
         done, rng, got = False, np.random.default_rng(1), []
         while not done:
             _, terms, done, _ = env.step(int(rng.integers(0, 3)))
             got.append((terms["goal"], terms["collision"]))
+        learner = frames[start + 4:]
+        assert len(learner) == len(got)
+        unseen = {GOAL_COLOURS.index(c) + 1 for c, _, _ in env.task.episode.goals}
+        for _, f in before:
+            unseen -= set(np.unique((f.observation if hasattr(f, "observation") else f).semantic).tolist())
         want = []
-        for r in results:
+        for _, r in learner:
             new = unseen & set(np.unique(r.observation.semantic).tolist())
             unseen -= new
             want.append((7.0 * len(new), -3.0 if r.collided else 0.0))
@@ -231,3 +239,27 @@ def test_goal_bonus_once_per_goal_and_collision_penalty():
         assert any(c for _, c in want) and any(g for g, _ in want)  # both terms were exercised
     finally:
         env.close()
+
+
+def test_replay_restores_the_goal_and_collision_terms():
+    """The vec env rebuilds an env by replaying its actions: the goal bonus must come back the same
+    (the seen-goal set is part of the replayed state)."""
+    reward = RewardConfig(goal_weight=7.0, collision_weight=3.0)
+    make = lambda i: CameraTrainingEnv(["procedural:1", "procedural:2"], BumpAndTurn,  # noqa: E731
+                                       TrainEnvConfig(task=TaskConfig(max_steps=300), reward=reward))
+    actions = np.random.default_rng(2).integers(0, 3, 80)
+    vec = SerialVecEnv(make, 1, 6)
+    other = SerialVecEnv(make, 1, 6)
+    try:
+        vec.reset()
+        for a in actions[:40]:
+            vec.step(np.array([a]))
+        other.set_state(vec.get_state())
+        for a in actions[40:]:
+            _, t1, d1, _ = vec.step(np.array([a]))
+            _, t2, d2, _ = other.step(np.array([a]))
+            assert {k: float(v[0]) for k, v in t1.items()} == {k: float(v[0]) for k, v in t2.items()}
+            assert d1[0] == d2[0]
+    finally:
+        vec.close()
+        other.close()

@@ -92,3 +92,18 @@ def test_bad_input_is_one_line(tmp_path, capsys):
     assert main(["train-camera", "--out", str(tmp_path / "x"), "--num-envs", "2", "--workers", "3", "--procedural",
                  "1", *one_plan()]) == 2
     assert "3 workers for 2 envs" in capsys.readouterr().err
+
+
+def test_run_json_stale_or_corrupt(tmp_path, capsys):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "run.json").write_text('{"reward": {"heading_weight": 99.0}}')  # left by a run killed early
+    args = ["train-camera", "--out", str(out), "--num-envs", "1", "--total-steps", "128", "--procedural", "1",
+            "--max-steps", "40", *one_plan()]
+    assert main(args) == 0  # a fresh run writes its own settings over the stale file
+    capsys.readouterr()  # the first run's progress bar
+    assert json.loads((out / "run.json").read_text())["reward"]["heading_weight"] == 10.0
+    (out / "run.json").write_text("{not json")
+    assert main([*args, "--resume"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "run.json: is not the run's settings" in err
