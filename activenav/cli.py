@@ -25,6 +25,9 @@ DESCRIPTION = ("activenav: multi-object navigation with an active camera (mappin
                "A*, the EXPO camera policy). Run one episode, evaluate methods on many, report paired "
                "differences, train the camera policy or the anticipation model.")
 
+DEFAULT_RERUN_URL = "rerun+http://127.0.0.1:9876/proxy"
+"""Where a rerun viewer listens by default (rerun's own default for --connect)."""
+
 PLANNERS = ("fbe", "occant", "occant-gt", "oracle")
 CAMERAS = ("fixed", "naive", "random", "heuristic", "expo", "expo-sample", "multi-fixed")
 SPLITS = ("train", "val", "test")
@@ -124,6 +127,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scene_args(run)
     _add_agent_args(run, planner_default="fbe", camera_default="expo")
     run.add_argument("--viz", action="store_true", help="spawn the rerun viewer (needs a display)")
+    run.add_argument("--connect", nargs="?", const=DEFAULT_RERUN_URL, default=None, metavar="URL",
+                     help="stream to a rerun viewer already running, here or on another machine "
+                          f"(rerun's --connect; default URL {DEFAULT_RERUN_URL})")
+    run.add_argument("--stdout", action="store_true",
+                     help="stream the recording to standard output (rerun's --stdout: pipe it into `rerun -` or a "
+                          ".rrd file); the episode's text goes to stderr")
     run.add_argument("--save", type=_output_file, default=None, help="write the rerun recording to this .rrd file")
     run.add_argument("--snapshot", type=_output_file, default=None,
                      help="draw the last step's view (map, crop, RGB, depth) with matplotlib to this PNG")
@@ -213,6 +222,8 @@ def check_conflicts(args: argparse.Namespace) -> None:
     planners = args.planner if isinstance(getattr(args, "planner", None), list) else [getattr(args, "planner", None)]
     if getattr(args, "occant_checkpoint", None) is not None and "occant" not in planners:
         raise InputError("--occant-checkpoint", "is an anticipation model, but no --planner occant is asked for")
+    if args.command == "run" and args.stdout and (args.viz or args.save is not None or args.connect is not None):
+        raise InputError("--stdout", "takes the whole recording: give it without --viz, --save or --connect")
     if args.command == "eval":
         cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
         if args.workers > cores:

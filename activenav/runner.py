@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import sys
 
 from typing import TYPE_CHECKING
 
@@ -64,19 +65,22 @@ def run_command(args: argparse.Namespace) -> int:
 
     rng = np.random.default_rng([args.seed, args.episode])
     agent = build_agent(args.planner, args.camera, args.checkpoint, rng, args.occant_checkpoint)
+    text = sys.stderr if args.stdout else sys.stdout  # stdout may carry the recording itself
     print(f"episode {episode.episode_id} on {episode.scene_id}: {episode.num_goals} goal{'s' if episode.num_goals != 1 else ''} "
           f"({', '.join(c for c, _, _ in episode.goals)}), geodesic {episode.geodesic_distance_m:.2f} m, "
-          f"planner {args.planner}, camera {args.camera}")
+          f"planner {args.planner}, camera {args.camera}", file=text)
 
     def on_goal(index: int, step: int, walked_m: float) -> None:
         category = episode.goals[index][0]
-        print(f"  goal {index + 1}/{episode.num_goals} ({category}) found at step {step}, walked {walked_m:.2f} m")
+        print(f"  goal {index + 1}/{episode.num_goals} ({category}) found at step {step}, walked {walked_m:.2f} m",
+              file=text)
 
     hook = None
-    if args.viz or args.save is not None or args.snapshot is not None:
+    if args.viz or args.save is not None or args.snapshot is not None or args.connect is not None or args.stdout:
         from activenav.viz import RerunLogger  # rerun is imported only when asked for
 
-        hook = RerunLogger.open(episode, save=args.save, spawn=args.viz, snapshot=args.snapshot)
+        hook = RerunLogger.open(episode, save=args.save, spawn=args.viz, snapshot=args.snapshot,
+                                connect=args.connect, stdout=args.stdout)
         agent.always_heuristic = True  # shown in the view whatever the camera policy
     try:
         result = run_episode(suite, episode, agent, rng, max_steps=args.max_steps, on_goal=on_goal,
@@ -86,5 +90,5 @@ def run_command(args: argparse.Namespace) -> int:
             hook.close()
     m = result.metrics
     print(f"result: success {m.success:.0f}  progress {m.progress:.3f}  spl {m.spl:.3f}  ppl {m.ppl:.3f}  "
-          f"steps {result.steps}  walked {result.walked_m:.2f} m  explored {result.explored_m2:.1f} m2")
+          f"steps {result.steps}  walked {result.walked_m:.2f} m  explored {result.explored_m2:.1f} m2", file=text)
     return 0

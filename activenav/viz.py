@@ -73,11 +73,17 @@ def blueprint():
     )
 
 
-def open_recording(save: Path | None, spawn: bool):
-    """A recording stream writing to `save` and/or a spawned viewer; None when neither is asked."""
-    if save is None and not spawn:
+def open_recording(save: Path | None, spawn: bool, connect: str | None = None, stdout: bool = False):
+    """A recording stream writing to `save`, a spawned viewer and/or a viewer at the URL `connect`,
+    or (alone) to standard output; None when nothing is asked."""
+    if save is None and not spawn and connect is None and not stdout:
         return None
     import rerun as rr
+
+    if stdout:
+        rec = rr.RecordingStream(APPLICATION_ID)
+        rec.stdout(default_blueprint=blueprint())
+        return rec
 
     if spawn and not display_available():
         if save is None:
@@ -91,6 +97,8 @@ def open_recording(save: Path | None, spawn: bool):
         local = Path(sys.executable).with_name("rerun")
         rr.spawn(connect=False, recording=rec, executable_path=str(local) if local.exists() else shutil.which("rerun"))
         sinks.append(rr.GrpcSink())
+    if connect is not None:
+        sinks.append(rr.GrpcSink(connect))
     if save is not None:
         sinks.append(rr.FileSink(str(save)))
     rec.set_sinks(*sinks, default_blueprint=blueprint())
@@ -118,9 +126,9 @@ class RerunLogger:
         self.last_frame: Frame | None = None
 
     @classmethod
-    def open(cls, episode: Episode, save: Path | None = None, spawn: bool = False,
-             snapshot: Path | None = None) -> "RerunLogger":
-        return cls(open_recording(save, spawn), episode, snapshot)
+    def open(cls, episode: Episode, save: Path | None = None, spawn: bool = False, snapshot: Path | None = None,
+             connect: str | None = None, stdout: bool = False) -> "RerunLogger":
+        return cls(open_recording(save, spawn, connect, stdout), episode, snapshot)
 
     def __call__(self, step_index, task, agent, step) -> None:
         if step_index == 0:

@@ -328,3 +328,8 @@ def test_save_and_snapshot_need_an_existing_folder(capsys, tmp_path):
     (tmp_path / "link.png").symlink_to(tmp_path / "target.png")
     line = one_line_error(capsys, ["run", "--episode", "0", "--snapshot", str(tmp_path / "link.png")])
     assert "is a link; files are never written through one" in line
+
+
+def test_stdout_takes_the_whole_recording(capsys, tmp_path):
+    line = one_line_error(capsys, ["run", "--episode", "0", "--stdout", "--save", str(tmp_path / "x.rrd")])
+    assert "--stdout: takes the whole recording" in line

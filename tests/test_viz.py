@@ -2,10 +2,14 @@
 and the matplotlib snapshot."""
 
 import math
+import os
 import re
 import shutil
+import signal
+import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -134,3 +138,39 @@ def test_snapshot_png(short_run, tmp_path):
     assert (out / "view.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     path = render_snapshot(frames[0][0], tmp_path / "first.png", title="step 0")
     assert path.stat().st_size > 10_000
+
+
+RERUN_BIN = Path(sys.executable).with_name("rerun")
+
+
+@pytest.mark.skipif(not RERUN_BIN.exists(), reason="the rerun command of the install is not beside this Python")
+def test_run_streams_to_stdout_and_to_a_viewer_at_a_url(tmp_path):
+    """rerun's --stdout and --connect: the recording piped to a file verifies, the episode's text
+    goes to stderr; a recording sent to a rerun server at a URL arrives there."""
+    entry = Path(sys.executable).with_name("activenav")
+    with open(tmp_path / "piped.rrd", "wb") as out:
+        done = subprocess.run([str(entry), "run", "--episode", "0", "--max-steps", "3", "--stdout"], stdout=out,
+                              stderr=subprocess.PIPE, text=False, timeout=180, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert b"result: success" in done.stderr
+    verify = subprocess.run([str(RERUN_BIN), "rrd", "verify", str(tmp_path / "piped.rrd")], capture_output=True,
+                            text=True, timeout=120)
+    assert verify.returncode == 0, verify.stderr
+    with socket.socket() as s:  # a free port for the server
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    server = subprocess.Popen([str(RERUN_BIN), "--serve-grpc", "--port", str(port), "--save", str(tmp_path / "got.rrd")],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        time.sleep(3)
+        done = subprocess.run([str(entry), "run", "--episode", "0", "--max-steps", "3", "--connect",
+                               f"rerun+http://127.0.0.1:{port}/proxy"], capture_output=True, text=True, timeout=180)
+        assert done.returncode == 0, done.stderr
+        time.sleep(1)
+    finally:
+        os.killpg(server.pid, signal.SIGINT)
+        server.wait(timeout=30)
+    stats = subprocess.run([str(RERUN_BIN), "rrd", "stats", str(tmp_path / "got.rrd")], capture_output=True, text=True,
+                           timeout=120)
+    paths = [line for line in stats.stdout.splitlines() if line.startswith("num_entity_paths")]
+    assert paths and int(paths[0].split("=")[1]) >= 20, stats.stdout + stats.stderr  # the map layers, agent, camera...
