@@ -67,10 +67,14 @@ def occant_factory(checkpoint: Path | None = None) -> NavPolicyFactory:
     `checkpoint` (None: the shipped one)."""
     from planners.occant_nav import OccAntExplorer
 
-    model = load_occant_checkpoint(Path(checkpoint) if checkpoint is not None else DEFAULT_OCCANT_CHECKPOINT)
+    path = Path(checkpoint) if checkpoint is not None else DEFAULT_OCCANT_CHECKPOINT
+    model = load_occant_checkpoint(path)
 
     def make(task, grid, rng):
-        return OccAntExplorer(model, rng, grid, mapping_sensor(task.world.camera_cfg))
+        try:
+            return OccAntExplorer(model, rng, grid, mapping_sensor(task.world.camera_cfg))
+        except ValueError as err:  # a model made for another map geometry
+            raise CheckpointError(path, str(err)) from None
 
     return make
 

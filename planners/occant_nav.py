@@ -45,6 +45,10 @@ class OccAntExplorer(InnerExplorerPolicy):
         self.model = model
         self.occupied_threshold = occupied_threshold
         self.mapper = Mapper(grid, sensor)
+        local, cfg = self.mapper.projector.local, model.config
+        if (local.size_cells, local.resolution_m) != (cfg.size_cells, cfg.resolution_m):
+            raise ValueError(f"the anticipation model works on {cfg.size_cells}-cell windows of {cfg.resolution_m} m "
+                             f"cells, the mapper's local map has {local.size_cells} cells of {local.resolution_m} m")
         self.explorer = FrontierExplorer(rng, config, grid)
 
     def reset(self) -> None:

@@ -163,3 +163,15 @@ def test_few_steps_reduce_masked_bce_on_synthetic_windows():
         opt.step()
         losses.append(loss.item())
     assert losses[-1] < 0.5 * losses[0]
+
+
+def test_a_model_for_another_window_geometry_is_refused_by_the_explorer():
+    import numpy as np
+
+    from mapping.grid import GridSpec
+    from planners.occant_nav import OccAntExplorer
+
+    model = OccAntModel(OccAntConfig(widths=(4, 8, 16), resolution_m=0.05))  # the mapper's cells are 0.08 m
+    with pytest.raises(ValueError, match="anticipation model works on 61-cell windows of 0.05 m cells, the "
+                                         "mapper's local map has 61 cells of 0.08 m"):
+        OccAntExplorer(model, np.random.default_rng(0), GridSpec(rows=200, cols=200))
