@@ -22,7 +22,6 @@ import numpy as np
 
 from activenav.camera.base import CameraObservation, CameraPolicy
 from activenav.camera.guard import GuardConfig, LookAheadGuard
-from activenav.camera.reward import RewardConfig, RewardTerms, camera_moved_relative_to_body, camera_reward
 from activenav.camera.heuristic import (
     HeuristicConfig,
     HeuristicDirection,
@@ -31,6 +30,7 @@ from activenav.camera.heuristic import (
     heuristic_direction,
     nav_turn_rad,
 )
+from activenav.camera.reward import RewardConfig, RewardTerms, camera_moved_relative_to_body, camera_reward
 from activenav.sim.actions import CameraAction, NavAction
 from activenav.sim.camera import mapping_sensor
 from activenav.sim.config import GOAL_COLOURS, AgentConfig, CameraConfig
