@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -39,6 +40,16 @@ from mapping.grid import GridSpec
 from mapping.mapper import Mapper
 from planners.astar import AStarPlanner
 from planners.policy import NavigationPolicy
+
+if TYPE_CHECKING:
+    from activenav.sim.world import Observation
+
+class ViewSource(Protocol):
+    """What a camera at the body's position looking along a world yaw sees: the extra fixed views of
+    the multi-fixed reference. In simulation the world renders them; on a robot, its other cameras."""
+
+    def __call__(self, yaw_rad: float) -> Observation: ...
+
 
 NavPolicyFactory = Callable[[MultiONTask, GridSpec, np.random.Generator], NavigationPolicy]
 """Builds the navigation policy of one episode from the task (ground truth for the oracle), the
@@ -76,9 +87,10 @@ class Decision:
 class Agent:
     """Mapper + navigation policy + heuristic direction + camera policy for one episode at a time.
 
-    `extra_views_rad` of the camera policy (multi-fixed) are rendered from the world at
-    body yaw + offset after every step and projected into the same map (offset 0 is the main
-    camera, which the multi-fixed policy keeps aligned with the body)."""
+    `extra_views_rad` of the camera policy (multi-fixed) are taken from the `ViewSource` (the
+    world, in simulation) at body yaw + offset after every step and projected into the same map
+    (offset 0 is the main camera, which the multi-fixed policy keeps aligned with the body). The
+    body's pose comes from the observations the agent is given, not from the simulator."""
 
     def __init__(self, make_nav_policy: NavPolicyFactory, camera_policy: CameraPolicy | None,
                  config: StackConfig = StackConfig(), mapper: Mapper | None = None, always_heuristic: bool = False):
@@ -100,12 +112,17 @@ class Agent:
     def needs_heuristic(self) -> bool:
         return self.always_heuristic or (self.camera_policy is not None and self.camera_policy.needs_heuristic)
 
-    def reset(self, task: MultiONTask, observation, rng: np.random.Generator) -> None:
+    def reset(self, task: MultiONTask, observation, rng: np.random.Generator, views: ViewSource | None = None) -> None:
+        """A new episode from its first observation. The agent then reads the body's pose from the
+        observations it is given (never from the simulator); `views` supplies extra fixed views
+        (default: the task's world renders them)."""
+        self._views = views if views is not None else (lambda yaw_rad: task.world.observe_view(yaw_rad, rgb=False))
+        self._pose = observation.pose
         self.mapper.reset()
         self._window_path_length.reset()
         self._steps = 0
         self.nav_policy = None
-        frames = self._map_frame(task, observation)
+        frames = self._map_frame(observation)
         self.nav_policy = self.make_nav_policy(task, self.mapper.grid, rng)
         self.nav_policy.reset()
         self._show_frames(frames)
@@ -113,14 +130,14 @@ class Agent:
             self.camera_policy.reset()
         self.decision = None
 
-    def _map_frame(self, task: MultiONTask, observation) -> list[tuple]:
+    def _map_frame(self, observation) -> list[tuple]:
         """Project and register the frame (and the extra fixed views); the (depth, semantic, camera
         pose) of each, for a navigation policy that keeps a map of its own (`observe_frame`)."""
         pose = observation.pose
         views = [(observation, pose.camera_yaw_rad)]
         for offset in getattr(self.camera_policy, "extra_views_rad", ()):
             if abs(offset) > 1e-9:
-                view = task.world.observe_view(pose.yaw_rad + offset, rgb=False)
+                view = self._views(pose.yaw_rad + offset)
                 views.append((view, view.pose.camera_yaw_rad))
         frames = []
         for view, camera_yaw in views:
@@ -138,7 +155,7 @@ class Agent:
 
     def prepare(self, task: MultiONTask) -> Decision:
         """Choose this step's nav action and build the camera policy's observation."""
-        pose = task.world.pose
+        pose = self._pose
         if self._steps < self.config.initial_sweep_steps:
             nav = NavAction.TURN_LEFT
         else:
@@ -182,7 +199,8 @@ class Agent:
         if self._steps >= self.config.initial_sweep_steps:
             self.nav_policy.observe_result(step.collided, step.moved_m)
         self._steps += 1
-        self._map_frame(task, step.observation)
+        self._pose = step.observation.pose
+        self._map_frame(step.observation)
 
     def _goal_category(self, task: MultiONTask) -> int:
         category, _ = task.current_goal
