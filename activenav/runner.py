@@ -29,12 +29,7 @@ def suite_from_args(args: argparse.Namespace) -> EpisodeSuite:
 def camera_policy_from_args(args: argparse.Namespace, rng: np.random.Generator):
     from activenav.camera import make_camera_policy
 
-    kwargs = {}
-    if args.camera in ("random", "expo-sample"):
-        kwargs["rng"] = rng
-    if args.camera in ("expo", "expo-sample"):
-        kwargs["checkpoint"] = args.checkpoint
-    return make_camera_policy(args.camera, **kwargs)
+    return make_camera_policy(args.camera, rng=rng, checkpoint=args.checkpoint)
 
 
 def build_agent(planner: str, camera: str, checkpoint, rng: np.random.Generator, occant_checkpoint=None) -> Agent:

@@ -7,6 +7,7 @@ fixed views that the integrator renders and projects each step (`extra_views_rad
 
 from __future__ import annotations
 
+import inspect
 import math
 from pathlib import Path
 
@@ -53,10 +54,17 @@ checkpoint=, default the shipped one). expo takes the most likely action; expo-s
 from the policy's distribution, as the official code evaluates."""
 
 
+CONTEXT_ARGS = ("rng", "checkpoint")
+"""What a caller may offer every policy (the episode's rng, the EXPO checkpoint); a policy that
+does not take one is built without it, so callers need not know which policy needs what."""
+
+
 def make_camera_policy(name: str, **kw) -> CameraPolicy:
     if name not in CAMERA_POLICIES:
         raise InputError("--camera", f"unknown camera policy {name!r} (one of {', '.join(CAMERA_POLICIES)})")
-    return CAMERA_POLICIES[name](**kw)
+    maker = CAMERA_POLICIES[name]
+    takes = inspect.signature(maker).parameters
+    return maker(**{k: v for k, v in kw.items() if k in takes or k not in CONTEXT_ARGS})
 
 
 __all__ = [

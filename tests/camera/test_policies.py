@@ -110,3 +110,14 @@ def test_factory():
     assert set(CAMERAS) == set(CAMERA_POLICIES)  # the CLI offers exactly the registered policies
     with pytest.raises(InputError, match="unknown camera policy 'sideways'"):
         make_camera_policy("sideways")
+
+
+def test_every_policy_is_built_from_the_same_context():
+    """Callers offer the rng and the checkpoint to every policy; each takes what it needs."""
+    from activenav.camera import CAMERA_POLICIES
+
+    for name in CAMERA_POLICIES:
+        policy = make_camera_policy(name, rng=np.random.default_rng(0), checkpoint=None)
+        assert policy.reset() is None
+    with pytest.raises(TypeError):  # other keywords are still checked
+        make_camera_policy("fixed", amplitude_steps=2)
