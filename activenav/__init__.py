@@ -2,6 +2,14 @@
 
 __version__ = "0.1.0"
 
+import os as _os
+from pathlib import Path as _Path
+
+# numba's cache=True (planners.astar) writes compiled code beside the package, i.e. into the
+# installed source tree; send it to the user's cache instead, unless they chose a folder.
+_os.environ.setdefault("NUMBA_CACHE_DIR", str(_Path(_os.environ.get("XDG_CACHE_HOME", _Path.home() / ".cache"))
+                                              / "activenav" / "numba"))
+
 from gymnasium.envs.registration import register as _register
 
 _register(id="activenav/MultiON-v0", entry_point="activenav.env:MultiONEnv",
