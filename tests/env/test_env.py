@@ -89,3 +89,15 @@ def test_truncates_at_budget_and_reward_tracks_geodesic_progress(env):
     assert total == pytest.approx(-0.01 * 20)
     assert env._task.distance_to_goal_m() == pytest.approx(start_distance)
     assert info["success"] == 0.0 and info["progress"] == 0.0
+
+
+def test_make_vec_steps_several_envs():
+    vec = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="sync", num_goals=1)
+    try:
+        obs, _ = vec.reset(seed=0)
+        assert obs["depth"].shape == (2, 128, 128, 1)
+        obs, reward, term, trunc, info = vec.step(np.array([[1, 0], [2, 1]]))
+        assert reward.shape == (2,) and info["is_success"].dtype == bool
+        assert not np.array_equal(obs["pose"][0], obs["pose"][1])  # two episodes, two houses
+    finally:
+        vec.close()
