@@ -5,8 +5,13 @@ Small by default (2 procedural + 2 LIFULL-test episodes per m-ON, when ../shared
 10-20 minutes on 2 cores; ACTIVENAV_FULL=1 runs 20 + 20 per m-ON. Each (source, m) runs
 `activenav eval --compare` into benchmarks/results/quality/<source>-<m>on/ (resumable: a rerun
 reuses finished episodes), then all records are merged into one table written to
-benchmarks/results/quality.md and quality.json (with ACTIVENAV_RECORD=1, benchmarks/results_io.py). Asserts only that the metrics are in range and
-that the oracle finds goals; no timing or ranking is asserted.
+benchmarks/results/quality.md and quality.json (with ACTIVENAV_RECORD=1, benchmarks/results_io.py).
+
+What it asserts is what a table of this size can show: every record's Success, Progress and SPL
+recomputed from its raw fields (goals found, geodesic, walked path) by DESIGN.md section 4's
+formulas; every method ran the same episodes; the oracle, planning on the true map, succeeds in
+>= 97% of episodes (DESIGN.md's target; 99-100% at 500 steps on the benchmarks, docs/scenes.md). With 2
+episodes per cell no ranking between methods is asserted: docs/results.md does that, with intervals.
 """
 
 import json
@@ -63,12 +68,26 @@ def test_quality_table_d():
     record_text(RESULTS / "quality.md", text)
     record_text(RESULTS / "quality.json", json.dumps({"episodes_per_cell": EPISODES, "summary": {
         method: {f"{m}-ON": row for m, row in by_m.items()} for method, by_m in summary.items()}}, indent=2) + "\n")
-    for method, by_m in summary.items():
-        for row in by_m.values():
-            for key in ("success", "progress", "spl", "ppl"):
-                assert 0.0 <= row[key]["low"] <= row[key]["mean"] <= row[key]["high"] <= 1.0, (method, key)
+    for r in records:
+        _check_metrics(r)
+    episodes = {}
+    for r in records:
+        episodes.setdefault((r["planner"], r["camera"]), set()).add((r["source"], r["num_goals"], r["episode_id"]))
+    assert len({frozenset(v) for v in episodes.values()}) == 1, "every method must run the same episodes"
     oracle = [r for r in records if r["planner"] == "oracle"]
-    assert sum(r["progress"] for r in oracle) / len(oracle) > 0.5, "the oracle should find most goals"
+    assert oracle and sum(r["success"] for r in oracle) / len(oracle) >= 0.97, "the oracle plans on the true map"
+
+
+def _check_metrics(r: dict) -> None:
+    """Success, Progress and SPL of one record from its raw fields (DESIGN.md section 4)."""
+    m, k = r["num_goals"], r["goals_found"]
+    assert 0 <= k <= m and r["progress"] == k / m, r
+    assert r["success"] == (1.0 if k == m else 0.0), r
+    assert r["path_length_m"] >= 0.0 and r["geodesic_distance_m"] > 0.0, r
+    d, walked = r["geodesic_distance_m"], r["path_length_m"]
+    assert abs(r["spl"] - r["success"] * d / max(d, walked)) < 1e-9, r
+    assert 0.0 <= r["ppl"] <= r["progress"] and (k > 0 or r["ppl"] == 0.0), r
+    assert len(r["found_steps"]) == k and r["steps"] <= r["max_steps"], r
 
 
 def _read_jsonl_dir(out: Path) -> list[dict]:

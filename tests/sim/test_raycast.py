@@ -89,7 +89,8 @@ def test_matches_pybullet_over_random_poses():
             goal_px += int((a.semantic > 0).sum())
     n_px = len(poses) * CAM.width_px * CAM.height_px
     # Measured (seed 0): 0.07 % of depth pixels off by > 1 cm, 0.6 % in the worst frame; 0.03 % semantic.
-    assert max(bad_depth) < 0.01 and np.mean(bad_depth) < 0.002
+    # The README's claim: depth within 1 cm on 99.9% of pixels.
+    assert max(bad_depth) < 0.01 and np.mean(bad_depth) < 0.001
     assert max(bad_sem) < 0.01 and np.mean(bad_sem) < 0.001
     # Every disagreement is a one-pixel edge effect, but for pybullet's faceted goal cylinder (16
     # facets, 1 mm hull margin) whose silhouette columns read up to ~1 cm deeper: about 3e-5 of pixels.
@@ -126,7 +127,7 @@ def test_floor_ends_like_pybullet():
     t_edge = reach + 1.0  # planar depth of the floor's far edge along the optical axis
     beyond = (up < 0) & (CAM.height_m / -np.minimum(up, -1e-9) > t_edge + 0.05)
     assert (b.depth[beyond, col] == CAM.max_depth_m).all() and beyond.sum() > 3
-    assert np.mean(np.abs(a.depth - b.depth) > 0.01) < 0.005
+    assert np.mean(np.abs(a.depth - b.depth) > 0.01) < 0.001  # measured: 0
 
 
 def test_far_goals_labelled_and_hidden_like_pybullet():
