@@ -201,7 +201,8 @@ def _add_train_occant_args(p: argparse.ArgumentParser) -> None:
     so that building the parser does not import torch (tests/test_cli.py checks they agree)."""
     p.add_argument("--out", type=Path, default=Path("runs/occant"), help="folder of checkpoints and the training log")
     p.add_argument("--data-dir", type=Path, default=None, help="folder of the npz shards (default: OUT/data)")
-    p.add_argument("--procedural-scenes", type=int, default=150, help="procedural houses in the training split")
+    p.add_argument("--house-scenes", type=int, default=150, help="multi-room houses (benchmark train split) in the training split")
+    p.add_argument("--procedural-scenes", type=int, default=0, help="procedural houses in the training split")
     p.add_argument("--lifull-scenes", type=int, default=350, help="LIFULL train-split plans in the training split")
     p.add_argument("--samples-per-scene", type=int, default=24, help="frames per scene")
     p.add_argument("--epochs", type=int, default=5, help="passes over the training samples")

@@ -44,7 +44,7 @@ class TrainConfig:
     """Folder of the npz shards (generated there when absent); None = out_dir / "data"."""
     data: DataConfig = DataConfig()
     """Training split: scenes, frames per scene, seed."""
-    val_data: DataConfig = DataConfig(procedural_scenes=12, lifull_scenes=40, samples_per_scene=24)
+    val_data: DataConfig = DataConfig(house_scenes=12, lifull_scenes=40, samples_per_scene=24)
     """Validation split (held-out scenes, see activenav.occant_data), evaluated after every epoch."""
     model: OccAntConfig = OccAntConfig()
     """Network and inference thresholds."""
@@ -267,7 +267,7 @@ def train(config: TrainConfig) -> TrainResult:
 def config_from_args(args) -> TrainConfig:
     """TrainConfig from the `activenav train-occant` options (defined in activenav.cli; InputError
     for values out of range)."""
-    for name in ("procedural_scenes", "lifull_scenes"):
+    for name in ("house_scenes", "procedural_scenes", "lifull_scenes"):
         if getattr(args, name) < 0:
             raise InputError(f"--{name.replace('_', '-')}", f"must be >= 0, got {getattr(args, name)}")
     for name in ("samples_per_scene", "epochs", "batch_size"):
@@ -276,7 +276,7 @@ def config_from_args(args) -> TrainConfig:
     if not args.lr > 0:
         raise InputError("--lr", f"must be > 0, got {args.lr}")
     d = TrainConfig()
-    data = DataConfig(procedural_scenes=args.procedural_scenes, lifull_scenes=args.lifull_scenes,
+    data = DataConfig(house_scenes=args.house_scenes, procedural_scenes=args.procedural_scenes, lifull_scenes=args.lifull_scenes,
                       samples_per_scene=args.samples_per_scene, seed=args.seed)
     return TrainConfig(out_dir=args.out, data_dir=args.data_dir, data=data, val_data=replace(d.val_data, seed=args.seed),
                        epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, seed=args.seed,

@@ -35,9 +35,9 @@ from results_io import write_json
 REPO = Path(__file__).resolve().parents[1]
 CHECKPOINT = REPO / "activenav" / "data" / "occant.pt"
 RESULTS = Path(__file__).resolve().parent / "results" / "occant.json"
-EVAL_DATA = DataConfig(procedural_scenes=40, lifull_scenes=len(lifull_stems(SPLIT_EVAL)), samples_per_scene=16, seed=1)
-"""Held-aside frames: every LIFULL val plan and 40 unseen procedural houses, 16 frames each."""
-REFERENCE_DATA = replace(EVAL_DATA, procedural_scenes=10, lifull_scenes=min(20, EVAL_DATA.lifull_scenes),
+EVAL_DATA = DataConfig(house_scenes=40, lifull_scenes=len(lifull_stems(SPLIT_EVAL)), samples_per_scene=16, seed=1)
+"""Held-aside frames: every LIFULL val plan and 40 val-split houses never evaluated on, 16 frames each."""
+REFERENCE_DATA = replace(EVAL_DATA, house_scenes=10, lifull_scenes=min(20, EVAL_DATA.lifull_scenes),
                          samples_per_scene=8, renderer=RENDERER_PYBULLET)
 """A subset rendered by pybullet's tiny renderer."""
 TIMED_CALLS = 300

@@ -29,7 +29,7 @@ from planners.occant import OccAntModel, load_occant
 
 REPO = Path(__file__).resolve().parents[2]
 SHIPPED = REPO / "activenav" / "data" / "occant.pt"
-TINY = DataConfig(procedural_scenes=3, lifull_scenes=0, samples_per_scene=16, shard_samples=20)
+TINY = DataConfig(house_scenes=0, procedural_scenes=3, lifull_scenes=0, samples_per_scene=16, shard_samples=20)
 
 
 @pytest.fixture(autouse=True)
@@ -89,7 +89,7 @@ def test_shards_round_trip_and_are_deterministic(tmp_path):
     b = generate_split(SPLIT_TRAIN, tmp_path / "b", TINY)
     assert [p.name for p in a] == [p.name for p in b] == ["train-000.npz", "train-001.npz"]  # 16 + 16 >= 20 samples, then 16
     da, db = load_split(tmp_path / "a", SPLIT_TRAIN), load_split(tmp_path / "b", SPLIT_TRAIN)
-    assert len(da) == 48 and list(da.scene_ids[:16]) == ["procedural:0"] * 16
+    assert len(da) == 48 and list(da.scene_ids[:16]) == ["procedural:2000000"] * 16
     for u, v in zip(da.batch(np.arange(48)), db.batch(np.arange(48))):
         assert u.dtype == np.float32 and np.array_equal(u, v)
     with pytest.raises(ValueError, match="no val-NNN.npz shards"):
@@ -102,9 +102,28 @@ def test_splits_never_train_on_lifull_val_or_test():
     assert train and val and held and not (train & val) and not (held & (train | val))
     assert all(lifull_split(s) == "train" for s in train | val)
     assert all(lifull_split(s) == "val" for s in held)
-    ids = scene_ids(SPLIT_TRAIN, DataConfig(procedural_scenes=2, lifull_scenes=50))
-    assert ids[:2] == ["procedural:0", "procedural:1"] and len(ids) == 52
-    assert {i.split(":", 1)[1] for i in ids[2:]} <= train
+    ids = scene_ids(SPLIT_TRAIN, DataConfig(house_scenes=1, procedural_scenes=2, lifull_scenes=50))
+    assert ids[:3] == ["house:0", "procedural:2000000", "procedural:2000001"] and len(ids) == 53
+    assert {i.split(":", 1)[1] for i in ids[3:]} <= train
+
+
+def test_splits_never_meet_what_is_evaluated_or_trained_elsewhere():
+    """Houses: train / val blocks inside the benchmark's train split, the eval block in the second
+    half of its val split (the first val houses are the ones `--scenes house:val` tunes on); no
+    house test seed anywhere. Procedural seeds above the default suite (procedural:0, 1, ...) and
+    EXPO's training houses (procedural:500000 + i)."""
+    from activenav.rl.train_camera import TRAIN_PROCEDURAL_OFFSET
+    from activenav.sim.scenes import house_split
+
+    config = DataConfig(house_scenes=150, procedural_scenes=150, lifull_scenes=0)
+    seeds = {s: [int(i.split(":")[1]) for i in scene_ids(s, config)] for s in (SPLIT_TRAIN, SPLIT_VAL, SPLIT_EVAL)}
+    houses = {s: v[:150] for s, v in seeds.items()}
+    procedural = {s: v[150:] for s, v in seeds.items()}
+    assert {house_split(h) for h in houses[SPLIT_TRAIN] + houses[SPLIT_VAL]} == {"train"}
+    assert {house_split(h) for h in houses[SPLIT_EVAL]} == {"val"} and min(houses[SPLIT_EVAL]) >= 850_000
+    assert not set(houses[SPLIT_TRAIN]) & set(houses[SPLIT_VAL])
+    flat = [p for v in procedural.values() for p in v]
+    assert len(set(flat)) == len(flat) and min(flat) > TRAIN_PROCEDURAL_OFFSET + 100_000
 
 
 def tiny_config(out: Path, data: Path, **kw) -> TrainConfig:
