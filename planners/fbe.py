@@ -40,6 +40,7 @@ from planners.frontiers import (Frontier, FrontierTarget, random_free_cell, sele
                                 select_official)
 from planners.layers import MapLayers
 from planners.navigator import GoalNavigator, NavigatorConfig
+from planners.policy import PathPlanner
 from planners.window import Box, grow, union
 
 log = logging.getLogger(__name__)
@@ -100,9 +101,10 @@ class _LayeredNavigator(GoalNavigator):
     """A GoalNavigator whose costmaps are views of `MapLayers` (kept current by the explorer)
     instead of being rebuilt from the maps on every call."""
 
-    def __init__(self, layers: MapLayers, resolution_m: float, rng: np.random.Generator, config: NavigatorConfig):
+    def __init__(self, layers: MapLayers, resolution_m: float, rng: np.random.Generator, config: NavigatorConfig,
+                 planner: PathPlanner):
         self.layers = layers
-        super().__init__(layers.shape, resolution_m, rng, config)
+        super().__init__(layers.shape, resolution_m, rng, config, planner=planner)
 
     def costmap(self, obstacle, explored, include, static: bool) -> Costmap:
         if self.monitor.collision_changed:
@@ -123,10 +125,12 @@ class FrontierExplorer:
     """
 
     def __init__(self, rng: np.random.Generator, config: ExplorerConfig = ExplorerConfig(),
-                 grid: GridSpec | None = None):
+                 grid: GridSpec | None = None, planner: PathPlanner | None = None):
+        """`planner`: the path planner of frontier selection and navigation
+        (`planners.policy.PathPlanner`); None = A* with config.navigator.astar."""
         self.rng = rng
         self.config = config
-        self.planner = AStarPlanner(config.navigator.astar)
+        self.planner = planner if planner is not None else AStarPlanner(config.navigator.astar)
         self.grid: GridSpec | None = None
         self.layers: MapLayers | None = None
         self.navigator: _LayeredNavigator | None = None
@@ -139,7 +143,8 @@ class FrontierExplorer:
         if grid is not None and (self.grid is None or grid.shape != self.grid.shape
                                  or grid.resolution_m != self.grid.resolution_m):
             self.layers = MapLayers(grid.shape, grid.resolution_m, self.config.navigator.costmap)
-            self.navigator = _LayeredNavigator(self.layers, grid.resolution_m, self.rng, self.config.navigator)
+            self.navigator = _LayeredNavigator(self.layers, grid.resolution_m, self.rng, self.config.navigator,
+                                               self.planner)
         self.grid = grid if grid is not None else self.grid
         self.frontiers: list[Frontier] = []
         """The usable frontiers of the last target selection (for display)."""

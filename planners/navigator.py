@@ -20,6 +20,7 @@ from planners.astar import AStarConfig, AStarPlanner
 from planners.costmap import Costmap, CostmapConfig, build_costmap
 from planners.errors import NoPathFound, StartOccupied
 from planners.follower import FollowerConfig, MotionMonitor, NavCode, steer
+from planners.policy import PathPlanner
 
 log = logging.getLogger(__name__)
 
@@ -43,14 +44,16 @@ class GoalNavigator:
     """Drives toward the nearest of a set of goal cells. Call `observe_result` after each step."""
 
     def __init__(self, map_shape, resolution_m: float, rng: np.random.Generator,
-                 config: NavigatorConfig = NavigatorConfig(), bounds: tuple[int, int, int, int] | None = None):
+                 config: NavigatorConfig = NavigatorConfig(), bounds: tuple[int, int, int, int] | None = None,
+                 planner: PathPlanner | None = None):
+        """`planner`: the path planner (`planners.policy.PathPlanner`); None = A* with config.astar."""
         self.config = config
         self.resolution_m = resolution_m
         self.rng = rng
         self.bounds = bounds
         """`build_costmap`'s bounds: a box outside which (and on a two-cell ring inside its edge)
         every cell is an obstacle; costmaps are built and searched inside it only. None: the map."""
-        self.planner = AStarPlanner(config.astar)
+        self.planner = planner if planner is not None else AStarPlanner(config.astar)
         self.monitor = MotionMonitor(tuple(map_shape), resolution_m, config.follower)
         self.reset()
 

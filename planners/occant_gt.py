@@ -32,6 +32,7 @@ import numpy as np
 from mapping.cells import EXPLORED, GOAL, MARKED, OBSTACLE
 from mapping.grid import GridSpec
 from planners.fbe import ExplorerConfig, FrontierExplorer, InnerExplorerPolicy
+from planners.policy import PathPlanner
 from planners.window import Box, grow, union
 
 _SQUARE = np.ones((3, 3), np.uint8)
@@ -69,14 +70,15 @@ class OccAntGTExplorer(InnerExplorerPolicy):
     outside the building; `activenav.ground_truth.occupancy_on_grid`)."""
 
     def __init__(self, occupied: np.ndarray, rng: np.random.Generator, grid: GridSpec,
-                 config: ExplorerConfig = ExplorerConfig(), growth: GrowthConfig = GrowthConfig()):
+                 config: ExplorerConfig = ExplorerConfig(), growth: GrowthConfig = GrowthConfig(),
+                 planner: PathPlanner | None = None):
         if occupied.shape != grid.shape:
             raise ValueError(f"occupied shape {occupied.shape} != grid shape {grid.shape}")
         self.true_free = ~occupied.astype(bool)
         self.grid = grid
         self.free_cells = int(round(growth.free_growth_m / grid.resolution_m))
         self.wall_cells = int(round(growth.wall_m / grid.resolution_m))
-        self.explorer = FrontierExplorer(rng, config, grid)
+        self.explorer = FrontierExplorer(rng, config, grid, planner)
         self.maps = np.zeros((3, *grid.shape), dtype=np.uint8)
         """The planning maps (depth map plus grown ground truth), for display."""
         self._dirty: Box | None = None

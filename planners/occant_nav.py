@@ -21,6 +21,7 @@ from mapping.mapper import Mapper
 from mapping.projection import SensorSpec
 from planners.fbe import ExplorerConfig, FrontierExplorer, InnerExplorerPolicy
 from planners.occant import OccAntModel
+from planners.policy import PathPlanner
 
 
 ANTICIPATED_CHANNELS = (OBSTACLE,)
@@ -41,7 +42,8 @@ class OccAntExplorer(InnerExplorerPolicy):
     """A `NavigationPolicy` with `observe_frame(local_maps, camera_pose)` (see module docstring)."""
 
     def __init__(self, model: OccAntModel, rng: np.random.Generator, grid: GridSpec, sensor: SensorSpec = SensorSpec(),
-                 config: ExplorerConfig = ExplorerConfig(), occupied_threshold: float = PLANNING_OCCUPIED_THRESHOLD):
+                 config: ExplorerConfig = ExplorerConfig(), occupied_threshold: float = PLANNING_OCCUPIED_THRESHOLD,
+                 planner: PathPlanner | None = None):
         self.model = model
         self.occupied_threshold = occupied_threshold
         self.mapper = Mapper(grid, sensor)
@@ -49,7 +51,7 @@ class OccAntExplorer(InnerExplorerPolicy):
         if (local.size_cells, local.resolution_m) != (cfg.size_cells, cfg.resolution_m):
             raise ValueError(f"the anticipation model works on {cfg.size_cells}-cell windows of {cfg.resolution_m} m "
                              f"cells, the mapper's local map has {local.size_cells} cells of {local.resolution_m} m")
-        self.explorer = FrontierExplorer(rng, config, grid)
+        self.explorer = FrontierExplorer(rng, config, grid, planner)
 
     def reset(self) -> None:
         self.mapper.reset()

@@ -9,6 +9,7 @@ import numpy as np
 from mapping.grid import GridSpec
 from planners.costmap import CostmapConfig, build_costmap
 from planners.navigator import GoalNavigator, NavigatorConfig
+from planners.policy import PathPlanner
 
 
 FLOOR_RING_CELLS = 2
@@ -42,7 +43,7 @@ class OracleAgent:
     map: a plan costs what the floor costs."""
 
     def __init__(self, occupancy: np.ndarray, spec: GridSpec, goals_xy_m: Mapping[int, Sequence[float]], rng: np.random.Generator,
-                 config: OracleConfig = OracleConfig()):
+                 config: OracleConfig = OracleConfig(), planner: PathPlanner | None = None):
         if occupancy.shape != spec.shape:
             raise ValueError(f"occupancy shape {occupancy.shape} != grid shape {spec.shape}")
         self.occupancy = np.asarray(occupancy, dtype=bool)
@@ -50,7 +51,8 @@ class OracleAgent:
         self.config = config
         self.bounds = floor_bounds(self.occupancy)
         """(r0, c0, r1, c1), exclusive ends: the floor's box plus the obstacle ring."""
-        self.navigator = GoalNavigator(spec.shape, spec.resolution_m, rng, config.navigator, bounds=self.bounds)
+        self.navigator = GoalNavigator(spec.shape, spec.resolution_m, rng, config.navigator, bounds=self.bounds,
+                                       planner=planner)
         costmap = build_costmap(self.occupancy, None, spec.resolution_m, config.navigator.costmap, bounds=self.bounds)
         self.goal_cells = {key: self._cells_near(costmap, np.asarray(xy, dtype=np.float64))
                            for key, xy in goals_xy_m.items()}

@@ -1,8 +1,38 @@
-"""The interface a navigation policy (oracle, FBE, OccAnt-style) offers the agent loop."""
+"""The interfaces of `planners`: the navigation policy (oracle, FBE, OccAnt-style) the agent loop
+calls, and the path planner those policies are built on (injected by constructor, as nav2 loads
+its planner plugins; `planners.astar.AStarPlanner` is the one implementation)."""
 
-from typing import Protocol, Sequence, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, Sequence, runtime_checkable
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from planners.astar import DistanceField
+    from planners.costmap import Costmap
+
+
+@runtime_checkable
+class PathPlanner(Protocol):
+    """Global planner over a `planners.costmap.Costmap`; cells are full-map (row, col).
+
+    Paths are (N, 2) int arrays, start and goal included. Failures raise the typed errors of
+    `planners.errors`: StartOccupied, GoalOccupied, NoPathFound.
+    """
+
+    def plan(self, start_cell, goal_cell, costmap: "Costmap") -> np.ndarray:
+        """Cheapest path to one goal cell."""
+
+    def plan_to_any(self, start_cell, goal_mask: np.ndarray, costmap: "Costmap") -> np.ndarray:
+        """Cheapest path to the nearest passable cell of a full-map bool mask."""
+
+    def plan_to_cells(self, start_cell, goal_cells, costmap: "Costmap") -> np.ndarray:
+        """Cheapest path to the nearest passable cell of a (K, 2) cell set."""
+
+    def distance_field(self, start_cell, costmap: "Costmap", max_cost: float = np.inf) -> "DistanceField":
+        """Path cost from the start to every cell of the costmap (exact up to max_cost)."""
+
+    def path_cost(self, start_cell, goal_cell, costmap: "Costmap", max_cost: float = np.inf) -> float:
+        """Cost of the cheapest path, inf when there is none within max_cost."""
 
 
 @runtime_checkable

@@ -228,3 +228,41 @@ def test_nothing_known_turns_instead_of_failing():
     explorer = FrontierExplorer(np.random.default_rng(0), grid=grid)
     actions = {explorer.act(maps, (0.0, 0.0, 0.0), 0) for _ in range(5)}
     assert actions == {NavCode.TURN_LEFT}
+
+
+class CountingPlanner(AStarPlanner):
+    """A* that counts its calls: stands for any planner injected through the PathPlanner seam."""
+
+    def __init__(self):
+        super().__init__()
+        self.calls = 0
+
+    def __getattribute__(self, name):
+        if name in ("plan", "plan_to_any", "plan_to_cells", "distance_field", "path_cost"):
+            object.__setattr__(self, "calls", object.__getattribute__(self, "calls") + 1)
+        return super().__getattribute__(name)
+
+
+def test_an_injected_planner_does_all_the_planning(monkeypatch):
+    """The explorer and its navigator plan only through the planner given to the constructor
+    (planners.policy.PathPlanner): they build no A* of their own; with A* behind it the episode
+    is the default one, action by action."""
+    import planners.fbe
+    import planners.navigator
+    from planners.policy import PathPlanner
+
+    spec, occ = two_rooms()
+    default = FrontierExplorer(np.random.default_rng(7), grid=spec)
+    planner = CountingPlanner()
+    assert isinstance(planner, PathPlanner)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("built its own A* although a planner was injected")
+
+    monkeypatch.setattr(planners.fbe, "AStarPlanner", refuse)
+    monkeypatch.setattr(planners.navigator, "AStarPlanner", refuse)
+    injected = FrontierExplorer(np.random.default_rng(7), grid=spec, planner=planner)
+    assert injected.planner is planner and injected.navigator.planner is planner
+    a = run(injected, RevealSim(occ, spec, (45, 10), math.pi / 2), 60, stop_on_found=False)[0]
+    b = run(default, RevealSim(occ, spec, (45, 10), math.pi / 2), 60, stop_on_found=False)[0]
+    assert a == b and planner.calls >= 10  # measured: 24 calls (a kept path is not re-planned)
