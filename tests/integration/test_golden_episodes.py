@@ -6,6 +6,10 @@ every pose (x, y, body yaw, camera yaw as float64 bytes) and the final metrics, 
 87dab15 (before the speed work of the speed issue). A refactor or optimisation that changes
 any of them changes behaviour: it must be explained, not re-recorded.
 
+The learned models are pinned, not the shipped ones: the OccAnt episodes load
+`tests/data/golden_occant.pt` (the anticipation model shipped at 87dab15), so shipping a retrained
+model does not change what this test guards, the code.
+
 Regenerate only on purpose (a deliberate behaviour change): `python tests/integration/test_golden_episodes.py`.
 """
 
@@ -20,6 +24,7 @@ import numpy as np
 import pytest
 
 GOLDEN = Path(__file__).resolve().parents[1] / "data" / "golden_episodes.json"
+GOLDEN_OCCANT = GOLDEN.parent / "golden_occant.pt"
 CASES = [("fbe", "expo", 0), ("fbe", "expo", 1), ("fbe", "expo", 2), ("occant", "expo", 0), ("occant", "expo", 1),
          ("oracle", "fixed", 0), ("oracle", "fixed", 1), ("oracle", "fixed", 2), ("fbe", "fixed", 0),
          ("fbe", "multi-fixed", 0), ("fbe", "heuristic", 0), ("occant", "fixed", 2)]
@@ -34,7 +39,7 @@ def record_episode(planner: str, camera: str, index: int) -> dict:
     suite = EpisodeSuite(SuiteSpec(num_goals=3, seed=0))
     episode = suite.episode(index)
     rng = np.random.default_rng([0, index])
-    agent = build_agent(planner, camera, None, rng)
+    agent = build_agent(planner, camera, None, rng, GOLDEN_OCCANT if planner == "occant" else None)
     actions: list[str] = []
     poses = hashlib.sha256()
 
