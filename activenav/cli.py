@@ -187,6 +187,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="bonus per episode goal the camera sees for the first time (not in the paper: 0)")
     tc.add_argument("--collision-weight", type=_non_negative_float, default=0.0,
                     help="penalty per step whose body motion collided (not in the paper: 0)")
+    tc.add_argument("--progress-weight", type=_non_negative_float, default=0.0,
+                    help="reward per metre of geodesic progress to the current goal (not in the paper: 0)")
     tc.add_argument("--checkpoint-every", type=_positive_int, default=10, help="write the checkpoint every N updates")
     tc.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")
 

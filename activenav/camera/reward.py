@@ -9,13 +9,18 @@
 - the turn penalty is paid when the camera's offset from the body changed, i.e. the camera did not
   simply turn with the body (a fixed camera never pays it).
 
-Two terms that are not in the paper, 0 by default (the paper's reward), added because on
+Three terms that are not in the paper, 0 by default (the paper's reward), added because on
 multi-room houses the paper's terms do not tell a good camera from a bad one (docs/results.md,
 "Why EXPO loses"): explored area per episode hardly differs between cameras, and the heading term
 is maximised by the rule-based heuristic camera, which navigates worse than a fixed camera:
 - goal: `goal_weight` per goal of the episode the camera sees for the first time (a pixel of its
   category in the semantic image), the information that ends MultiON episodes sooner;
-- collision: -`collision_weight` when the body bumped into something this step.
+- collision: -`collision_weight` when the body bumped into something this step;
+- progress: `progress_weight` x the metres of geodesic distance to the current goal the body
+  gained this step (MultiON's navigation reward; for a step that found its goal, the distance it
+  had left). The camera does not drive, but what it shows decides where the planner drives: this
+  term pays a camera for navigation that works, which area and heading do not measure. Training
+  uses the simulator's ground-truth geodesics for it; nothing at evaluation reads them.
 
 The terms are returned separately, each already weighted, so that logs can show them apart; the
 reward is their sum.
@@ -40,6 +45,8 @@ class RewardConfig:
     """Bonus per episode goal seen for the first time (module docstring); 0 in the paper."""
     collision_weight: float = 0.0
     """Penalty of a step whose body motion collided; 0 in the paper."""
+    progress_weight: float = 0.0
+    """Reward per metre of geodesic progress toward the current goal (module docstring); 0 in the paper."""
 
 
 @dataclass(frozen=True)
@@ -54,14 +61,16 @@ class RewardTerms:
     """goal_weight x the goals seen for the first time this step."""
     collision: float = 0.0
     """-collision_weight when the step collided, else 0."""
+    progress: float = 0.0
+    """progress_weight x the geodesic metres gained toward the current goal (negative when lost)."""
 
     @property
     def total(self) -> float:
-        return self.area + self.heading + self.turn + self.goal + self.collision
+        return self.area + self.heading + self.turn + self.goal + self.collision + self.progress
 
     def as_dict(self) -> dict[str, float]:
         return {"area": self.area, "heading": self.heading, "turn": self.turn, "goal": self.goal,
-                "collision": self.collision}
+                "collision": self.collision, "progress": self.progress}
 
 
 def camera_moved_relative_to_body(
@@ -83,6 +92,7 @@ def camera_reward(
     config: RewardConfig = RewardConfig(),
     new_goals_seen: int = 0,
     collided: bool = False,
+    progress_m: float = 0.0,
 ) -> RewardTerms:
     """The reward terms of one step (module docstring)."""
     heading = config.heading_weight * (abs(wrap_angle(theta_before_rad)) - abs(wrap_angle(theta_after_rad)))
@@ -92,4 +102,5 @@ def camera_reward(
         turn=-float(config.turn_weight) if camera_moved else 0.0,
         goal=float(config.goal_weight) * new_goals_seen,
         collision=-float(config.collision_weight) if collided else 0.0,
+        progress=float(config.progress_weight) * float(progress_m),
     )

@@ -31,6 +31,7 @@ episode from the same seeded rng, so the env stays deterministic.
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -161,10 +162,14 @@ class CameraTrainingEnv:
             raise RuntimeError("the episode is over; call reset(seed)")
         decision = self.agent.decision
         area_before = self.mapper.explored_area_m2
+        goal, left_before_m = self._goal_distance()
         result = self.task.step(decision.nav, self.agent.coordinate(CameraAction(int(action))))
         self.agent.observe(self.task, result)
+        progress_m = 0.0 if goal is None else left_before_m - (0.0 if result.found_goal else self._goal_distance()[1])
+        progress_m = progress_m if math.isfinite(progress_m) else 0.0  # off the NavGrid's reach: no signal
         terms = step_reward(decision, area_before, self.mapper.explored_area_m2, result.observation.pose,
-                            self.config.reward, self._new_goals_seen(result.observation.semantic), result.collided)
+                            self.config.reward, self._new_goals_seen(result.observation.semantic), result.collided,
+                            progress_m)
         done = self.task.done
         failed = False
         if not done:
@@ -181,6 +186,14 @@ class CameraTrainingEnv:
                     "progress": float(m.progress), "spl": float(m.spl), "steps": self.task.steps,
                     "nav_failure": float(failed)}
         return self._last_obs, terms.as_dict(), done, info
+
+    def _goal_distance(self) -> tuple[int | None, float]:
+        """(index, geodesic metres left) of the current goal, for the progress term; (None, 0)
+        when the term is off or every goal is found."""
+        index = self.task.goal_index
+        if self.config.reward.progress_weight == 0.0 or index is None:
+            return None, 0.0
+        return index, self.task.distance_to_goal_m(index)
 
     def _new_goals_seen(self, semantic: np.ndarray) -> int:
         """How many of the episode's goal categories appear in `semantic` for the first time."""

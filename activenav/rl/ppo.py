@@ -37,7 +37,7 @@ from activenav.rl.vec_env import make_vec_env
 
 log = logging.getLogger(__name__)
 
-TERMS = ("area", "heading", "turn", "goal", "collision")
+TERMS = ("area", "heading", "turn", "goal", "collision", "progress")
 """Reward terms, logged separately."""
 
 
@@ -127,7 +127,7 @@ class Rollout:
     dones: torch.Tensor
     values: torch.Tensor
     terms: torch.Tensor
-    """(T, N, 3) reward terms in TERMS order."""
+    """(T, N, len(TERMS)) reward terms in TERMS order."""
     init_hidden: torch.Tensor
     """(N, H) GRU state before step 0."""
 

@@ -81,7 +81,8 @@ def run_settings(args: argparse.Namespace, ids: list[str]) -> dict:
 
 def reward_from_args(args: argparse.Namespace) -> RewardConfig:
     return RewardConfig(heading_weight=args.heading_weight, turn_weight=args.turn_weight,
-                        goal_weight=args.goal_weight, collision_weight=args.collision_weight)
+                        goal_weight=args.goal_weight, collision_weight=args.collision_weight,
+                        progress_weight=args.progress_weight)
 
 
 def minibatches_for(num_envs: int, wanted: int = 4) -> int:
@@ -125,6 +126,8 @@ def train_camera_command(args: argparse.Namespace) -> int:
             before = json.loads(settings_path.read_text())
         except (OSError, ValueError):
             raise InputError(settings_path, "is not the run's settings (unreadable JSON)") from None
+        if isinstance(before, dict) and isinstance(before.get("reward"), dict):  # reward terms added since: their
+            before["reward"] = {**asdict(RewardConfig()), **before["reward"]}  # default is what that run used
         changed = sorted(k for k in settings if not isinstance(before, dict) or before.get(k, settings[k]) != settings[k])
         if changed:  # a key the file lacks (written by an older version) is not held against it
             raise InputError(settings_path, f"--resume with other settings than the run's ({', '.join(changed)})")

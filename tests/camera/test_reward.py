@@ -14,7 +14,8 @@ def test_turning_toward_the_heuristic_point():
     assert t.heading == pytest.approx(10 * math.pi / 6)  # 10 * 0.5236
     assert t.turn == -1.0
     assert t.total == pytest.approx(0.64 + 5.235988 - 1.0, abs=1e-6)
-    assert t.as_dict() == {"area": t.area, "heading": t.heading, "turn": -1.0, "goal": 0.0, "collision": 0.0}
+    assert t.as_dict() == {"area": t.area, "heading": t.heading, "turn": -1.0, "goal": 0.0, "collision": 0.0,
+                           "progress": 0.0}
 
 
 def test_turning_away_and_sign_symmetry():
@@ -40,3 +41,10 @@ def test_camera_moved_relative_to_body():
     assert camera_moved_relative_to_body(0.0, 0.0, -D30, 0.0)
     # Offsets across the +-pi seam.
     assert not camera_moved_relative_to_body(math.pi - 0.1, -math.pi + 0.1, -math.pi + 0.2, -math.pi + 0.4)
+
+
+def test_progress_term_is_weighted_metres():
+    t = camera_reward(0.0, 0.0, 0.0, 0.0, camera_moved=False, config=RewardConfig(progress_weight=2.0), progress_m=0.25)
+    assert t.progress == 0.5 and t.total == 0.5
+    assert camera_reward(0.0, 0.0, 0.0, 0.0, False, RewardConfig(progress_weight=2.0), progress_m=-0.1).progress == -0.2
+    assert camera_reward(0.0, 0.0, 0.0, 0.0, False, progress_m=0.25).progress == 0.0  # off by default (paper)

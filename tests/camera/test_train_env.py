@@ -69,8 +69,8 @@ def test_observation_and_reward_terms():
         rng = np.random.default_rng(0)
         while not done:
             obs, terms, done, info = env.step(int(rng.integers(0, 3)))
-            assert set(terms) == {"area", "heading", "turn", "goal", "collision"}
-            assert terms["goal"] == 0.0 and terms["collision"] == 0.0  # the paper's reward by default
+            assert set(terms) == {"area", "heading", "turn", "goal", "collision", "progress"}
+            assert terms["goal"] == terms["collision"] == terms["progress"] == 0.0  # the paper's reward by default
             assert terms["area"] >= 0.0 and terms["turn"] in (0.0, -1.0)
             total_area += terms["area"]
             steps += 1
@@ -263,3 +263,45 @@ def test_replay_restores_the_goal_and_collision_terms():
     finally:
         vec.close()
         other.close()
+
+
+def test_progress_term_is_the_geodesic_gain_toward_the_current_goal(monkeypatch):
+    """With progress_weight w: every learner step pays w x (geodesic metres to the current goal
+    before the step - after it), the distances taken independently of the env from the NavGrid's
+    shortest paths between the body and the goal (0 after a step that found it), wherever the body stands on a navigable cell; a step moves the
+    body at most 0.25 m, so the gain is bounded by that plus the NavGrid's cell diagonal."""
+    records = []  # (goal index before, pose before, TaskStep) of every task step
+    real_step = MultiONTask.step
+
+    def step(self, n, c):
+        index, pose = self.goal_index, self.world.pose
+        out = real_step(self, n, c)
+        records.append((index, (pose.x_m, pose.y_m), out, self))
+        return out
+
+    monkeypatch.setattr(MultiONTask, "step", step)
+    w = 4.0
+    env = CameraTrainingEnv(["procedural:1", "procedural:2"], BumpAndTurn,
+                            TrainEnvConfig(task=TaskConfig(max_steps=200), reward=RewardConfig(progress_weight=w)))
+    try:
+        env.reset(3)
+        start = len(records)
+        got, done, rng = [], False, np.random.default_rng(0)
+        while not done:
+            _, terms, done, _ = env.step(int(rng.integers(0, 3)))
+            got.append(terms["progress"])
+        checked = 0
+        for value, (index, xy, out, task) in zip(got, records[start:]):
+            goal_xy = task.episode.goals[index][1:]
+            before = task.navgrid.geodesic_distance_m(xy, goal_xy)
+            pose = out.observation.pose
+            after = 0.0 if out.found_goal else task.navgrid.geodesic_distance_m((pose.x_m, pose.y_m), goal_xy)
+            on_grid = task.navgrid.is_navigable(*xy) and (out.found_goal or task.navgrid.is_navigable(pose.x_m, pose.y_m))
+            if on_grid:  # off the navigable cells (after a bump) the task measures from the nearest one
+                assert value == pytest.approx(w * (before - after), abs=1e-4)
+                checked += 1
+            if not out.found_goal:
+                assert abs(value) <= w * (0.25 + 0.05 * math.sqrt(2) + 1e-6)
+        assert checked >= 0.5 * len(got) and any(v > 0 for v in got) and any(v < 0 for v in got)
+    finally:
+        env.close()

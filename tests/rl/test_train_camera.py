@@ -70,6 +70,14 @@ def test_short_real_run_and_resume(tmp_path, capsys):
     assert len(err.splitlines()) == 1 and "run.json" in err and "(reward)" in err
     assert main([*args, "--resume"]) == 0
     assert "the run is finished (256 of 256 env steps); nothing to do" in capsys.readouterr().out
+    # a run.json written before a reward term existed (checkpoints/expo_2m's lacks progress_weight)
+    # resumes with that term at its default, and is refused when the resume asks for another value
+    del settings["reward"]["progress_weight"]
+    (out / "run.json").write_text(json.dumps(settings))
+    assert main([*args, "--resume"]) == 0
+    capsys.readouterr()
+    assert main([*args, "--resume", "--progress-weight", "1"]) == 2
+    assert "(reward)" in capsys.readouterr().err
 
 
 def test_bad_input_is_one_line(tmp_path, capsys):
