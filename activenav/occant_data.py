@@ -20,7 +20,7 @@ SPLIT_EVAL), mirroring the scene sources' own splits so that nothing evaluated i
 - LIFULL "train" plans (lifull_split) feed SPLIT_TRAIN and, a fixed hash-chosen tenth of them,
   SPLIT_VAL (the trainer's per-epoch validation); SPLIT_EVAL (benchmarks) uses LIFULL "val" plans;
 - houses: SPLIT_TRAIN and SPLIT_VAL take two disjoint blocks of the house benchmark's train split,
-  SPLIT_EVAL a block at the end of its val split (HOUSE_SEED_BASE), never the first val houses that
+  SPLIT_EVAL a block in the second half of its val split (HOUSE_SEED_BLOCKS), never the first val houses that
   `--scenes house:val` evaluates and tunes on;
 - procedural seeds (PROCEDURAL_SEED_BASE) start at 2,000,000: above the default episode suite of
   `run` / `eval` (procedural:0, 1, ...) and EXPO's training houses (procedural:500000 + i).
@@ -57,9 +57,10 @@ SPLITS = (SPLIT_TRAIN, SPLIT_VAL, SPLIT_EVAL)
 PROCEDURAL_SEED_BASE = {SPLIT_TRAIN: 2_000_000, SPLIT_VAL: 2_500_000, SPLIT_EVAL: 2_900_000}
 """First procedural seed of each split (seeds of different splits never meet, nor the ones of
 the default episode suite or of EXPO's training; module docstring)."""
-HOUSE_SEED_BASE = {SPLIT_TRAIN: 0, SPLIT_VAL: 700_000, SPLIT_EVAL: 850_000}
-"""First house seed of each split: train split blocks for SPLIT_TRAIN / SPLIT_VAL, the second
-half of the val split for SPLIT_EVAL (activenav.sim.scenes.house.HOUSE_SPLITS)."""
+HOUSE_SEED_BLOCKS = {SPLIT_TRAIN: range(0, 700_000), SPLIT_VAL: range(700_000, 800_000),
+                     SPLIT_EVAL: range(850_000, 900_000)}
+"""House seeds each split takes from the start of its block: train split blocks for SPLIT_TRAIN /
+SPLIT_VAL, the second half of the val split for SPLIT_EVAL (activenav.sim.scenes.house.HOUSE_SPLITS)."""
 LABEL_SUPERSAMPLE = 4
 """Sub-cells per window cell side when rasterising the obstacle labels (see GroundTruth.occupied)."""
 VAL_SALT = "occant-val"
@@ -71,7 +72,7 @@ MAX_POSE_TRIES = 4
 @dataclass(frozen=True)
 class DataConfig:
     house_scenes: int = 150
-    """Multi-room houses per split (seeds HOUSE_SEED_BASE[split] + 0, 1, ...)."""
+    """Multi-room houses per split (the first seeds of HOUSE_SEED_BLOCKS[split])."""
     procedural_scenes: int = 0
     """Procedural houses per split (seeds PROCEDURAL_SEED_BASE[split] + 0, 1, ...)."""
     lifull_scenes: int = 350
@@ -171,7 +172,10 @@ def scene_ids(split: str, config: DataConfig) -> list[str]:
     seeds, then a seeded draw of LIFULL plans (module docstring)."""
     if split not in SPLITS:
         raise ValueError(f"split {split!r} not in {SPLITS}")
-    ids = [f"house:{HOUSE_SEED_BASE[split] + i}" for i in range(config.house_scenes)]
+    block = HOUSE_SEED_BLOCKS[split]
+    if config.house_scenes > len(block):
+        raise ValueError(f"house_scenes {config.house_scenes}: the {split} block holds {len(block)} houses")
+    ids = [f"house:{seed}" for seed in block[:config.house_scenes]]
     ids += [f"procedural:{PROCEDURAL_SEED_BASE[split] + i}" for i in range(config.procedural_scenes)]
     stems = lifull_stems(split)
     rng = np.random.default_rng([config.seed, SPLITS.index(split)])

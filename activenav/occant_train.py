@@ -26,7 +26,8 @@ import torch.nn.functional as F
 
 from activenav.atomic import output_folder, replacing, write_text
 from activenav.errors import CheckpointError, InputError
-from activenav.occant_data import SPLIT_TRAIN, SPLIT_VAL, DataConfig, Dataset, generate_split, load_split
+from activenav.occant_data import (HOUSE_SEED_BLOCKS, SPLIT_TRAIN, SPLIT_VAL, DataConfig, Dataset, generate_split,
+                                   load_split)
 from mapping.cells import EXPLORED, OBSTACLE
 from planners.occant import OccAntConfig, OccAntModel, save_occant
 
@@ -166,6 +167,7 @@ def _rng_state(rng: np.random.Generator) -> dict:
 
 def _save_trainer(path: Path, model, optimizer, scheduler, epoch: int, rng, cfg: TrainConfig, history) -> None:
     payload = {"format": TRAINER_FORMAT, "epoch": epoch, "model_config": asdict(cfg.model),
+               "data_config": _data_settings(cfg),
                "model": model.state_dict(), "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
                "rng": _rng_state(rng), "history": history}
     with replacing(path) as tmp:
@@ -184,7 +186,16 @@ def _load_trainer(path: Path, cfg: TrainConfig) -> dict:
         saved["widths"] = tuple(saved["widths"])
     if saved != asdict(cfg.model):
         raise CheckpointError(path, f"written for model {saved}, not {asdict(cfg.model)}")
+    data = payload.get("data_config")  # absent in checkpoints written before it was kept
+    if data is not None and data != _data_settings(cfg):
+        raise CheckpointError(path, f"written for other training data ({data} vs {_data_settings(cfg)}): "
+                                    "resume with the run's options or use another --out")
     return payload
+
+
+def _data_settings(cfg: TrainConfig) -> dict:
+    """The data configs a trainer checkpoint was made with (a resume on other data is refused)."""
+    return {"train": asdict(cfg.data), "val": asdict(cfg.val_data)}
 
 
 def _write_log(path: Path, history: list[dict]) -> None:
@@ -270,6 +281,9 @@ def config_from_args(args) -> TrainConfig:
     for name in ("house_scenes", "procedural_scenes", "lifull_scenes"):
         if getattr(args, name) < 0:
             raise InputError(f"--{name.replace('_', '-')}", f"must be >= 0, got {getattr(args, name)}")
+    if args.house_scenes > len(HOUSE_SEED_BLOCKS[SPLIT_TRAIN]):
+        raise InputError("--house-scenes", f"at most {len(HOUSE_SEED_BLOCKS[SPLIT_TRAIN])} (the training block of the "
+                                           f"house benchmark's train split), got {args.house_scenes}")
     for name in ("samples_per_scene", "epochs", "batch_size"):
         if getattr(args, name) <= 0:
             raise InputError(f"--{name.replace('_', '-')}", f"must be > 0, got {getattr(args, name)}")

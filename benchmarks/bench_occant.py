@@ -1,8 +1,9 @@
 """OccAnt-style anticipation: accuracy on held-aside scenes against "copy the depth projection"
 and against its morphological closing, and inference time per window.
 
-Held-aside scenes (activenav.occant_data SPLIT_EVAL): all LIFULL "val" plans and unseen procedural
-seeds (900000+), never used for training or for the trainer's validation; frames from random
+Held-aside scenes (activenav.occant_data SPLIT_EVAL): all LIFULL "val" plans and 40 houses of the
+house benchmark's val split (850000+, after the val houses `eval` tunes on), never used for
+training or for the trainer's validation; frames from random
 navigable poses and headings, rendered with the training renderer (raycast) and, on a subset,
 with pybullet's tiny renderer (the reference) to check the model does not depend on the renderer.
 

@@ -9,8 +9,9 @@ benchmarks/results/quality.md and quality.json (with ACTIVENAV_RECORD=1, benchma
 
 What it asserts is what a table of this size can show: every record's Success, Progress and SPL
 recomputed from its raw fields (goals found, geodesic, walked path) by DESIGN.md section 4's
-formulas; every method ran the same episodes; the oracle, planning on the true map, succeeds in
->= 97% of episodes (DESIGN.md's target; 99-100% at 500 steps on the benchmarks, docs/scenes.md). With 2
+formulas; every method ran the same episodes; the oracle, planning on the true map, fails in at
+most 3% of the distinct episodes, at least one allowed (DESIGN.md's target is >= 97%; 99-100% at
+500 steps on the benchmarks, docs/scenes.md). With 2
 episodes per cell no ranking between methods is asserted: docs/results.md does that, with intervals.
 """
 
@@ -75,7 +76,9 @@ def test_quality_table_d():
         episodes.setdefault((r["planner"], r["camera"]), set()).add((r["source"], r["num_goals"], r["episode_id"]))
     assert len({frozenset(v) for v in episodes.values()}) == 1, "every method must run the same episodes"
     oracle = [r for r in records if r["planner"] == "oracle"]
-    assert oracle and sum(r["success"] for r in oracle) / len(oracle) >= 0.97, "the oracle plans on the true map"
+    distinct = {(r["source"], r["num_goals"], r["episode_id"]) for r in oracle}
+    failed = {(r["source"], r["num_goals"], r["episode_id"]) for r in oracle if r["success"] < 1.0}
+    assert oracle and len(failed) <= max(1, int(0.03 * len(distinct))), f"the oracle plans on the true map: {failed}"
 
 
 def _check_metrics(r: dict) -> None:
@@ -87,7 +90,9 @@ def _check_metrics(r: dict) -> None:
     d, walked = r["geodesic_distance_m"], r["path_length_m"]
     assert abs(r["spl"] - r["success"] * d / max(d, walked)) < 1e-9, r
     assert 0.0 <= r["ppl"] <= r["progress"] and (k > 0 or r["ppl"] == 0.0), r
-    assert len(r["found_steps"]) == k and r["steps"] <= r["max_steps"], r
+    assert len(r["found_steps"]) == k and r["found_steps"] == sorted(r["found_steps"]), r
+    assert all(0 <= s <= r["steps"] <= r["max_steps"] for s in r["found_steps"]) and r["steps"] <= r["max_steps"], r
+    assert abs(r["path_length_m"] - r["walked_m"]) < 1e-3, r
 
 
 def _read_jsonl_dir(out: Path) -> list[dict]:

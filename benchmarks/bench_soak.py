@@ -17,6 +17,7 @@ ACTIVENAV_SOAK_STEPS=200 shortens it; ACTIVENAV_SOAK_EPISODES scales the count p
 """
 
 import collections
+import multiprocessing
 import os
 import resource
 import traceback
@@ -24,6 +25,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from activenav.sim.scenes import default_lifull_root, shared_root
 from activenav.suite import EpisodeSuite, SuiteSpec
@@ -82,10 +84,13 @@ def _run_jobs(jobs: list[tuple[str, int]]) -> dict:
 
 def test_soak_episodes_without_crash_or_leak():
     table = sources()
-    # Round-robin over the sources, so that every quarter of a worker's episodes mixes them alike.
-    jobs = sorted(((name, i) for name, (_, _, n) in table.items() for i in range(n)), key=lambda j: (j[1], j[0]))
+    if len(table) < 4 and "ACTIVENAV_SOAK_EPISODES" not in os.environ:
+        pytest.skip("no ../shared data folder (LIFULL plans, willow): the soak needs all four sources")
+    # A seeded shuffle: every worker, and every quarter of its episodes, mixes the sources alike.
+    jobs = [(name, i) for name, (_, _, n) in table.items() for i in range(n)]
+    jobs = [jobs[k] for k in np.random.default_rng(0).permutation(len(jobs))]
     shares = [jobs[w::WORKERS] for w in range(WORKERS)]
-    with ProcessPoolExecutor(max_workers=WORKERS) as pool:
+    with ProcessPoolExecutor(max_workers=WORKERS, mp_context=multiprocessing.get_context("spawn")) as pool:
         outs = list(pool.map(_run_jobs, shares))
     crashes = [c for o in outs for c in o["crashes"]]
     results = [r for o in outs for r in o["results"]]

@@ -3,7 +3,10 @@
 #   Table D  (1/2/3-ON x {FBE, OccAnt-GT, OccAnt} x {fixed, naive, EXPO}) and Table B (FBE: 1 fixed
 #   vs 4 fixed cameras vs EXPO) on the house benchmark's test split; Table E (the same cameras with
 #   FBE on LIFULL test apartments and on willow). Each eval folder resumes, so an interrupted run
-#   continues where it stopped; `activenav report` then writes the tables with paired intervals.
+#   continues where it stopped; `activenav report` then writes the tables with paired intervals
+#   (OUT/house_test_vs_fixed.md, OUT/house_test_vs_fbe.md, OUT/<source>/paired_camera.md). The
+#   summary.md each eval writes into its folder covers only that eval's methods: the reports are
+#   the tables.
 #
 # Usage: bash scripts/paper_tables.sh CHECKPOINT [EPISODES] [OUT] [TABLES]
 #   CHECKPOINT  the EXPO checkpoint chosen on val (never on test)
@@ -29,12 +32,15 @@ for part in $parts; do
         --planner occant-gt occant --camera fixed naive expo --out "$dir"
       ;;
     e)
-      shared=$(python -c "from activenav.sim.scenes import shared_root as s; r = s(); print(r or '')")
-      if [ -z "$shared" ]; then echo "no ../shared: Table E skipped" >&2; continue; fi
-      activenav eval --scenes "$shared/scenes/lifull" --split test --goals 3 "${common[@]}" --compare \
-        --planner fbe --camera fixed naive expo multi-fixed --out "$out/lifull-test-3on"
-      activenav eval --scenes "$shared/maps/willow/willow-full.yaml" --goals 3 "${common[@]}" --compare \
-        --planner fbe --camera fixed naive expo multi-fixed --out "$out/willow-3on"
+      shared=$("${PYTHON:-python}" -c "from activenav.sim.scenes import shared_root as s; print(s() or '')")
+      if [ -d "$shared/scenes/lifull" ]; then
+        activenav eval --scenes "$shared/scenes/lifull" --split test --goals 3 "${common[@]}" --compare \
+          --planner fbe --camera fixed naive expo multi-fixed --out "$out/lifull-test-3on"
+      else echo "no LIFULL plans in the shared folder: Table E's apartments skipped" >&2; fi
+      if [ -f "$shared/maps/willow/willow-full.yaml" ]; then
+        activenav eval --scenes "$shared/maps/willow/willow-full.yaml" --goals 3 "${common[@]}" --compare \
+          --planner fbe --camera fixed naive expo multi-fixed --out "$out/willow-3on"
+      else echo "no willow map in the shared folder: Table E's office skipped" >&2; fi
       ;;
     *) echo "unknown part $part (d1, d2, d3 or e)" >&2; exit 2 ;;
   esac

@@ -20,7 +20,8 @@ action is known, for the fallback) and that nav action.
 Reward (activenav.camera.reward, `agent.step_reward`): dA from the mapper, heading term with theta
 measured toward the heuristic direction chosen before the step, turn penalty when the camera moved
 relative to the body, and (0 unless their weights are set) a bonus per episode goal first seen in
-the semantic image after the sweep and a penalty per colliding step. With a look-ahead guard in
+the semantic image after the sweep, a penalty per colliding step and the geodesic progress toward
+the current goal (the task's ground-truth distance before and after the step). With a look-ahead guard in
 `config.stack` the executed camera action can differ from the learner's (`Agent.coordinate`): PPO
 then treats the guard as part of the environment (it stores the learner's action). The episode ends when the task ends (all goals found, or the
 step budget), or early when the navigation policy raises a PlanningError (a typed failure of the

@@ -267,8 +267,8 @@ def test_replay_restores_the_goal_and_collision_terms():
 
 def test_progress_term_is_the_geodesic_gain_toward_the_current_goal(monkeypatch):
     """With progress_weight w: every learner step pays w x (geodesic metres to the current goal
-    before the step - after it), the distances taken independently of the env from the NavGrid's
-    shortest paths between the body and the goal (0 after a step that found it), wherever the body stands on a navigable cell; a step moves the
+    before the step - after it), the distances read from the NavGrid's geodesic distance between
+    the body and the goal point (not through the env's or the task's bookkeeping) (0 after a step that found it), wherever the body stands on a navigable cell; a step moves the
     body at most 0.25 m, so the gain is bounded by that plus the NavGrid's cell diagonal."""
     records = []  # (goal index before, pose before, TaskStep) of every task step
     real_step = MultiONTask.step

@@ -122,6 +122,8 @@ def test_splits_never_meet_what_is_evaluated_or_trained_elsewhere():
     assert {house_split(h) for h in houses[SPLIT_TRAIN] + houses[SPLIT_VAL]} == {"train"}
     assert {house_split(h) for h in houses[SPLIT_EVAL]} == {"val"} and min(houses[SPLIT_EVAL]) >= 850_000
     assert not set(houses[SPLIT_TRAIN]) & set(houses[SPLIT_VAL])
+    with pytest.raises(ValueError, match="the val block holds 100000 houses"):
+        scene_ids(SPLIT_VAL, DataConfig(house_scenes=100_001, lifull_scenes=0))
     flat = [p for v in procedural.values() for p in v]
     assert len(set(flat)) == len(flat) and min(flat) > TRAIN_PROCEDURAL_OFFSET + 100_000
 
@@ -166,6 +168,9 @@ def test_resume_continues_from_the_saved_epoch(tmp_path, monkeypatch):
     assert math.isclose(resumed.history[1]["val_loss"], full.history[1]["val_loss"], rel_tol=1e-5)
     a, b = load_occant(full.model_path).state_dict(), load_occant(resumed.model_path).state_dict()
     assert all(torch.allclose(a[k], b[k], atol=1e-6) for k in a)
+    # resuming the run on other training data is refused (it would mix two data sets)
+    with pytest.raises(CheckpointError, match="written for other training data"):
+        train(replace(tiny_config(tmp_path / "cut", data, resume=True), data=replace(TINY, samples_per_scene=8)))
 
 
 def test_resume_rejects_a_foreign_checkpoint(tmp_path):

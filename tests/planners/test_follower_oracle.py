@@ -131,3 +131,36 @@ def test_oracle_recovers_from_unmapped_obstacle():
     else:
         pytest.fail("oracle did not get past the unmapped obstacle in 400 steps")
     assert agent.navigator.monitor.collision_map.any()
+
+
+def test_oracle_plans_with_the_injected_planner(monkeypatch):
+    """planners.policy.PathPlanner seam: the oracle's navigator plans with the planner given to the
+    constructor and builds no A* of its own; with A* behind it, the same actions as the default."""
+    import planners.navigator
+    from planners.astar import AStarPlanner
+
+    spec, occ = l_corridor()
+    start_xy = spec.cell_to_world(45, 12)
+    goal_xy = np.array(spec.cell_to_world(14, 12))
+    calls = []
+
+    class Counting(AStarPlanner):
+        def plan_to_cells(self, *args, **kwargs):
+            calls.append(1)
+            return super().plan_to_cells(*args, **kwargs)
+
+    def drive(agent):
+        sim, actions = TinySim(occ, spec, *start_xy, yaw=math.pi), []
+        for _ in range(200):
+            actions.append(agent.act(None, (sim.x, sim.y, sim.yaw), 0))
+            if actions[-1] == NavCode.STOP:
+                return actions
+            agent.observe_result(*sim.step(actions[-1]))
+        return actions
+
+    default = drive(OracleAgent(occ, spec, {0: goal_xy}, np.random.default_rng(0)))
+    planner = Counting()
+    monkeypatch.setattr(planners.navigator, "AStarPlanner", lambda *a, **k: pytest.fail("built its own A*"))
+    agent = OracleAgent(occ, spec, {0: goal_xy}, np.random.default_rng(0), planner=planner)
+    assert agent.navigator.planner is planner
+    assert drive(agent) == default and default[-1] == NavCode.STOP and calls
