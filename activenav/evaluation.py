@@ -70,8 +70,12 @@ class EvalSetup:
         spec = self.spec
         source = str(spec.dataset) if spec.dataset else str(spec.scenes) if spec.scenes else "procedural"
         return {"source": source, "split": spec.split, "goals": None if spec.dataset else spec.num_goals,
-                "seed": self.seed, "max_steps": self.max_steps,
-                "checkpoint": None if self.checkpoint is None else str(self.checkpoint)}
+                "seed": self.seed, "max_steps": self.max_steps}
+
+    @property
+    def checkpoint_name(self) -> str | None:
+        """--checkpoint as given (what records written before `models` existed kept in "run")."""
+        return None if self.checkpoint is None else str(self.checkpoint)
 
     def models_of(self, planner: str, camera: str) -> dict:
         """The learned models method planner+camera loads, by content: a file replaced between two
@@ -159,6 +163,16 @@ def execute(jobs: list[EvalJob], setup: EvalSetup, workers: int, on_record) -> N
             on_record(outcome[1])
 
 
+def same_run(record: dict, run_config: dict, checkpoint: str | None = None) -> bool:
+    """Whether `record` was run with the settings `run_config` (ResultLog.open: a record written
+    before models were kept by content names the --checkpoint it ran with in its settings)."""
+    run = dict(record.get("run") or {})
+    legacy = run.pop("checkpoint", None)
+    if run != run_config:
+        return False
+    return "models" in record or legacy == checkpoint
+
+
 class ResultLog:
     """The append-only JSONL of one method (module docstring)."""
 
@@ -166,11 +180,13 @@ class ResultLog:
         self.path = Path(path)
         self._fd: int | None = None
 
-    def open(self, run_config: dict, models: dict | None = None) -> dict[int, dict]:
+    def open(self, run_config: dict, models: dict | None = None, checkpoint: str | None = None) -> dict[int, dict]:
         """Open for appending (a link or a non-regular file at the path is refused before anything
         is read), read the finished episodes {index: record}, cut off a torn last line. Records of
-        other settings, or of other model files (`models`; records from before models were kept
-        are taken as they are), are refused."""
+        other settings, or of other model files (`models`), are refused. The settings say which
+        episodes ran (the same for every method, so that methods pair); the model files are
+        told apart by content. Records from before models were kept carry --checkpoint in their
+        settings instead: they must name `checkpoint`."""
         if self.path.is_symlink() or (self.path.exists() and not self.path.is_file()):
             raise InputError(self.path, "is a link or not a regular file; results are never written through one")
         try:
@@ -180,7 +196,7 @@ class ResultLog:
         try:
             records, torn = read_records(self.path)
             for record in records.values():
-                if record.get("run") != run_config:
+                if not same_run(record, run_config, checkpoint):
                     raise InputError(self.path, f"holds episodes run with other settings ({record.get('run')} vs "
                                                 f"{run_config}); use another --out or delete the file")
                 if models is not None and record.get("models", models) != models:
@@ -254,6 +270,7 @@ def report_command(args: argparse.Namespace) -> int:
             for record in found.values():
                 run = dict(record.get("run") or {})
                 goals = run.pop("goals", None)
+                run.pop("checkpoint", None)  # kept by records older than "models": the methods still pair
                 runs.setdefault(json.dumps(run, sort_keys=True), path)
                 key = (record["planner"], record["camera"], goals if goals is not None else record["num_goals"])
                 if owners.setdefault(key, path) != path:
@@ -326,7 +343,7 @@ def eval_command(args: argparse.Namespace) -> int:
     done: dict[tuple[str, str], dict[int, dict]] = {}
     try:
         for m, result_log in logs.items():
-            done[m] = result_log.open(setup.run_config(), setup.models_of(*m))
+            done[m] = result_log.open(setup.run_config(), setup.models_of(*m), setup.checkpoint_name)
         jobs = [EvalJob(p, c, i) for i in indices for p, c in methods if i not in done[(p, c)]]
         total = len(indices) * len(methods)
         print(f"eval: {len(methods)} method(s) x {len(indices)} episodes; {total - len(jobs)} already in {out}, "

@@ -20,7 +20,7 @@ from activenav.report import (
 )
 from activenav.suite import SuiteSpec
 
-RUN = {"source": "procedural", "split": None, "goals": 3, "seed": 0, "max_steps": 500, "checkpoint": None}
+RUN = {"source": "procedural", "split": None, "goals": 3, "seed": 0, "max_steps": 500}
 
 
 def record(index, planner="oracle", camera="fixed", num_goals=3, found_steps=(), max_steps=500, curve=(1.0,), **kw):
@@ -78,6 +78,21 @@ def test_other_settings_or_garbage_are_refused(tmp_path):
     path.write_text("not json\n" + json.dumps(record(0)) + "\n")
     with pytest.raises(InputError, match="line 1"):
         ResultLog(path).open(RUN)
+
+
+def test_records_older_than_models_must_name_the_checkpoint(tmp_path):
+    """Records written before eval kept model files by content carry --checkpoint in their
+    settings: they resume only a run of that checkpoint. Newer records are told apart by their
+    models' SHA-256, so the settings of every method stay the same and methods pair."""
+    path = tmp_path / "m.jsonl"
+    path.write_text(json.dumps(record(0, run={**RUN, "checkpoint": "a.pt"})) + "\n")
+    assert list(ResultLog(path).open(RUN, {"expo_sha256": "x"}, "a.pt")) == [0]
+    with pytest.raises(InputError, match="other settings"):
+        ResultLog(path).open(RUN, {"expo_sha256": "x"}, "b.pt")
+    path.write_text(json.dumps(record(0, models={"expo_sha256": "x"})) + "\n")
+    assert list(ResultLog(path).open(RUN, {"expo_sha256": "x"}, "b.pt")) == [0]  # a copy of the same file
+    with pytest.raises(InputError, match="other model files"):
+        ResultLog(path).open(RUN, {"expo_sha256": "y"}, "b.pt")
 
 
 def test_write_text_leaves_no_temporary(tmp_path):

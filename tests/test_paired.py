@@ -10,7 +10,7 @@ from activenav.evaluation import report_command
 from activenav.paired import explored_at, paired_difference, paired_table
 from activenav.report import BootstrapConfig
 
-RUN = {"source": "procedural", "split": None, "goals": 3, "seed": 0, "max_steps": 500, "checkpoint": None}
+RUN = {"source": "procedural", "split": None, "goals": 3, "seed": 0, "max_steps": 500}
 
 
 def rec(index, planner, camera, spl, success=1.0, collisions=0, walked_m=10.0, curve=(0.0, 1.0), run=RUN, goals=3):
