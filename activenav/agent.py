@@ -4,10 +4,16 @@ nav action, compute the heuristic direction, let the camera policy choose the ca
 Used by `activenav run`, `activenav eval` and the camera-training env (which replaces the camera
 policy by the learner). Step order (DESIGN.md section 1):
 
-    obs = task.reset(episode); agent.reset(task, obs)
+    obs = task.reset(episode); agent.reset(obs, rng, episode_context(task), views)   # episode_loop
     while not task.done:
-        nav, cam = agent.act(task)            # = agent.prepare(task) + camera policy
+        nav, cam = agent.act()                # = agent.prepare() + camera policy
         agent.observe(task.step(nav, cam))
+
+The agent never reads the simulator: it sees observations (depth, semantic, pose), the step's
+collision / motion / goal-found signals, and an `EpisodeContext` given at reset (the goals to
+find, the robot's camera, and the ground truth that only ground-truth policies such as the oracle
+may use); extra views come from a `ViewSource`. On a robot, the same calls are made with its own
+frames and signals.
 
 The first `initial_sweep_steps` steps are the official code's forced sweep: body left + camera
 left (a 90 degree look-around before planning starts).
@@ -34,14 +40,15 @@ from activenav.camera.heuristic import (
 from activenav.camera.reward import RewardConfig, RewardTerms, camera_moved_relative_to_body, camera_reward
 from activenav.sim.actions import CameraAction, NavAction
 from activenav.sim.camera import mapping_sensor
-from activenav.sim.config import GOAL_COLOURS, AgentConfig, CameraConfig
-from activenav.task.multion import MultiONTask, TaskStep
+from activenav.sim.config import AgentConfig, CameraConfig
+from activenav.task.multion import TaskStep
 from mapping.grid import GridSpec
 from mapping.mapper import Mapper
 from planners.astar import AStarPlanner
 from planners.policy import NavigationPolicy
 
 if TYPE_CHECKING:
+    from activenav.sim.navgrid import NavGrid
     from activenav.sim.world import Observation
 
 class ViewSource(Protocol):
@@ -51,8 +58,30 @@ class ViewSource(Protocol):
     def __call__(self, yaw_rad: float) -> Observation: ...
 
 
-NavPolicyFactory = Callable[[MultiONTask, GridSpec, np.random.Generator], NavigationPolicy]
-"""Builds the navigation policy of one episode from the task (ground truth for the oracle), the
+@dataclass(frozen=True)
+class GroundTruth:
+    """The true scene of an episode: for ground-truth policies (oracle, OccAnt-GT) only."""
+
+    navgrid: NavGrid
+    goals: tuple[tuple[int, float, float], ...]
+    """(category index, x_m, y_m) of every goal of the episode, in order."""
+    agent_radius_m: float
+
+
+@dataclass(frozen=True)
+class EpisodeContext:
+    """What the agent is told when an episode starts (module docstring)."""
+
+    goal_categories: tuple[int, ...]
+    """Category index (GOAL_COLOURS order) of every goal still to find, in order."""
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    """The robot's camera (a policy with a model of its own depth frames needs the intrinsics)."""
+    truth: GroundTruth | None = None
+    """The true map and goals (None on a robot, and for policies that must not see them)."""
+
+
+NavPolicyFactory = Callable[[EpisodeContext, GridSpec, np.random.Generator], NavigationPolicy]
+"""Builds the navigation policy of one episode from its context (ground truth for the oracle), the
 mapper's grid and the episode's rng."""
 
 
@@ -112,18 +141,23 @@ class Agent:
     def needs_heuristic(self) -> bool:
         return self.always_heuristic or (self.camera_policy is not None and self.camera_policy.needs_heuristic)
 
-    def reset(self, task: MultiONTask, observation, rng: np.random.Generator, views: ViewSource | None = None) -> None:
-        """A new episode from its first observation. The agent then reads the body's pose from the
-        observations it is given (never from the simulator); `views` supplies extra fixed views
-        (default: the task's world renders them)."""
-        self._views = views if views is not None else (lambda yaw_rad: task.world.observe_view(yaw_rad, rgb=False))
+    def reset(self, observation, rng: np.random.Generator, context: EpisodeContext,
+              views: ViewSource | None = None) -> None:
+        """A new episode from its first observation and its context. The agent then reads the body's
+        pose from the observations it is given; `views` supplies the extra fixed views a
+        multi-camera policy asks for (required then)."""
+        if views is None and any(abs(o) > 1e-9 for o in getattr(self.camera_policy, "extra_views_rad", ())):
+            raise ValueError("this camera policy takes extra views: pass a ViewSource to Agent.reset")
+        self._views = views
+        self._context = context
+        self._goal = 0
         self._pose = observation.pose
         self.mapper.reset()
         self._window_path_length.reset()
         self._steps = 0
         self.nav_policy = None
         frames = self._map_frame(observation)
-        self.nav_policy = self.make_nav_policy(task, self.mapper.grid, rng)
+        self.nav_policy = self.make_nav_policy(context, self.mapper.grid, rng)
         self.nav_policy.reset()
         self._show_frames(frames)
         if self.camera_policy is not None:
@@ -153,14 +187,15 @@ class Agent:
             for depth, semantic, camera_pose in frames:
                 observe_frame(depth, semantic, camera_pose)
 
-    def prepare(self, task: MultiONTask) -> Decision:
+    def prepare(self) -> Decision:
         """Choose this step's nav action and build the camera policy's observation."""
         pose = self._pose
         if self._steps < self.config.initial_sweep_steps:
             nav = NavAction.TURN_LEFT
         else:
             nav = NavAction(self.nav_policy.act(self.mapper.maps, (pose.x_m, pose.y_m, pose.yaw_rad),
-                                                self._goal_category(task), self.mapper.take_changed_window()))
+                                                self._context.goal_categories[self._goal],
+                                                self.mapper.take_changed_window()))
         direction = None
         theta = 0.0
         if self.needs_heuristic:
@@ -177,8 +212,8 @@ class Agent:
                                  pose=(pose.x_m, pose.y_m, pose.yaw_rad))
         return self.decision
 
-    def act(self, task: MultiONTask) -> tuple[NavAction, CameraAction]:
-        decision = self.prepare(task)
+    def act(self) -> tuple[NavAction, CameraAction]:
+        decision = self.prepare()
         if self._steps < self.config.initial_sweep_steps:
             return decision.nav, CameraAction.LEFT
         return decision.nav, self.coordinate(self.camera_policy.act(decision.camera_obs))
@@ -194,17 +229,16 @@ class Agent:
         decision.guarded = executed != camera
         return executed
 
-    def observe(self, task: MultiONTask, step: TaskStep) -> None:
-        """Feed back what the step did: collision to the nav policy, the new frame to the map."""
+    def observe(self, step: TaskStep) -> None:
+        """Feed back what the step did: collision to the nav policy, the new frame to the map, and
+        whether it found the current goal (the next one is looked for from then on)."""
         if self._steps >= self.config.initial_sweep_steps:
             self.nav_policy.observe_result(step.collided, step.moved_m)
         self._steps += 1
+        if step.found_goal and self._goal + 1 < len(self._context.goal_categories):
+            self._goal += 1
         self._pose = step.observation.pose
         self._map_frame(step.observation)
-
-    def _goal_category(self, task: MultiONTask) -> int:
-        category, _ = task.current_goal
-        return GOAL_COLOURS.index(category)
 
     def _heuristic(self, pose, nav: NavAction) -> HeuristicDirection:
         grid = self.mapper.grid

@@ -13,8 +13,8 @@ from typing import Protocol
 
 import numpy as np
 
-from activenav.agent import Agent
-from activenav.sim.config import CameraConfig
+from activenav.agent import Agent, EpisodeContext, GroundTruth
+from activenav.sim.config import GOAL_COLOURS, CameraConfig
 from activenav.sim.world import World
 from activenav.suite import EpisodeSuite
 from activenav.task.episodes import Episode
@@ -24,6 +24,20 @@ from activenav.task.multion import MultiONTask, TaskConfig, TaskStep
 RENDERER = "raycast"
 """Depth + semantic renderer of the worlds used for episodes (exact and ~7x faster than pybullet's
 TinyRenderer, see benchmarks/bench_sim.py); RGB still comes from pybullet when asked for."""
+
+
+def episode_context(task: MultiONTask) -> EpisodeContext:
+    """The context the agent is given for the episode `task` was just reset to: the goals still to
+    find, the world's camera and the ground truth (for the oracle and OccAnt-GT)."""
+    episode, world = task.episode, task.world
+    goals = tuple((GOAL_COLOURS.index(c), x, y) for c, x, y in episode.goals)
+    truth = GroundTruth(task.navgrid, goals, world.agent_cfg.radius_m)
+    return EpisodeContext(tuple(g[0] for g in goals[task.goals_found:]), world.camera_cfg, truth)
+
+
+def world_views(world: World):
+    """The world as the agent's `ViewSource` of extra fixed views (depth + semantic, no RGB)."""
+    return lambda yaw_rad: world.observe_view(yaw_rad, rgb=False)
 
 
 class StepHook(Protocol):
@@ -79,16 +93,16 @@ def run_episode(suite: EpisodeSuite, episode: Episode, agent: Agent, rng: np.ran
     world.render_rgb = want_rgb
     task = MultiONTask(world, suite.navgrid(episode.scene_id), TaskConfig(max_steps=max_steps))
     observation = task.reset(episode)
-    agent.reset(task, observation, rng)
+    agent.reset(observation, rng, episode_context(task), world_views(world))
     curve = [agent.mapper.explored_area_m2]
     found_steps: list[int] = []
     collisions = 0
     if hook is not None:
         hook(0, task, agent, None)
     while not task.done:
-        nav, cam = agent.act(task)
+        nav, cam = agent.act()
         step = task.step(nav, cam)
-        agent.observe(task, step)
+        agent.observe(step)
         collisions += int(step.collided)
         curve.append(agent.mapper.explored_area_m2)
         if step.found_goal:

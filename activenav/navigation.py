@@ -6,22 +6,27 @@ from __future__ import annotations
 from functools import lru_cache
 from pathlib import Path
 
-from activenav.agent import NavPolicyFactory
+from activenav.agent import EpisodeContext, GroundTruth, NavPolicyFactory
 from activenav.errors import CheckpointError, InputError
 from activenav.ground_truth import occupancy_on_grid
 from activenav.sim.camera import mapping_sensor
-from activenav.sim.config import GOAL_COLOURS
 from planners.fbe import FrontierExplorer
 from planners.oracle import OracleAgent
+
+
+def _truth_of(context: EpisodeContext, planner: str) -> GroundTruth:
+    if context.truth is None:
+        raise ValueError(f"the {planner} planner plans on the ground truth: the episode context has none")
+    return context.truth
 
 
 def oracle_factory() -> NavPolicyFactory:
     """The ground-truth agent: true occupancy and true goal positions, shortest paths."""
 
-    def make(task, grid, rng):
-        occupancy = occupancy_on_grid(task.navgrid, grid, task.world.agent_cfg.radius_m)
-        goals = {GOAL_COLOURS.index(c): (x, y) for c, x, y in task.episode.goals}
-        return OracleAgent(occupancy, grid, goals, rng)
+    def make(context, grid, rng):
+        truth = _truth_of(context, "oracle")
+        occupancy = occupancy_on_grid(truth.navgrid, grid, truth.agent_radius_m)
+        return OracleAgent(occupancy, grid, {category: (x, y) for category, x, y in truth.goals}, rng)
 
     return make
 
@@ -29,7 +34,7 @@ def oracle_factory() -> NavPolicyFactory:
 def fbe_factory() -> NavPolicyFactory:
     """Mapping + frontier-based exploration on the mapper's maps (official target rule)."""
 
-    def make(task, grid, rng):
+    def make(context, grid, rng):
         return FrontierExplorer(rng, grid=grid)
 
     return make
@@ -70,9 +75,9 @@ def occant_factory(checkpoint: Path | None = None) -> NavPolicyFactory:
     path = Path(checkpoint) if checkpoint is not None else DEFAULT_OCCANT_CHECKPOINT
     model = load_occant_checkpoint(path)
 
-    def make(task, grid, rng):
+    def make(context, grid, rng):
         try:
-            return OccAntExplorer(model, rng, grid, mapping_sensor(task.world.camera_cfg))
+            return OccAntExplorer(model, rng, grid, mapping_sensor(context.camera))
         except ValueError as err:  # a model made for another map geometry
             raise CheckpointError(path, str(err)) from None
 
@@ -84,8 +89,9 @@ def occant_gt_factory() -> NavPolicyFactory:
     completed by the true occupancy grown from what the camera saw (planners.occant_gt)."""
     from planners.occant_gt import OccAntGTExplorer
 
-    def make(task, grid, rng):
-        return OccAntGTExplorer(occupancy_on_grid(task.navgrid, grid, task.world.agent_cfg.radius_m), rng, grid)
+    def make(context, grid, rng):
+        truth = _truth_of(context, "occant-gt")
+        return OccAntGTExplorer(occupancy_on_grid(truth.navgrid, grid, truth.agent_radius_m), rng, grid)
 
     return make
 

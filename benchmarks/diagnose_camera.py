@@ -109,8 +109,8 @@ class CountingAgent(Agent):
 
     counters: Counters
 
-    def act(self, task):
-        nav, cam = super().act(task)
+    def act(self):
+        nav, cam = super().act()
         if self._steps >= self.config.initial_sweep_steps:
             offset = self.decision.camera_obs.camera_offset_rad + pan_steps(cam) * math.radians(CameraConfig().pan_deg)
             self.counters.before_step(self, wrap_angle(offset))

@@ -4,7 +4,7 @@ import numpy as np
 
 from activenav.agent import Agent
 from activenav.camera import make_camera_policy
-from activenav.episode_loop import WorldCache, run_episode
+from activenav.episode_loop import WorldCache, episode_context, run_episode, world_views
 from activenav.navigation import nav_policy_factory
 from activenav.sim.actions import CameraAction, NavAction
 from activenav.suite import EpisodeSuite, SuiteSpec
@@ -22,13 +22,13 @@ def test_initial_sweep_then_policy_and_heuristic_only_when_needed():
     for camera, wants in (("fixed", False), ("heuristic", True)):
         agent = Agent(nav_policy_factory("fbe"), make_camera_policy(camera))
         task = _task(suite, episode, worlds)
-        agent.reset(task, task.reset(episode), np.random.default_rng(0))
+        agent.reset(task.reset(episode), np.random.default_rng(0), episode_context(task), world_views(task.world))
         actions = []
         for _ in range(5):
-            nav, cam = agent.act(task)
+            nav, cam = agent.act()
             actions.append((nav, cam))
             assert (agent.decision.heuristic is not None) == wants
-            agent.observe(task, task.step(nav, cam))
+            agent.observe(task.step(nav, cam))
         # official start: three body-left + camera-left steps (a 90 degree sweep)
         assert actions[:3] == [(NavAction.TURN_LEFT, CameraAction.LEFT)] * 3
     worlds.close()
@@ -41,7 +41,7 @@ def test_multi_fixed_maps_four_views_at_once():
     for camera in ("fixed", "multi-fixed"):
         agent = Agent(nav_policy_factory("fbe"), make_camera_policy(camera))
         task = _task(suite, episode, worlds)
-        agent.reset(task, task.reset(episode), np.random.default_rng(0))
+        agent.reset(task.reset(episode), np.random.default_rng(0), episode_context(task), world_views(task.world))
         areas[camera] = agent.mapper.explored_area_m2
     # four 79-degree views cover far more of the surroundings than one
     assert areas["multi-fixed"] > 1.5 * areas["fixed"] > 0
@@ -66,3 +66,27 @@ def test_same_seed_same_trajectory_and_metrics():
 
     first, second = once(), once()
     assert first[0] == second[0] and first[1] == second[1]
+
+
+def test_ground_truth_planners_need_the_truth_and_others_do_not():
+    """The agent sees the scene only through its EpisodeContext: FBE runs without ground truth
+    (as on a robot); the oracle refuses a context without it instead of reading the simulator."""
+    import dataclasses
+
+    import pytest
+
+    suite, worlds = EpisodeSuite(SuiteSpec(num_goals=1)), WorldCache()
+    episode = suite.episode(0)
+    task = _task(suite, episode, worlds)
+    first = task.reset(episode)
+    blind = dataclasses.replace(episode_context(task), truth=None)
+    agent = Agent(nav_policy_factory("fbe"), make_camera_policy("fixed"))
+    agent.reset(first, np.random.default_rng(0), blind)
+    for _ in range(10):
+        agent.observe(task.step(*agent.act()))
+    oracle = Agent(nav_policy_factory("oracle"), make_camera_policy("fixed"))
+    with pytest.raises(ValueError, match="oracle planner plans on the ground truth"):
+        oracle.reset(first, np.random.default_rng(0), blind)
+    with pytest.raises(ValueError, match="pass a ViewSource"):
+        Agent(nav_policy_factory("fbe"), make_camera_policy("multi-fixed")).reset(first, np.random.default_rng(0), blind)
+    worlds.close()

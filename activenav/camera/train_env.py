@@ -40,7 +40,7 @@ import numpy as np
 
 from activenav.agent import Agent, NavPolicyFactory, StackConfig, step_reward
 from activenav.camera.reward import RewardConfig
-from activenav.episode_loop import WorldCache
+from activenav.episode_loop import WorldCache, episode_context, world_views
 from activenav.navigation import nav_policy_factory
 from activenav.sim.actions import CameraAction
 from activenav.sim.config import GOAL_COLOURS, AgentConfig
@@ -127,7 +127,7 @@ class CameraTrainingEnv:
         for _ in range(MAX_RESET_ATTEMPTS):
             episode = self._draw_episode(rng)
             first = self.task.reset(episode)
-            self.agent.reset(self.task, first, rng)
+            self.agent.reset(first, rng, episode_context(self.task), world_views(self.task.world))
             # semantic values (category + 1) of the episode's goals not seen yet; what the first
             # frame and the forced sweep show earns nothing
             self._unseen_goals = {GOAL_COLOURS.index(category) + 1 for category, _, _ in episode.goals}
@@ -135,9 +135,9 @@ class CameraTrainingEnv:
             for _ in range(self.config.stack.initial_sweep_steps):
                 if self.task.done:
                     break
-                nav, cam = self.agent.act(self.task)  # the forced sweep (camera LEFT)
+                nav, cam = self.agent.act()  # the forced sweep (camera LEFT)
                 step = self.task.step(nav, cam)
-                self.agent.observe(self.task, step)
+                self.agent.observe(step)
                 self._new_goals_seen(step.observation.semantic)
             try:
                 self._last_obs = self._prepare()
@@ -149,7 +149,7 @@ class CameraTrainingEnv:
 
     def _prepare(self) -> dict:
         """This step's nav action, heuristic direction and crop (Agent.prepare) as the observation."""
-        decision = self.agent.prepare(self.task)
+        decision = self.agent.prepare()
         crop = decision.camera_obs.crop
         if self.config.crop_size is not None:
             if self._index is None:
@@ -165,7 +165,7 @@ class CameraTrainingEnv:
         area_before = self.mapper.explored_area_m2
         goal, left_before_m = self._goal_distance()
         result = self.task.step(decision.nav, self.agent.coordinate(CameraAction(int(action))))
-        self.agent.observe(self.task, result)
+        self.agent.observe(result)
         progress_m = 0.0 if goal is None else left_before_m - (0.0 if result.found_goal else self._goal_distance()[1])
         progress_m = progress_m if math.isfinite(progress_m) else 0.0  # off the NavGrid's reach: no signal
         terms = step_reward(decision, area_before, self.mapper.explored_area_m2, result.observation.pose,

@@ -79,8 +79,8 @@ def test_the_guard_inside_an_episode_overrides_only_blind_forward_steps():
     seen = []
     real_act = Agent.act
 
-    def act(task):
-        nav, cam = real_act(agent, task)
+    def act():
+        nav, cam = real_act(agent)
         want = agent.camera_policy.act(agent.decision.camera_obs)  # what the policy asked for (stateless)
         seen.append((agent.decision.guarded, nav, cam, want))
         return nav, cam

@@ -58,16 +58,16 @@ def record_episode(planner: str, camera: str, index: int) -> dict:
         def __getattr__(self, name):
             return getattr(self.inner, name)
 
-        def act(self, task):
-            nav, cam = self.inner.act(task)
+        def act(self):
+            nav, cam = self.inner.act()
             actions.append(f"{int(nav)}{int(cam)}")
             return nav, cam
 
-        def observe(self, task, step):
-            self.inner.observe(task, step)
+        def observe(self, step):
+            self.inner.observe(step)
 
-        def reset(self, task, observation, rng_):
-            self.inner.reset(task, observation, rng_)
+        def reset(self, observation, rng_, context, views=None):
+            self.inner.reset(observation, rng_, context, views)
 
     result = run_episode(suite, episode, Recorder(agent), rng, max_steps=500, hook=hook)
     m = result.metrics
