@@ -19,6 +19,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from activenav import registry
 from activenav.errors import InputError
 
 DESCRIPTION = ("activenav: multi-object navigation with an active camera (mapping, frontier exploration, "
@@ -28,8 +29,8 @@ DESCRIPTION = ("activenav: multi-object navigation with an active camera (mappin
 DEFAULT_RERUN_URL = "rerun+http://127.0.0.1:9876/proxy"
 """Where a rerun viewer listens by default (rerun's own default for --connect)."""
 
-PLANNERS = ("fbe", "occant", "occant-gt", "oracle")
-CAMERAS = ("fixed", "naive", "random", "heuristic", "expo", "expo-sample", "multi-fixed")
+PLANNERS = tuple(registry.PLANNERS)
+CAMERAS = tuple(registry.CAMERAS)
 SPLITS = ("train", "val", "test")
 
 
@@ -101,8 +102,10 @@ def _add_scene_args(p: argparse.ArgumentParser) -> None:
 
 
 def _add_agent_args(p: argparse.ArgumentParser, planner_default: str, camera_default: str) -> None:
-    p.add_argument("--planner", choices=PLANNERS, default=planner_default, help="navigation planner")
-    p.add_argument("--camera", choices=CAMERAS, default=camera_default, help="camera policy")
+    p.add_argument("--planner", choices=PLANNERS, default=planner_default,
+                   help=f"navigation planner ({registry.choices_help(registry.PLANNERS)})")
+    p.add_argument("--camera", choices=CAMERAS, default=camera_default,
+                   help=f"camera policy ({registry.choices_help(registry.CAMERAS)})")
     p.add_argument("--checkpoint", type=Path, default=None,
                    help="EXPO checkpoint (default: the one shipped in the package)")
     p.add_argument("--occant-checkpoint", type=Path, default=None,
@@ -142,8 +145,9 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--split", choices=SPLITS, default=None, help="keep only the LIFULL plans of this split (with house:<split>, must name the same split)")
     ev.add_argument("--episodes", type=_positive_int, default=None,
                     help="first N episodes of the source (default: all of --dataset, else 50 generated)")
-    ev.add_argument("--planner", nargs="+", choices=PLANNERS, default=["fbe"], help="navigation planner(s)")
-    ev.add_argument("--camera", nargs="+", choices=CAMERAS, default=["expo"], help="camera policy(ies)")
+    ev.add_argument("--planner", nargs="+", choices=PLANNERS, default=["fbe"],
+                    help="navigation planner(s), as for `run`")
+    ev.add_argument("--camera", nargs="+", choices=CAMERAS, default=["expo"], help="camera policy(ies), as for `run`")
     ev.add_argument("--compare", action="store_true",
                     help="run every planner x camera combination on the same episodes (Table D layout)")
     ev.add_argument("--checkpoint", type=Path, default=None,

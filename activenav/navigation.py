@@ -98,7 +98,9 @@ def occant_gt_factory() -> NavPolicyFactory:
 
 def nav_policy_factory(planner: str, occant_checkpoint: Path | None = None) -> NavPolicyFactory:
     """The factory of `planner`; `occant_checkpoint` is the anticipation model of "occant"."""
-    makers = {"oracle": oracle_factory, "fbe": fbe_factory, "occant": occant_factory, "occant-gt": occant_gt_factory}
-    if planner not in makers:
-        raise InputError("--planner", f"unknown planner {planner!r}; choose one of {', '.join(sorted(makers))}")
-    return occant_factory(occant_checkpoint) if planner == "occant" else makers[planner]()
+    from activenav.registry import PLANNERS
+
+    if planner not in PLANNERS:
+        raise InputError("--planner", f"unknown planner {planner!r}; choose one of {', '.join(sorted(PLANNERS))}")
+    maker = PLANNERS[planner].load()
+    return maker(occant_checkpoint) if planner == "occant" else maker()

@@ -19,14 +19,15 @@ import json
 import os
 from pathlib import Path
 
+from activenav import registry
 from activenav.cli import main
 from results_io import record_text
 from activenav.report import BootstrapConfig, summarise, table_d
 from activenav.sim.scenes import default_lifull_root
 
 RESULTS = Path(__file__).parent / "results"
-PLANNERS = ("fbe", "occant", "oracle")
-CAMERAS = ("fixed", "naive", "random", "heuristic", "expo", "multi-fixed")
+PLANNERS = tuple(p for p in registry.PLANNERS if p != "occant-gt")  # its rows cost much; the house tables have them
+CAMERAS = tuple(c for c in registry.CAMERAS if c != "expo-sample")
 FULL = os.environ.get("ACTIVENAV_FULL") == "1"
 EPISODES = 20 if FULL else 2
 

@@ -1,7 +1,6 @@
 """Camera policies: where to look while the planner drives.
 
-`make_camera_policy(name, **kw)` builds one by name from `CAMERA_POLICIES`, a plain dict of
-constructors. "multi-fixed" is not a policy of its own: it is the fixed policy plus three extra
+`make_camera_policy(name, **kw)` builds one by name from `activenav.registry.CAMERAS`. "multi-fixed" is not a policy of its own: it is the fixed policy plus three extra
 fixed views that the integrator renders and projects each step (`extra_views_rad`).
 """
 
@@ -32,26 +31,21 @@ SHIPPED_EXPO_CHECKPOINT = Path(__file__).resolve().parents[1] / "data" / "expo_f
 """The EXPO checkpoint shipped in the package (trained with the FBE navigator, docs/training.md)."""
 
 
-def _make_expo(checkpoint=None, greedy: bool = True, rng=None) -> CameraPolicy:
-    """EXPO from `checkpoint`, or from the shipped one when None."""
+def make_expo(checkpoint=None, rng=None) -> CameraPolicy:
+    """EXPO from `checkpoint`, or from the shipped one when None; the most likely action."""
+    return _expo(checkpoint, greedy=True, rng=rng)
+
+
+def make_expo_sampled(checkpoint=None, rng=None) -> CameraPolicy:
+    """EXPO whose actions are sampled from its distribution with `rng`, as the official code evaluates."""
+    return _expo(checkpoint, greedy=False, rng=rng)
+
+
+def _expo(checkpoint, greedy: bool, rng) -> CameraPolicy:
     from activenav.camera.expo_policy import ExpoCameraPolicy
 
     path = SHIPPED_EXPO_CHECKPOINT if checkpoint is None else checkpoint
     return ExpoCameraPolicy.from_checkpoint(path, greedy=greedy, rng=rng)
-
-
-CAMERA_POLICIES = {
-    "fixed": FixedCameraPolicy,
-    "naive": NaiveCameraPolicy,
-    "random": RandomCameraPolicy,
-    "heuristic": HeuristicCameraPolicy,
-    "multi-fixed": MultiFixedCameraPolicy,
-    "expo": _make_expo,
-    "expo-sample": lambda checkpoint=None, rng=None: _make_expo(checkpoint, greedy=False, rng=rng),
-}
-"""Policy name -> constructor (random and expo-sample need rng=; expo and expo-sample take
-checkpoint=, default the shipped one). expo takes the most likely action; expo-sample samples it
-from the policy's distribution, as the official code evaluates."""
 
 
 CONTEXT_ARGS = ("rng", "checkpoint")
@@ -60,15 +54,19 @@ does not take one is built without it, so callers need not know which policy nee
 
 
 def make_camera_policy(name: str, **kw) -> CameraPolicy:
-    if name not in CAMERA_POLICIES:
-        raise InputError("--camera", f"unknown camera policy {name!r} (one of {', '.join(CAMERA_POLICIES)})")
-    maker = CAMERA_POLICIES[name]
+    """The camera policy `name` (activenav.registry.CAMERAS); random and expo-sample need rng=,
+    expo and expo-sample take checkpoint= (default the shipped one)."""
+    from activenav.registry import CAMERAS
+
+    if name not in CAMERAS:
+        raise InputError("--camera", f"unknown camera policy {name!r} (one of {', '.join(CAMERAS)})")
+    maker = CAMERAS[name].load()
     takes = inspect.signature(maker).parameters
     return maker(**{k: v for k, v in kw.items() if k in takes or k not in CONTEXT_ARGS})
 
 
 __all__ = [
-    "CAMERA_POLICIES", "CameraObservation", "CameraPolicy", "FixedCameraPolicy", "HeuristicCameraPolicy",
+    "CameraObservation", "CameraPolicy", "FixedCameraPolicy", "HeuristicCameraPolicy",
     "MultiFixedCameraPolicy", "NaiveCameraPolicy", "RandomCameraPolicy", "SHIPPED_EXPO_CHECKPOINT",
     "make_camera_policy",
 ]

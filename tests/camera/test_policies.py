@@ -3,7 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from activenav.camera import CAMERA_POLICIES, MultiFixedCameraPolicy, make_camera_policy
+from activenav.camera import MultiFixedCameraPolicy, make_camera_policy
+from activenav.registry import CAMERAS, PLANNERS
 from activenav.camera.base import (
     CameraObservation,
     FixedCameraPolicy,
@@ -104,20 +105,28 @@ def test_factory():
     assert isinstance(mf, MultiFixedCameraPolicy)
     assert mf.extra_views_rad == (0.0, math.pi / 2, math.pi, -math.pi / 2)
     assert FixedCameraPolicy().extra_views_rad == ()
-    assert set(CAMERA_POLICIES) == {"fixed", "naive", "random", "heuristic", "multi-fixed", "expo", "expo-sample"}
-    from activenav.cli import CAMERAS
+    assert set(CAMERAS) == {"fixed", "naive", "random", "heuristic", "multi-fixed", "expo", "expo-sample"}
+    from activenav import cli
 
-    assert set(CAMERAS) == set(CAMERA_POLICIES)  # the CLI offers exactly the registered policies
+    assert cli.CAMERAS == tuple(CAMERAS) and cli.PLANNERS == tuple(PLANNERS)  # the CLI offers the registry
     with pytest.raises(InputError, match="unknown camera policy 'sideways'"):
         make_camera_policy("sideways")
 
 
 def test_every_policy_is_built_from_the_same_context():
     """Callers offer the rng and the checkpoint to every policy; each takes what it needs."""
-    from activenav.camera import CAMERA_POLICIES
-
-    for name in CAMERA_POLICIES:
+    for name in CAMERAS:
         policy = make_camera_policy(name, rng=np.random.default_rng(0), checkpoint=None)
         assert policy.reset() is None
     with pytest.raises(TypeError):  # other keywords are still checked
         make_camera_policy("fixed", amplitude_steps=2)
+
+
+def test_every_registered_planner_builds_its_factory():
+    """Each planner of the registry resolves to a factory that builds a NavigationPolicy."""
+    from activenav.navigation import nav_policy_factory
+
+    for name in PLANNERS:
+        assert callable(nav_policy_factory(name))
+    with pytest.raises(InputError, match="unknown planner 'dijkstra'"):
+        nav_policy_factory("dijkstra")

@@ -1,0 +1,54 @@
+"""The one list of each kind of named choice: navigation planners and camera policies.
+
+Each entry names the object that builds it ("module:attribute", imported only when asked for, so
+the CLI can offer the choices and their help without importing torch, numba or pybullet) and says
+in a line what it is. `activenav.navigation.nav_policy_factory`, `activenav.camera.make_camera_policy`,
+the CLI's --planner / --camera choices and help, and the benchmarks all read these dicts; a new
+planner or camera is one entry here plus its builder.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Entry:
+    builder: str
+    """"module:attribute" of the factory (planners) or constructor (cameras)."""
+    summary: str
+    """One line for --help."""
+
+    def load(self):
+        module, _, attribute = self.builder.partition(":")
+        return getattr(importlib.import_module(module), attribute)
+
+
+PLANNERS: dict[str, Entry] = {
+    "fbe": Entry("activenav.navigation:fbe_factory", "mapping + frontier-based exploration"),
+    "occant": Entry("activenav.navigation:occant_factory",
+                    "FBE plus the learned occupancy anticipation (--occant-checkpoint)"),
+    "occant-gt": Entry("activenav.navigation:occant_gt_factory",
+                       "FBE on ground-truth anticipation grown from what the camera saw (the paper's OccAnt row)"),
+    "oracle": Entry("activenav.navigation:oracle_factory", "shortest paths on the true map to the true goals"),
+}
+"""Planner name -> factory of its `NavPolicyFactory` (occant's takes the model checkpoint)."""
+
+CAMERAS: dict[str, Entry] = {
+    "fixed": Entry("activenav.camera.base:FixedCameraPolicy", "the camera turns with the body"),
+    "naive": Entry("activenav.camera.base:NaiveCameraPolicy", "swings +-60 deg relative to the body (a fixed triangle wave)"),
+    "random": Entry("activenav.camera.base:RandomCameraPolicy", "a random camera action each step"),
+    "heuristic": Entry("activenav.camera.base:HeuristicCameraPolicy", "turns toward the heuristic exploration direction"),
+    "expo": Entry("activenav.camera:make_expo", "the learned EXPO policy, most likely action (--checkpoint)"),
+    "expo-sample": Entry("activenav.camera:make_expo_sampled",
+                         "EXPO with actions sampled from its distribution, as the official code evaluates"),
+    "multi-fixed": Entry("activenav.camera:MultiFixedCameraPolicy",
+                         "four fixed cameras (front, left, back, right) mapped at once: the reference"),
+}
+"""Camera name -> policy constructor (activenav.camera.make_camera_policy passes what each takes)."""
+
+
+def choices_help(entries: dict[str, Entry]) -> str:
+    """'name: summary; ...' for an option's --help."""
+    return "; ".join(f"{name}: {entry.summary}" for name, entry in entries.items())
