@@ -127,6 +127,8 @@ class Agent:
         self.camera_policy = camera_policy
         self.config = config
         self.mapper = mapper if mapper is not None else Mapper(sensor=mapping_sensor(CameraConfig()))
+        if camera_policy is not None:
+            camera_policy.check_map(self.mapper.projector.local.resolution_m, self.mapper.crop_cells)
         res_m = self.mapper.projector.local.resolution_m  # the global grid's (Mapper checks they agree)
         self._window_path_length = WindowPathLength(
             AStarPlanner(), res_m, config.heuristic.max_path_factor * config.heuristic.radius_cells * res_m)

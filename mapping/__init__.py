@@ -2,6 +2,8 @@
 
 Never imports `activenav`; usable with any robot's depth frames and poses.
 
+- `mapping.geometry`: MapGeometry, the map settings in metres (resolution, global / local / crop
+  extents) and the cell counts derived from them; every default of the maps comes from it.
 - `mapping.grid`: GridSpec, the one world <-> cell conversion.
 - `mapping.cells`: channels (OBSTACLE, EXPLORED, GOAL), cell values, goal bitmask helpers.
 - `mapping.projection`: SensorSpec, LocalMapSpec, Projector (depth -> 61x61 local map, optionally

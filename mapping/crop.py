@@ -11,10 +11,11 @@ from collections.abc import Sequence
 import cv2
 import numpy as np
 
+from mapping.geometry import DEFAULT_MAP
 from mapping.grid import GridSpec
 
-CROP_CELLS = 125
-"""Side of the egocentric crop (125 x 0.08 m = 10 m)."""
+CROP_CELLS = DEFAULT_MAP.crop_cells
+"""Side of the egocentric crop (125 x 0.08 m = 10 m, mapping.geometry)."""
 
 
 def crop_affine(pose: Sequence[float], grid: GridSpec, size: int) -> np.ndarray:

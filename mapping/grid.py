@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mapping.geometry import DEFAULT_MAP
+
 
 def wrap_angle(angle_rad: float) -> float:
     """Angle wrapped to (-pi, pi] (the one angle convention of mapping, planners and activenav)."""
@@ -23,11 +25,11 @@ def wrap_angle(angle_rad: float) -> float:
 
 @dataclass(frozen=True)
 class GridSpec:
-    resolution_m: float = 0.08
+    resolution_m: float = DEFAULT_MAP.resolution_m
     """Side of one square cell."""
-    rows: int = 3000
+    rows: int = DEFAULT_MAP.global_cells
     """Number of rows (map height)."""
-    cols: int = 3000
+    cols: int = DEFAULT_MAP.global_cells
     """Number of columns (map width)."""
     centre_x_m: float = 0.0
     """World x of the map centre (the agent's start position for a global map)."""

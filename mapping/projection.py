@@ -53,6 +53,7 @@ import cv2
 import numpy as np
 
 from mapping.cells import MARKED, NUM_CHANNELS, NUM_GOAL_CATEGORIES
+from mapping.geometry import DEFAULT_MAP
 from mapping.registration import RegistrationPlan
 
 POLY_SHIFT = 4
@@ -91,9 +92,9 @@ class SensorSpec:
 
 @dataclass(frozen=True)
 class LocalMapSpec:
-    size_cells: int = 61
-    """Side of the square local map (61 x 0.08 m = 4.88 m ahead of the camera)."""
-    resolution_m: float = 0.08
+    size_cells: int = DEFAULT_MAP.local_cells
+    """Side of the square local map (61 x 0.08 m = 4.88 m ahead of the camera, mapping.geometry)."""
+    resolution_m: float = DEFAULT_MAP.resolution_m
     """Cell side; must equal the global map's."""
     obstacle_min_height_m: float = 0.2
     """Points above the floor by more than this are obstacles (below: floor, noise)."""

@@ -33,6 +33,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from mapping.geometry import DEFAULT_MAP
 from mapping.cells import EMPTY, EXPLORED, MARKED, OBSTACLE
 
 CHECKPOINT_FORMAT = "activenav-occant-v1"
@@ -49,9 +50,9 @@ _LEVELS = 3
 
 @dataclass(frozen=True)
 class OccAntConfig:
-    size_cells: int = 61
+    size_cells: int = DEFAULT_MAP.local_cells
     """Side of the local window (mapping.LocalMapSpec.size_cells)."""
-    resolution_m: float = 0.08
+    resolution_m: float = DEFAULT_MAP.resolution_m
     """Cell side of the window (mapping.LocalMapSpec.resolution_m)."""
     widths: tuple[int, int, int] = (12, 24, 48)
     """Feature channels of the three UNet levels (32x32, 16x16, 8x8 for a 61-cell window)."""

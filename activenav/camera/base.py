@@ -82,6 +82,10 @@ class CameraPolicy:
     def reset(self) -> None:
         """Forget per-episode state; call at the start of every episode."""
 
+    def check_map(self, resolution_m: float, crop_cells: int) -> None:
+        """Raise when the policy cannot read crops of this geometry (a learned policy trained on
+        another map: activenav.errors.CheckpointError); the rule-based policies read any."""
+
     def act(self, obs: CameraObservation) -> CameraAction:
         raise NotImplementedError
 

@@ -24,6 +24,7 @@ from activenav.camera.base import CameraObservation, CameraPolicy
 from activenav.errors import CheckpointError
 from activenav.sim.actions import CameraAction
 from activenav.tensorfile import read_torch_file
+from mapping.geometry import DEFAULT_MAP
 
 CHECKPOINT_FORMAT = "activenav-expo-v1"
 """Value of the "format" key of every checkpoint holding an EXPO network."""
@@ -37,7 +38,7 @@ KERNELS = (4, 3, 2)
 
 @dataclass(frozen=True)
 class ExpoNetConfig:
-    crop_size: int = 125
+    crop_size: int = DEFAULT_MAP.crop_cells
     """Side of the input crop (cells)."""
     resized: int = 50
     """Side the crop is resized to before the encoder (official code)."""
@@ -65,13 +66,20 @@ class ExpoNetConfig:
     """GRU hidden size."""
     num_actions: int = 3
     """Camera actions (NONE, LEFT, RIGHT)."""
+    map_resolution_m: float = DEFAULT_MAP.resolution_m
+    """Cell side of the crops the network was trained on (checkpoints from before it was stored
+    were all trained on 0.08 m cells)."""
 
     @classmethod
     def from_dict(cls, raw, source: str | Path) -> "ExpoNetConfig":
         """The config stored in a checkpoint; CheckpointError when it is not one."""
-        if not isinstance(raw, dict) or set(raw) != {f.name for f in fields(cls)}:
+        names = {f.name for f in fields(cls)}
+        if not isinstance(raw, dict) or not names - {"map_resolution_m"} <= set(raw) <= names:
             raise CheckpointError(source, "net_config is not an EXPO network configuration")
         values = dict(raw)
+        resolution = values.pop("map_resolution_m", DEFAULT_MAP.resolution_m)
+        if isinstance(resolution, bool) or not isinstance(resolution, (int, float)) or not resolution > 0:
+            raise CheckpointError(source, f"net_config map_resolution_m is {resolution!r}, not a positive number")
         for key in ("conv_channels", "conv_strides"):
             if not isinstance(values[key], (list, tuple)) or len(values[key]) != 3:
                 raise CheckpointError(source, f"net_config {key} is not three integers")
@@ -79,7 +87,7 @@ class ExpoNetConfig:
         ints = [v for v in values.values() for v in (v if isinstance(v, tuple) else (v,))]
         if not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in ints):
             raise CheckpointError(source, "net_config holds a value that is not a non-negative integer")
-        return cls(**values)
+        return cls(**values, map_resolution_m=float(resolution))
 
 
 def resize_index(config: ExpoNetConfig) -> np.ndarray:
@@ -106,6 +114,7 @@ class ExpoInference:
 
     def __init__(self, config: ExpoNetConfig, weights: dict[str, np.ndarray], source: str | Path = "<weights>"):
         self.config = c = config
+        self.source = source
         expected = {"heading_embed.weight": (c.num_heading_bins, c.heading_embedding),
                     "nav_embed.weight": (c.num_nav_actions, c.nav_embedding),
                     "actor.weight": (c.num_actions, c.hidden), "actor.bias": (c.num_actions,)}
@@ -217,6 +226,12 @@ class ExpoCameraPolicy(CameraPolicy):
 
     def reset(self) -> None:
         self._hidden = self.model.initial_state()
+
+    def check_map(self, resolution_m: float, crop_cells: int) -> None:
+        c = self.model.config
+        if c.crop_size != crop_cells or abs(c.map_resolution_m - resolution_m) > 1e-9:
+            raise CheckpointError(self.model.source, f"trained on {c.crop_size}-cell crops of {c.map_resolution_m} m "
+                                                     f"cells, the mapper gives {crop_cells} cells of {resolution_m} m")
 
     def act(self, obs: CameraObservation) -> CameraAction:
         logits, self._hidden = self.model.step(obs.crop, int(obs.heuristic_bin), int(obs.nav_action), self._hidden)

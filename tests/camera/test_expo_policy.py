@@ -101,3 +101,25 @@ def test_the_sampling_policy_follows_the_distribution_and_its_rng():
     assert runs[0] == runs[1]  # the rng alone decides
     greedy = make_camera_policy("expo")
     assert len(set(runs[0])) > 1 or set(runs[0]) != {int(greedy.act(obs))}  # not the argmax every step
+
+
+def test_a_policy_trained_on_another_map_is_refused(tmp_path):
+    """The network records the crop geometry it was trained on (mapping.geometry); an agent whose
+    mapper makes other crops refuses it with a one-line CheckpointError naming the file. Older
+    checkpoints without the resolution load as 0.08 m (all of them were)."""
+    from activenav.agent import Agent
+    from activenav.camera.expo_policy import ExpoCameraPolicy
+    from activenav.navigation import nav_policy_factory
+    from mapping.mapper import Mapper
+    from mapping.projection import LocalMapSpec
+
+    path = tmp_path / "coarse.pt"
+    save_expo_checkpoint(path, ExpoNet(ExpoNetConfig(map_resolution_m=0.1)))
+    policy = ExpoCameraPolicy.from_checkpoint(path)
+    with pytest.raises(CheckpointError, match="trained on 125-cell crops of 0.1 m cells, the mapper gives 125 cells of 0.08 m"):
+        Agent(nav_policy_factory("fbe"), policy)
+    Agent(nav_policy_factory("fbe"), policy, mapper=Mapper(local=LocalMapSpec(resolution_m=0.1)))  # a matching map
+    payload = torch.load(path, weights_only=True)
+    del payload["net_config"]["map_resolution_m"]
+    torch.save(payload, tmp_path / "old.pt")
+    assert ExpoCameraPolicy.from_checkpoint(tmp_path / "old.pt").model.config.map_resolution_m == 0.08
