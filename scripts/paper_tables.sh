@@ -13,12 +13,14 @@
 #   EPISODES    episodes per cell (default 200)
 #   OUT         folder of the eval runs (default runs/test)
 #   TABLES      which parts, in order (default "d3 d1 d2 e"): dM = Table D + B rows at M-ON, e = Table E
+#   EXPO_CAMERA=expo-sample (environment) evaluates EXPO with sampled actions instead of the most likely one
 set -euo pipefail
 ck=${1:?usage: paper_tables.sh CHECKPOINT [EPISODES] [OUT] [TABLES]}
 n=${2:-200}
 out=${3:-runs/test}
 parts=${4:-d3 d1 d2 e}
 workers=${ACTIVENAV_WORKERS:-2}
+expo=${EXPO_CAMERA:-expo}  # or expo-sample, when val chose sampled actions
 common=(--episodes "$n" --checkpoint "$ck" --workers "$workers")
 
 for part in $parts; do
@@ -27,19 +29,19 @@ for part in $parts; do
       m=${part#d}
       dir="$out/house-${m}on"
       activenav eval --scenes house:test --goals "$m" "${common[@]}" --compare \
-        --planner fbe --camera fixed naive expo multi-fixed --out "$dir"
+        --planner fbe --camera fixed naive "$expo" multi-fixed --out "$dir"
       activenav eval --scenes house:test --goals "$m" "${common[@]}" --compare \
-        --planner occant-gt occant --camera fixed naive expo --out "$dir"
+        --planner occant-gt occant --camera fixed naive "$expo" --out "$dir"
       ;;
     e)
       shared=$("${PYTHON:-python}" -c "from activenav.sim.scenes import shared_root as s; print(s() or '')")
       if [ -d "$shared/scenes/lifull" ]; then
         activenav eval --scenes "$shared/scenes/lifull" --split test --goals 3 "${common[@]}" --compare \
-          --planner fbe --camera fixed naive expo multi-fixed --out "$out/lifull-test-3on"
+          --planner fbe --camera fixed naive "$expo" multi-fixed --out "$out/lifull-test-3on"
       else echo "no LIFULL plans in the shared folder: Table E's apartments skipped" >&2; fi
       if [ -f "$shared/maps/willow/willow-full.yaml" ]; then
         activenav eval --scenes "$shared/maps/willow/willow-full.yaml" --goals 3 "${common[@]}" --compare \
-          --planner fbe --camera fixed naive expo multi-fixed --out "$out/willow-3on"
+          --planner fbe --camera fixed naive "$expo" multi-fixed --out "$out/willow-3on"
       else echo "no willow map in the shared folder: Table E's office skipped" >&2; fi
       ;;
     *) echo "unknown part $part (d1, d2, d3 or e)" >&2; exit 2 ;;
