@@ -76,6 +76,9 @@ class EpisodeContext:
     """Category index (GOAL_COLOURS order) of every goal still to find, in order."""
     camera: CameraConfig = field(default_factory=CameraConfig)
     """The robot's camera (a policy with a model of its own depth frames needs the intrinsics)."""
+    body: AgentConfig = field(default_factory=AgentConfig)
+    """The robot's body: radius and motion of one action, which the planners' costmaps and path
+    follower must assume (activenav.navigation.with_body)."""
     truth: GroundTruth | None = None
     """The true map and goals (None on a robot, and for policies that must not see them)."""
 

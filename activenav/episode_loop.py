@@ -32,7 +32,7 @@ def episode_context(task: MultiONTask) -> EpisodeContext:
     episode, world = task.episode, task.world
     goals = tuple((GOAL_COLOURS.index(c), x, y) for c, x, y in episode.goals)
     truth = GroundTruth(task.navgrid, goals, world.agent_cfg.radius_m)
-    return EpisodeContext(tuple(g[0] for g in goals[task.goals_found:]), world.camera_cfg, truth)
+    return EpisodeContext(tuple(g[0] for g in goals[task.goals_found:]), world.camera_cfg, world.agent_cfg, truth)
 
 
 def world_views(world: World):

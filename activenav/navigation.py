@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path
 
@@ -10,8 +11,24 @@ from activenav.agent import EpisodeContext, GroundTruth, NavPolicyFactory
 from activenav.errors import CheckpointError, InputError
 from activenav.ground_truth import occupancy_on_grid
 from activenav.sim.camera import mapping_sensor
-from planners.fbe import FrontierExplorer
-from planners.oracle import OracleAgent
+from activenav.sim.config import AgentConfig
+from planners.fbe import ExplorerConfig, FrontierExplorer
+from planners.navigator import NavigatorConfig
+from planners.oracle import OracleAgent, OracleConfig
+
+
+def with_body(navigator: NavigatorConfig, body: AgentConfig) -> NavigatorConfig:
+    """The planner settings a body implies, in one place: the costmap's inscribed radius and the
+    follower's radius, step and turn are the body's (the defaults of both are the default body)."""
+    return replace(navigator, costmap=replace(navigator.costmap, robot_radius_m=body.radius_m),
+                   follower=replace(navigator.follower, robot_radius_m=body.radius_m, step_m=body.step_m,
+                                    turn_deg=body.turn_deg))
+
+
+def explorer_config(body: AgentConfig) -> ExplorerConfig:
+    """FBE's settings (also the OccAnt explorers') for this body."""
+    config = ExplorerConfig()
+    return replace(config, navigator=with_body(config.navigator, body))
 
 
 def _truth_of(context: EpisodeContext, planner: str) -> GroundTruth:
@@ -26,7 +43,9 @@ def oracle_factory() -> NavPolicyFactory:
     def make(context, grid, rng):
         truth = _truth_of(context, "oracle")
         occupancy = occupancy_on_grid(truth.navgrid, grid, truth.agent_radius_m)
-        return OracleAgent(occupancy, grid, {category: (x, y) for category, x, y in truth.goals}, rng)
+        config = OracleConfig()
+        config = replace(config, navigator=with_body(config.navigator, context.body))
+        return OracleAgent(occupancy, grid, {category: (x, y) for category, x, y in truth.goals}, rng, config)
 
     return make
 
@@ -35,7 +54,7 @@ def fbe_factory() -> NavPolicyFactory:
     """Mapping + frontier-based exploration on the mapper's maps (official target rule)."""
 
     def make(context, grid, rng):
-        return FrontierExplorer(rng, grid=grid)
+        return FrontierExplorer(rng, explorer_config(context.body), grid)
 
     return make
 
@@ -77,7 +96,7 @@ def occant_factory(checkpoint: Path | None = None) -> NavPolicyFactory:
 
     def make(context, grid, rng):
         try:
-            return OccAntExplorer(model, rng, grid, mapping_sensor(context.camera))
+            return OccAntExplorer(model, rng, grid, mapping_sensor(context.camera), explorer_config(context.body))
         except ValueError as err:  # a model made for another map geometry
             raise CheckpointError(path, str(err)) from None
 
@@ -91,7 +110,8 @@ def occant_gt_factory() -> NavPolicyFactory:
 
     def make(context, grid, rng):
         truth = _truth_of(context, "occant-gt")
-        return OccAntGTExplorer(occupancy_on_grid(truth.navgrid, grid, truth.agent_radius_m), rng, grid)
+        return OccAntGTExplorer(occupancy_on_grid(truth.navgrid, grid, truth.agent_radius_m), rng, grid,
+                                explorer_config(context.body))
 
     return make
 

@@ -90,3 +90,18 @@ def test_ground_truth_planners_need_the_truth_and_others_do_not():
     with pytest.raises(ValueError, match="pass a ViewSource"):
         Agent(nav_policy_factory("fbe"), make_camera_policy("multi-fixed")).reset(first, np.random.default_rng(0), blind)
     worlds.close()
+
+
+def test_the_planners_assume_the_robots_body():
+    """One adapter (activenav.navigation.with_body) gives the costmap and the follower the body's
+    radius, step and turn; for the default body it changes nothing."""
+    from activenav.navigation import explorer_config, with_body
+    from activenav.sim.config import AgentConfig
+    from planners.fbe import ExplorerConfig
+    from planners.navigator import NavigatorConfig
+
+    assert explorer_config(AgentConfig()) == ExplorerConfig()
+    wide = with_body(NavigatorConfig(), AgentConfig(radius_m=0.25, step_m=0.1, turn_deg=15.0))
+    assert wide.costmap.robot_radius_m == wide.follower.robot_radius_m == 0.25
+    assert (wide.follower.step_m, wide.follower.turn_deg) == (0.1, 15.0)
+    assert wide.astar == NavigatorConfig().astar  # the rest is untouched
