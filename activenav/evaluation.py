@@ -5,8 +5,8 @@ Layout of `--out DIR`:
   appended as episodes finish, each line with one write() of the whole line followed by fsync. A
   rerun with the same settings skips the episode indices already there; a line cut short by a kill
   (no trailing newline) is ignored and cut off before appending. Lines written with other settings
-  (source, goals, seed, max_steps, split, checkpoint) make the rerun stop with an error instead of
-  mixing results.
+  (source, goals, seed, max_steps, split) or of other model files (SHA-256) make the rerun stop
+  with an error instead of mixing results (activenav.result_log).
 - `summary.md`, `summary.json`: the tables by m-ON (activenav.report), written atomically.
 - `explored_area.png`, `success_vs_budget.png`: the figures.
 
@@ -19,14 +19,12 @@ and agents; results come back per episode to the parent, the only writer of the 
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import logging
 import multiprocessing as mp
-import os
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from itertools import product
 from pathlib import Path
 
@@ -36,6 +34,8 @@ from activenav import atomic
 from activenav.episode_loop import EpisodeResult, run_episode
 from activenav.errors import InputError
 from activenav.heap import return_freed_memory
+from activenav.model_files import check_unchanged, digest_and_stamp
+from activenav.result_log import ResultLog, read_records
 from activenav.report import BootstrapConfig, method_table, report_markdown, summarise, table_d, write_figures
 from activenav.runner import build_agent
 from activenav.suite import EpisodeSuite, SuiteSpec
@@ -64,6 +64,14 @@ class EvalSetup:
     """Anticipation model of the occant planner (None = the shipped one)."""
     occant_sha256: str | None = None
     """SHA-256 of that model's bytes (recorded with the occant methods)."""
+    model_files: dict = field(default_factory=dict)
+    """"expo" / "occant" -> (the file loaded, its stamp when hashed): a worker refuses to go on
+    when a file it loads changed since (activenav.model_files.check_unchanged)."""
+
+    def check_models_unchanged(self, planner: str, camera: str) -> None:
+        for kind, used in (("expo", camera in ("expo", "expo-sample")), ("occant", planner == "occant")):
+            if used and kind in self.model_files:
+                check_unchanged(*self.model_files[kind])
 
     def run_config(self) -> dict:
         """The settings that make two result lines comparable (stored in every line)."""
@@ -120,6 +128,7 @@ class EpisodeRunner:
     def __call__(self, job: EvalJob) -> dict:
         episode = self.suite.episode(job.index)
         rng = np.random.default_rng([self.setup.seed, job.index])
+        self.setup.check_models_unchanged(job.planner, job.camera)
         agent = build_agent(job.planner, job.camera, self.setup.checkpoint, rng, self.setup.occant_checkpoint)
         result = run_episode(self.suite, episode, agent, rng, max_steps=self.setup.max_steps)
         del agent
@@ -161,95 +170,6 @@ def execute(jobs: list[EvalJob], setup: EvalSetup, workers: int, on_record) -> N
             if outcome[0] == "input_error":
                 raise InputError(outcome[1], outcome[2])
             on_record(outcome[1])
-
-
-def same_run(record: dict, run_config: dict, checkpoint: str | None = None) -> bool:
-    """Whether `record` was run with the settings `run_config` (ResultLog.open: a record written
-    before models were kept by content names the --checkpoint it ran with in its settings)."""
-    run = dict(record.get("run") or {})
-    legacy = run.pop("checkpoint", None)
-    if run != run_config:
-        return False
-    return "models" in record or legacy == checkpoint
-
-
-class ResultLog:
-    """The append-only JSONL of one method (module docstring)."""
-
-    def __init__(self, path: Path):
-        self.path = Path(path)
-        self._fd: int | None = None
-
-    def open(self, run_config: dict, models: dict | None = None, checkpoint: str | None = None) -> dict[int, dict]:
-        """Open for appending (a link or a non-regular file at the path is refused before anything
-        is read), read the finished episodes {index: record}, cut off a torn last line. Records of
-        other settings, or of other model files (`models`), are refused. The settings say which
-        episodes ran (the same for every method, so that methods pair); the model files are
-        told apart by content. Records from before models were kept carry --checkpoint in their
-        settings instead: they must name `checkpoint`."""
-        if self.path.is_symlink() or (self.path.exists() and not self.path.is_file()):
-            raise InputError(self.path, "is a link or not a regular file; results are never written through one")
-        try:
-            fd = atomic.open_append(self.path)
-        except OSError as err:
-            raise InputError(self.path, f"cannot append results ({err.strerror})") from None
-        try:
-            records, torn = read_records(self.path)
-            for record in records.values():
-                if not same_run(record, run_config, checkpoint):
-                    raise InputError(self.path, f"holds episodes run with other settings ({record.get('run')} vs "
-                                                f"{run_config}); use another --out or delete the file")
-                if models is not None and record.get("models", models) != models:
-                    raise InputError(self.path, f"holds episodes of other model files ({record['models']} vs "
-                                                f"{models}); use another --out or delete the file")
-            if torn:
-                log.warning("%s: ignoring a torn last line (%d bytes) left by an interrupted run", self.path, torn)
-                os.ftruncate(fd, os.fstat(fd).st_size - torn)
-        except BaseException:
-            os.close(fd)
-            raise
-        self._fd = fd
-        return records
-
-    def append(self, record: dict) -> None:
-        line = (json.dumps(record, separators=(",", ":")) + "\n").encode()
-        written = os.write(self._fd, line)
-        if written != len(line):
-            raise OSError(f"{self.path}: short write ({written} of {len(line)} bytes)")
-        os.fsync(self._fd)
-
-    def close(self) -> None:
-        if self._fd is not None:
-            os.close(self._fd)
-            self._fd = None
-
-
-RECORD_KEYS = ("episode_index", "planner", "camera", "num_goals", "success", "progress", "spl", "ppl", "steps",
-               "walked_m", "collisions", "max_steps", "found_steps", "explored_curve_m2")
-"""Fields every result record has (record_from_result)."""
-
-
-def read_records(path: Path) -> tuple[dict[int, dict], int]:
-    """({episode_index: record} of a results JSONL (the first record of an index wins), length in
-    bytes of a torn last line (0 if none)); InputError naming the line that is not a record."""
-    records: dict[int, dict] = {}
-    if not path.exists():
-        return records, 0
-    *lines, tail = path.read_bytes().split(b"\n")
-    for number, line in enumerate(lines, start=1):
-        if not line.strip():
-            continue
-        try:
-            record = json.loads(line)
-            missing = [k for k in RECORD_KEYS if k not in record]
-            index = int(record["episode_index"])
-        except (ValueError, KeyError, TypeError):
-            missing = ["a JSON object"]
-        if missing:
-            raise InputError(path, f"line {number} is not a result record (no {missing[0]}); remove it or use "
-                                   "another --out")
-        records.setdefault(index, record)
-    return records, len(tail)
 
 
 def report_command(args: argparse.Namespace) -> int:
@@ -308,31 +228,21 @@ def _methods(args: argparse.Namespace) -> list[tuple[str, str]]:
     return list(product(planners, cameras))
 
 
-def file_digest(path: Path) -> str | None:
-    """SHA-256 of a checkpoint's bytes; None when it cannot be read (the agent built next says why)."""
-    try:
-        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-    except OSError:
-        return None
-
-
-def checkpoint_digest(checkpoint: Path | None) -> str | None:
-    """SHA-256 of the EXPO checkpoint the run uses (`checkpoint`, or the shipped one)."""
-    from activenav.camera import SHIPPED_EXPO_CHECKPOINT
-
-    return file_digest(checkpoint or SHIPPED_EXPO_CHECKPOINT)
-
-
 def eval_command(args: argparse.Namespace) -> int:
     from activenav.navigation import DEFAULT_OCCANT_CHECKPOINT
 
     if args.split is not None and args.scenes is None:
         raise InputError("--split", "selects LIFULL plans: give --scenes with a LIFULL folder")
     methods = _methods(args)
+    from activenav.camera import SHIPPED_EXPO_CHECKPOINT
+
+    expo_file = args.checkpoint or SHIPPED_EXPO_CHECKPOINT
+    occant_file = args.occant_checkpoint or DEFAULT_OCCANT_CHECKPOINT
+    (expo_sha, expo_stamp), (occant_sha, occant_stamp) = digest_and_stamp(expo_file), digest_and_stamp(occant_file)
     setup = EvalSetup(SuiteSpec(scenes=args.scenes, dataset=args.dataset, num_goals=args.goals, seed=args.seed,
-                                split=args.split), args.max_steps, args.seed, args.checkpoint,
-                      checkpoint_digest(args.checkpoint), args.occant_checkpoint,
-                      file_digest(args.occant_checkpoint or DEFAULT_OCCANT_CHECKPOINT))
+                                split=args.split), args.max_steps, args.seed, args.checkpoint, expo_sha,
+                      args.occant_checkpoint, occant_sha, {"expo": (expo_file, expo_stamp),
+                                                           "occant": (occant_file, occant_stamp)})
     suite = EpisodeSuite(setup.spec)
     indices = select_indices(suite, args.episodes, args.dataset is not None)
     probe = np.random.default_rng(0)

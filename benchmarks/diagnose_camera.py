@@ -40,7 +40,7 @@ from activenav.camera import SHIPPED_EXPO_CHECKPOINT
 from activenav.camera.base import pan_steps
 from activenav.camera.guard import GuardConfig, LookAheadGuard
 from activenav.episode_loop import run_episode
-from activenav.evaluation import file_digest
+from activenav.model_files import file_digest
 from activenav.navigation import nav_policy_factory
 from activenav.report import bootstrap_mean
 from activenav.runner import camera_policy_from_args

@@ -41,7 +41,7 @@ def test_a_replaced_file_keeps_its_mode(tmp_path):
 
 def test_a_fifo_at_the_results_file_is_refused_without_blocking(tmp_path):
     from activenav.errors import InputError
-    from activenav.evaluation import ResultLog
+    from activenav.result_log import ResultLog
 
     os.mkfifo(tmp_path / "fbe-fixed.jsonl")
     with pytest.raises(InputError, match="is a link or not a regular file"):

@@ -295,6 +295,36 @@ def test_a_checkpoint_replaced_between_runs_is_not_mixed_into_its_results(capsys
     assert "oracle-expo.jsonl" in line and "other model files" in line
 
 
+def test_a_checkpoint_rewritten_during_the_run_stops_it(capsys, tmp_path, monkeypatch):
+    """The checkpoint is hashed when the eval starts; a worker that finds the file rewritten before
+    an episode stops the run with one line (its episodes would load the new weights under the old
+    hash); the episodes finished before stay."""
+    import json
+    import shutil
+
+    from activenav import evaluation
+    from activenav.camera import SHIPPED_EXPO_CHECKPOINT
+    from activenav.camera.expo import ExpoNet, load_expo_net, save_expo_checkpoint
+
+    ckpt = tmp_path / "expo.pt"
+    shutil.copy(SHIPPED_EXPO_CHECKPOINT, ckpt)
+    real = evaluation.EpisodeRunner.__call__
+
+    def rewrite_after_the_first(self, job):
+        if job.index == 1:
+            save_expo_checkpoint(ckpt, ExpoNet(load_expo_net(SHIPPED_EXPO_CHECKPOINT).config))
+        return real(self, job)
+
+    monkeypatch.setattr(evaluation.EpisodeRunner, "__call__", rewrite_after_the_first)
+    args = ["eval", "--planner", "oracle", "--camera", "expo", "--checkpoint", str(ckpt), "--episodes", "3",
+            "--max-steps", "3", "--workers", "1", "--out", str(tmp_path / "o")]
+    assert main(args) == 2
+    errors = [x for x in capsys.readouterr().err.splitlines() if x.startswith("activenav: error:")]
+    assert len(errors) == 1 and "expo.pt: was replaced or rewritten while the evaluation ran" in errors[0]
+    kept = [json.loads(x) for x in (tmp_path / "o" / "oracle-expo.jsonl").read_text().splitlines()]
+    assert [r["episode_index"] for r in kept] == [0]
+
+
 def test_a_trained_occant_model_is_used_by_the_occant_planner(capsys, tmp_path):
     import shutil
 

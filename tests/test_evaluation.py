@@ -8,7 +8,8 @@ import pytest
 
 from activenav.errors import InputError
 from activenav.atomic import write_text
-from activenav.evaluation import EpisodeRunner, EvalJob, EvalSetup, ResultLog
+from activenav.evaluation import EpisodeRunner, EvalJob, EvalSetup
+from activenav.result_log import ResultLog
 from activenav.report import (
     BootstrapConfig,
     bootstrap_mean,

@@ -1,0 +1,104 @@
+"""The append-only JSONL of one method's eval results (`activenav eval --out DIR`, one file per
+planner x camera): written one whole line per finished episode, read back with a torn last line
+cut off, refused when its records were run with other settings or other model files."""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+from pathlib import Path
+
+from activenav import atomic
+from activenav.errors import InputError
+
+log = logging.getLogger(__name__)
+
+
+def same_run(record: dict, run_config: dict, checkpoint: str | None = None) -> bool:
+    """Whether `record` was run with the settings `run_config` (ResultLog.open: a record written
+    before models were kept by content names the --checkpoint it ran with in its settings)."""
+    run = dict(record.get("run") or {})
+    legacy = run.pop("checkpoint", None)
+    if run != run_config:
+        return False
+    return "models" in record or legacy == checkpoint
+
+
+class ResultLog:
+    """The append-only JSONL of one method (module docstring)."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self._fd: int | None = None
+
+    def open(self, run_config: dict, models: dict | None = None, checkpoint: str | None = None) -> dict[int, dict]:
+        """Open for appending (a link or a non-regular file at the path is refused before anything
+        is read), read the finished episodes {index: record}, cut off a torn last line. Records of
+        other settings, or of other model files (`models`), are refused. The settings say which
+        episodes ran (the same for every method, so that methods pair); the model files are
+        told apart by content. Records from before models were kept carry --checkpoint in their
+        settings instead: they must name `checkpoint`."""
+        if self.path.is_symlink() or (self.path.exists() and not self.path.is_file()):
+            raise InputError(self.path, "is a link or not a regular file; results are never written through one")
+        try:
+            fd = atomic.open_append(self.path)
+        except OSError as err:
+            raise InputError(self.path, f"cannot append results ({err.strerror})") from None
+        try:
+            records, torn = read_records(self.path)
+            for record in records.values():
+                if not same_run(record, run_config, checkpoint):
+                    raise InputError(self.path, f"holds episodes run with other settings ({record.get('run')} vs "
+                                                f"{run_config}); use another --out or delete the file")
+                if models is not None and record.get("models", models) != models:
+                    raise InputError(self.path, f"holds episodes of other model files ({record['models']} vs "
+                                                f"{models}); use another --out or delete the file")
+            if torn:
+                log.warning("%s: ignoring a torn last line (%d bytes) left by an interrupted run", self.path, torn)
+                os.ftruncate(fd, os.fstat(fd).st_size - torn)
+        except BaseException:
+            os.close(fd)
+            raise
+        self._fd = fd
+        return records
+
+    def append(self, record: dict) -> None:
+        line = (json.dumps(record, separators=(",", ":")) + "\n").encode()
+        written = os.write(self._fd, line)
+        if written != len(line):
+            raise OSError(f"{self.path}: short write ({written} of {len(line)} bytes)")
+        os.fsync(self._fd)
+
+    def close(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+
+RECORD_KEYS = ("episode_index", "planner", "camera", "num_goals", "success", "progress", "spl", "ppl", "steps",
+               "walked_m", "collisions", "max_steps", "found_steps", "explored_curve_m2")
+"""Fields every result record has (record_from_result)."""
+
+
+def read_records(path: Path) -> tuple[dict[int, dict], int]:
+    """({episode_index: record} of a results JSONL (the first record of an index wins), length in
+    bytes of a torn last line (0 if none)); InputError naming the line that is not a record."""
+    records: dict[int, dict] = {}
+    if not path.exists():
+        return records, 0
+    *lines, tail = path.read_bytes().split(b"\n")
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+            missing = [k for k in RECORD_KEYS if k not in record]
+            index = int(record["episode_index"])
+        except (ValueError, KeyError, TypeError):
+            missing = ["a JSON object"]
+        if missing:
+            raise InputError(path, f"line {number} is not a result record (no {missing[0]}); remove it or use "
+                                   "another --out")
+        records.setdefault(index, record)
+    return records, len(tail)
