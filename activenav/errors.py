@@ -12,6 +12,9 @@ class InputError(Exception):
         self.problem = problem
         super().__init__(f"{self.source}: {problem}")
 
+    def __reduce__(self):  # raised in an eval or training worker, it must reach the parent intact
+        return (self.__class__, (self.source, self.problem))
+
 
 class SceneFormatError(InputError):
     """A plan, map or scene id that cannot be turned into a Scene."""

@@ -363,3 +363,15 @@ def test_save_and_snapshot_need_an_existing_folder(capsys, tmp_path):
 def test_stdout_takes_the_whole_recording(capsys, tmp_path):
     line = one_line_error(capsys, ["run", "--episode", "0", "--stdout", "--save", str(tmp_path / "x.rrd")])
     assert "--stdout: takes the whole recording" in line
+
+
+def test_input_errors_cross_process_boundaries():
+    """A worker process's InputError (e.g. a model rewritten mid-run) is pickled back to the
+    parent, which prints it as one line: every kind must unpickle to the same message."""
+    import pickle
+
+    from activenav.errors import CheckpointError, EpisodeFormatError, InputError, SceneFormatError
+
+    for kind in (InputError, SceneFormatError, EpisodeFormatError, CheckpointError):
+        err = pickle.loads(pickle.dumps(kind("a/b.pt", "is broken")))
+        assert type(err) is kind and str(err) == "a/b.pt: is broken" and err.source == "a/b.pt"
