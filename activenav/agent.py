@@ -59,13 +59,13 @@ class ViewSource(Protocol):
 
 
 @dataclass(frozen=True)
-class GroundTruth:
+class EpisodeTruth:
     """The true scene of an episode: for ground-truth policies (oracle, OccAnt-GT) only."""
 
     navgrid: NavGrid
+    """Navigable floor for the context's body (obstacles inflated by `EpisodeContext.body.radius_m`)."""
     goals: tuple[tuple[int, float, float], ...]
     """(category index, x_m, y_m) of every goal of the episode, in order."""
-    agent_radius_m: float
 
 
 @dataclass(frozen=True)
@@ -79,7 +79,7 @@ class EpisodeContext:
     body: AgentConfig = field(default_factory=AgentConfig)
     """The robot's body: radius and motion of one action, which the planners' costmaps and path
     follower must assume (activenav.navigation.with_body)."""
-    truth: GroundTruth | None = None
+    truth: EpisodeTruth | None = None
     """The true map and goals (None on a robot, and for policies that must not see them)."""
 
 

@@ -13,7 +13,7 @@ from typing import Protocol
 
 import numpy as np
 
-from activenav.agent import Agent, EpisodeContext, GroundTruth
+from activenav.agent import Agent, EpisodeContext, EpisodeTruth
 from activenav.sim.config import GOAL_COLOURS, CameraConfig
 from activenav.sim.world import World
 from activenav.suite import EpisodeSuite
@@ -31,7 +31,7 @@ def episode_context(task: MultiONTask) -> EpisodeContext:
     find, the world's camera and the ground truth (for the oracle and OccAnt-GT)."""
     episode, world = task.episode, task.world
     goals = tuple((GOAL_COLOURS.index(c), x, y) for c, x, y in episode.goals)
-    truth = GroundTruth(task.navgrid, goals, world.agent_cfg.radius_m)
+    truth = EpisodeTruth(task.navgrid, goals)
     return EpisodeContext(tuple(g[0] for g in goals[task.goals_found:]), world.camera_cfg, world.agent_cfg, truth)
 
 

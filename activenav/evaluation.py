@@ -46,6 +46,11 @@ DEFAULT_EPISODES = 50
 """Episodes generated when neither --episodes nor --dataset is given."""
 
 
+def model_kinds(planner: str, camera: str) -> tuple[str, ...]:
+    """The learned models ("expo", "occant") method planner+camera loads."""
+    return (("expo",) if camera in ("expo", "expo-sample") else ()) + (("occant",) if planner == "occant" else ())
+
+
 @dataclass(frozen=True)
 class EvalSetup:
     """Everything a worker needs besides the job (picklable)."""
@@ -69,8 +74,8 @@ class EvalSetup:
     when a file it loads changed since (activenav.model_files.check_unchanged)."""
 
     def check_models_unchanged(self, planner: str, camera: str) -> None:
-        for kind, used in (("expo", camera in ("expo", "expo-sample")), ("occant", planner == "occant")):
-            if used and kind in self.model_files:
+        for kind in model_kinds(planner, camera):
+            if kind in self.model_files:
                 check_unchanged(*self.model_files[kind])
 
     def run_config(self) -> dict:
@@ -90,9 +95,10 @@ class EvalSetup:
         runs gives other records (kept beside "run", which stays the same for every method so that
         methods pair in `report`)."""
         models = {}
-        if camera in ("expo", "expo-sample"):
+        kinds = model_kinds(planner, camera)
+        if "expo" in kinds:
             models["expo_sha256"] = self.checkpoint_sha256
-        if planner == "occant":
+        if "occant" in kinds:
             models["occant_checkpoint"] = None if self.occant_checkpoint is None else str(self.occant_checkpoint)
             models["occant_sha256"] = self.occant_sha256
         return models
@@ -229,20 +235,21 @@ def _methods(args: argparse.Namespace) -> list[tuple[str, str]]:
 
 
 def eval_command(args: argparse.Namespace) -> int:
+    from activenav.camera import SHIPPED_EXPO_CHECKPOINT
     from activenav.navigation import DEFAULT_OCCANT_CHECKPOINT
 
     if args.split is not None and args.scenes is None:
         raise InputError("--split", "selects LIFULL plans: give --scenes with a LIFULL folder")
     methods = _methods(args)
-    from activenav.camera import SHIPPED_EXPO_CHECKPOINT
-
-    expo_file = args.checkpoint or SHIPPED_EXPO_CHECKPOINT
-    occant_file = args.occant_checkpoint or DEFAULT_OCCANT_CHECKPOINT
-    (expo_sha, expo_stamp), (occant_sha, occant_stamp) = digest_and_stamp(expo_file), digest_and_stamp(occant_file)
+    files = {"expo": args.checkpoint or SHIPPED_EXPO_CHECKPOINT,
+             "occant": args.occant_checkpoint or DEFAULT_OCCANT_CHECKPOINT}
+    used = {kind for m in methods for kind in model_kinds(*m)}  # only the models this run loads are read
+    read = {kind: digest_and_stamp(files[kind]) for kind in used}
+    sha = {kind: digest for kind, (digest, _) in read.items()}
     setup = EvalSetup(SuiteSpec(scenes=args.scenes, dataset=args.dataset, num_goals=args.goals, seed=args.seed,
-                                split=args.split), args.max_steps, args.seed, args.checkpoint, expo_sha,
-                      args.occant_checkpoint, occant_sha, {"expo": (expo_file, expo_stamp),
-                                                           "occant": (occant_file, occant_stamp)})
+                                split=args.split), args.max_steps, args.seed, args.checkpoint, sha.get("expo"),
+                      args.occant_checkpoint, sha.get("occant"),
+                      {kind: (files[kind], stamp) for kind, (_, stamp) in read.items()})
     suite = EpisodeSuite(setup.spec)
     indices = select_indices(suite, args.episodes, args.dataset is not None)
     probe = np.random.default_rng(0)

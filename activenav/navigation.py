@@ -7,7 +7,7 @@ from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path
 
-from activenav.agent import EpisodeContext, GroundTruth, NavPolicyFactory
+from activenav.agent import EpisodeContext, EpisodeTruth, NavPolicyFactory
 from activenav.errors import CheckpointError, InputError
 from activenav.ground_truth import occupancy_on_grid
 from activenav.sim.camera import mapping_sensor
@@ -31,7 +31,7 @@ def explorer_config(body: AgentConfig) -> ExplorerConfig:
     return replace(config, navigator=with_body(config.navigator, body))
 
 
-def _truth_of(context: EpisodeContext, planner: str) -> GroundTruth:
+def _truth_of(context: EpisodeContext, planner: str) -> EpisodeTruth:
     if context.truth is None:
         raise ValueError(f"the {planner} planner plans on the ground truth: the episode context has none")
     return context.truth
@@ -42,7 +42,7 @@ def oracle_factory() -> NavPolicyFactory:
 
     def make(context, grid, rng):
         truth = _truth_of(context, "oracle")
-        occupancy = occupancy_on_grid(truth.navgrid, grid, truth.agent_radius_m)
+        occupancy = occupancy_on_grid(truth.navgrid, grid, context.body.radius_m)
         config = OracleConfig()
         config = replace(config, navigator=with_body(config.navigator, context.body))
         return OracleAgent(occupancy, grid, {category: (x, y) for category, x, y in truth.goals}, rng, config)
@@ -110,7 +110,7 @@ def occant_gt_factory() -> NavPolicyFactory:
 
     def make(context, grid, rng):
         truth = _truth_of(context, "occant-gt")
-        return OccAntGTExplorer(occupancy_on_grid(truth.navgrid, grid, truth.agent_radius_m), rng, grid,
+        return OccAntGTExplorer(occupancy_on_grid(truth.navgrid, grid, context.body.radius_m), rng, grid,
                                 explorer_config(context.body))
 
     return make
