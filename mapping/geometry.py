@@ -7,7 +7,7 @@ the map here and every default follows (learned models record the geometry they 
 on and refuse another).
 """
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 
 @dataclass(frozen=True)
@@ -43,10 +43,6 @@ class MapGeometry:
     @property
     def crop_cells(self) -> int:
         return self.cells(self.crop_extent_m)
-
-    def as_dict(self) -> dict:
-        """What a checkpoint stores of the map it was trained on."""
-        return asdict(self)
 
 
 DEFAULT_MAP = MapGeometry()
