@@ -6,7 +6,7 @@
 #   continues where it stopped; `activenav report` then writes the tables with paired intervals
 #   (OUT/house_test_vs_fixed.md, OUT/house_test_vs_fbe.md, OUT/<source>/paired_camera.md). The
 #   summary.md each eval writes into its folder covers only that eval's methods: the reports are
-#   the tables.
+#   the tables. Figure 3 (explored area vs step, FBE x cameras): OUT/house-Mon/explored_area_fbe.png.
 #
 # Usage: bash scripts/paper_tables.sh CHECKPOINT [EPISODES] [OUT] [TABLES]
 #   CHECKPOINT  the EXPO checkpoint chosen on val (never on test)
@@ -30,6 +30,7 @@ for part in $parts; do
       dir="$out/house-${m}on"
       activenav eval --scenes house:test --goals "$m" "${common[@]}" --compare \
         --planner fbe --camera fixed naive "$expo" multi-fixed --out "$dir"
+      cp "$dir/explored_area.png" "$dir/explored_area_fbe.png"  # Figure 3; the next eval rewrites explored_area.png
       activenav eval --scenes house:test --goals "$m" "${common[@]}" --compare \
         --planner occant-gt occant --camera fixed naive "$expo" --out "$dir"
       ;;
