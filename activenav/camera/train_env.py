@@ -163,11 +163,13 @@ class CameraTrainingEnv:
             raise RuntimeError("the episode is over; call reset(seed)")
         decision = self.agent.decision
         area_before = self.mapper.explored_area_m2
-        goal, left_before_m = self._goal_distance()
+        left_before_m = self._goal_distance_m()
         result = self.task.step(decision.nav, self.agent.coordinate(CameraAction(int(action))))
         self.agent.observe(result)
-        progress_m = 0.0 if goal is None else left_before_m - (0.0 if result.found_goal else self._goal_distance()[1])
-        progress_m = progress_m if math.isfinite(progress_m) else 0.0  # off the NavGrid's reach: no signal
+        progress_m = 0.0
+        if left_before_m is not None:  # the goal it found has 0 left; otherwise the same goal's distance now
+            progress_m = left_before_m - (0.0 if result.found_goal else self._goal_distance_m())
+            progress_m = progress_m if math.isfinite(progress_m) else 0.0  # off the NavGrid's reach: no signal
         terms = step_reward(decision, area_before, self.mapper.explored_area_m2, result.observation.pose,
                             self.config.reward, self._new_goals_seen(result.observation.semantic), result.collided,
                             progress_m)
@@ -188,13 +190,12 @@ class CameraTrainingEnv:
                     "nav_failure": float(failed)}
         return self._last_obs, terms.as_dict(), done, info
 
-    def _goal_distance(self) -> tuple[int | None, float]:
-        """(index, geodesic metres left) of the current goal, for the progress term; (None, 0)
-        when the term is off or every goal is found."""
-        index = self.task.goal_index
-        if self.config.reward.progress_weight == 0.0 or index is None:
-            return None, 0.0
-        return index, self.task.distance_to_goal_m(index)
+    def _goal_distance_m(self) -> float | None:
+        """Geodesic metres left to the current goal, for the progress term; None when the term is
+        off or every goal is found."""
+        if self.config.reward.progress_weight == 0.0 or self.task.goal_index is None:
+            return None
+        return self.task.distance_to_goal_m()
 
     def _new_goals_seen(self, semantic: np.ndarray) -> int:
         """How many of the episode's goal categories appear in `semantic` for the first time."""
