@@ -4,22 +4,27 @@
         --variants fixed expo expo+guard heuristic heuristic+guard --out runs/diagnose-val
 
 Each variant is a camera policy (`activenav eval --camera` names) with optional modifiers:
-`+guard` turns on the look-ahead guard (activenav.camera.guard); `expo:NAME` (or
-`expo-sample:NAME`) loads the EXPO checkpoint given as `--checkpoints NAME=PATH` instead of the
-shipped one. Every variant runs the same
-episodes as `activenav eval` with the same --scenes / --goals / --seed (episode N, agent rng
-seeded with (seed, N)), FBE planner. Per episode it counts, besides the eval metrics:
+`+guard` turns on the look-ahead guard (activenav.camera.guard), `+guardL` the guard with a
+look-ahead of L metres (e.g. `+guard1.5`; default 0.5), `+unknownW` FBE with its costmap's
+weight of unexplored cells set to W (planners.costmap.CostmapConfig.unknown_weight; default 1);
+`expo:NAME` (or `expo-sample:NAME`) loads the EXPO checkpoint given as `--checkpoints NAME=PATH`
+instead of the shipped one. Every variant runs the same episodes as `activenav eval` with the
+same --scenes / --goals / --seed (episode N, agent rng seeded with (seed, N)), FBE planner. Per episode it counts, besides the eval metrics:
 
 - hypothesis (a), frontier switches: changes of FBE's exploration target;
 - hypothesis (b), blind FORWARD steps: the body's corridor of the next 0.5 m holds unexplored
   cells (camera.guard.corridor_cells) while the camera ends the step > 30 deg off the body heading,
   and the collisions of such steps vs all collisions;
+- where collisions happen: collided FORWARD steps that follow a body turn, and those whose swept
+  corridor (one step plus the body radius, half width the radius) held a mapped obstacle before
+  the step: the path follower drove into what the map already showed;
 - hypothesis (f), the camera reward's terms summed over the episode (area, heading, turn), as
   training computes them (camera.reward).
 
 Records go to OUT/<variant>.jsonl (one line per episode with the run's settings and the EXPO
-file's SHA-256; a rerun skips finished episodes and refuses other settings), then a table of
-means and paired 95% bootstrap intervals against the first variant is printed.
+file's SHA-256; a rerun skips finished episodes and refuses other settings; a counter that older
+records lack shows as —), then a table of means and paired 95% bootstrap intervals against the
+first variant is printed.
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ import math
 import os
 import sys
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -38,32 +44,72 @@ from activenav.agent import Agent, StackConfig, step_reward
 from activenav.atomic import open_append, write_text
 from activenav.camera import SHIPPED_EXPO_CHECKPOINT
 from activenav.camera.base import pan_steps
-from activenav.camera.guard import GuardConfig, LookAheadGuard
+from activenav.camera.guard import GuardConfig, LookAheadGuard, corridor_cells
 from activenav.episode_loop import run_episode
 from activenav.model_files import file_digest
-from activenav.navigation import nav_policy_factory
+from activenav.navigation import explorer_config
 from activenav.report import bootstrap_mean
 from activenav.runner import camera_policy_from_args
 from activenav.sim.actions import NavAction
 from activenav.sim.config import AgentConfig, CameraConfig
 from activenav.suite import EpisodeSuite, SuiteSpec
+from planners.fbe import FrontierExplorer
 from mapping.grid import wrap_angle
 
-COUNTS = ("blind_forward", "blind_collisions", "frontier_switches", "reward_area", "reward_heading", "reward_turn",
-          "guarded")
+COUNTS = ("blind_forward", "blind_collisions", "collisions_after_turn", "collisions_mapped", "frontier_switches",
+          "reward_area", "reward_heading", "reward_turn", "guarded")
 METRICS = ("success", "spl", "collisions", "walked_m") + COUNTS
 
 
-def parse_variant(name: str, checkpoints: dict[str, str]) -> tuple[str, str | None, bool]:
-    """(camera, checkpoint path or None, guard) of a variant name."""
+@dataclass(frozen=True)
+class Variant:
+    camera: str
+    """`activenav eval --camera` name."""
+    checkpoint: str | None
+    """EXPO checkpoint (None: the shipped one)."""
+    guard: GuardConfig | None
+    """The look-ahead guard's settings (None: no guard)."""
+    unknown_weight: float = 1.0
+    """FBE's costmap weight of unexplored cells (planners.costmap.CostmapConfig.unknown_weight)."""
+
+
+def _modifier_value(name: str, mod: str, prefix: str, default: float, minimum: float) -> float:
+    text = mod.removeprefix(prefix)
+    try:
+        value = float(text) if text else default
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value >= minimum):
+        raise SystemExit(f"variant {name!r}: modifier {mod!r} needs a number >= {minimum:g} after {prefix!r}")
+    return value
+
+
+def parse_variant(name: str, checkpoints: dict[str, str]) -> Variant:
+    """The variant a name describes (module docstring)."""
     policy, *mods = name.split("+")
-    unknown = set(mods) - {"guard"}
-    if unknown:
-        raise SystemExit(f"variant {name!r}: unknown modifier(s) {sorted(unknown)}; known: guard")
+    guard, unknown_weight = None, 1.0
+    for mod in mods:
+        if mod.startswith("guard"):
+            guard = GuardConfig(look_ahead_m=_modifier_value(name, mod, "guard", GuardConfig().look_ahead_m, 0.01))
+        elif mod.startswith("unknown"):
+            unknown_weight = _modifier_value(name, mod, "unknown", math.nan, 1.0)
+        else:
+            raise SystemExit(f"variant {name!r}: unknown modifier {mod!r}; known: guard, guardL, unknownW")
     camera, _, tag = policy.partition(":")
     if tag and tag not in checkpoints:
         raise SystemExit(f"variant {name!r}: no --checkpoints {tag}=PATH given")
-    return camera, checkpoints.get(tag) if tag else None, "guard" in mods
+    return Variant(camera, checkpoints.get(tag) if tag else None, guard, unknown_weight)
+
+
+def fbe_with(unknown_weight: float):
+    """FBE's factory (activenav.navigation.fbe_factory) with its costmap's unknown_weight set."""
+
+    def make(context, grid, rng):
+        config = explorer_config(context.body)
+        costmap = replace(config.navigator.costmap, unknown_weight=unknown_weight)
+        return FrontierExplorer(rng, replace(config, navigator=replace(config.navigator, costmap=costmap)), grid)
+
+    return make
 
 
 class Counters:
@@ -71,10 +117,14 @@ class Counters:
 
     def __init__(self):
         self.probe = LookAheadGuard(GuardConfig(), CameraConfig().pan_deg, AgentConfig().turn_deg)
+        self.swept = GuardConfig(look_ahead_m=AgentConfig().step_m + AgentConfig().radius_m)
         self.max_offset_rad = math.radians(GuardConfig().max_offset_deg)
         self.counts = dict.fromkeys(COUNTS, 0.0)
         self._target = None
         self._blind = False
+        self._after_turn = False
+        self._into_mapped = False
+        self._last_nav = None
         self._area = 0.0
 
     def __call__(self, step_index, task, agent, step) -> None:
@@ -82,6 +132,8 @@ class Counters:
             decision = agent.decision
             c = self.counts
             c["blind_collisions"] += float(self._blind and step.collided)
+            c["collisions_after_turn"] += float(self._after_turn and step.collided)
+            c["collisions_mapped"] += float(self._into_mapped and step.collided)
             c["guarded"] += float(decision.guarded)
             if agent._steps > agent.config.initial_sweep_steps and decision.heuristic is not None:
                 terms = step_reward(decision, self._area, agent.mapper.explored_area_m2, step.observation.pose)
@@ -95,10 +147,15 @@ class Counters:
             if cell is not None:
                 self._target = cell
         self._area = agent.mapper.explored_area_m2
-        self._blind = False
+        self._blind = self._after_turn = self._into_mapped = False
 
     def before_step(self, agent, camera_after_offset_rad: float) -> None:
         decision = agent.decision
+        if decision.nav == NavAction.FORWARD:
+            self._after_turn = self._last_nav in (NavAction.TURN_LEFT, NavAction.TURN_RIGHT)
+            cells = corridor_cells(agent.mapper.grid, *decision.pose, self.swept)
+            self._into_mapped = bool(agent.mapper.obstacle[cells[:, 0], cells[:, 1]].any())
+        self._last_nav = decision.nav
         if decision.nav == NavAction.FORWARD and abs(camera_after_offset_rad) > self.max_offset_rad + 1e-9:
             self._blind = self.probe.blind(agent.mapper.explored, agent.mapper.grid, decision.pose)
             self.counts["blind_forward"] += float(self._blind)
@@ -128,10 +185,10 @@ def run_one(job: tuple) -> dict:
     spec, seed, variant, checkpoints, index, max_steps = job
     if _SUITE is None:
         _SUITE = EpisodeSuite(spec)
-    camera, checkpoint, guard = parse_variant(variant, checkpoints)
+    spec_v = parse_variant(variant, checkpoints)
     rng = np.random.default_rng([seed, index])
-    policy = camera_policy_from_args(argparse.Namespace(camera=camera, checkpoint=checkpoint), rng)
-    agent = CountingAgent(nav_policy_factory("fbe"), policy, StackConfig(guard=GuardConfig() if guard else None),
+    policy = camera_policy_from_args(argparse.Namespace(camera=spec_v.camera, checkpoint=spec_v.checkpoint), rng)
+    agent = CountingAgent(fbe_with(spec_v.unknown_weight), policy, StackConfig(guard=spec_v.guard),
                           always_heuristic=True)
     agent.counters = Counters()
     result = run_episode(_SUITE, _SUITE.episode(index), agent, rng, max_steps=max_steps, hook=agent.counters)
@@ -184,7 +241,7 @@ def main(argv=None) -> int:
     runs: dict[str, dict] = {}
     jobs = []
     for v in args.variants:
-        _, checkpoint, _ = parse_variant(v, checkpoints)
+        checkpoint = parse_variant(v, checkpoints).checkpoint
         runs[v] = {"scenes": args.scenes, "goals": args.goals, "seed": args.seed, "max_steps": args.max_steps,
                    "checkpoint_sha256": file_digest(checkpoint or SHIPPED_EXPO_CHECKPOINT)}
         done[v] = read_records(args.out / f"{v}.jsonl", runs[v])
@@ -206,6 +263,9 @@ def main(argv=None) -> int:
         idx = [i for i in range(args.episodes) if i in done[v] and i in done[ref]]
         cells = []
         for m in METRICS:
+            if any(m not in done[v][i] or m not in done[ref][i] for i in idx):
+                cells.append("—")  # records written before this counter was kept
+                continue
             scale = 100.0 if m in ("success", "spl") else 1.0
             mean = scale * float(np.mean([done[v][i][m] for i in idx]))
             if v == ref:

@@ -44,8 +44,17 @@ class CostmapConfig:
     shortest paths."""
     unknown_is_free: bool = True
     """Unexplored cells are crossable (optimistic exploration) or blocked (known map only)."""
+    unknown_weight: float = 1.0
+    """When `unknown_is_free`: the step weight of an unexplored cell is multiplied by this. 1 treats
+    unseen space as free space; above 1 a path prefers space the camera has seen, and crosses
+    unseen cells only where that saves enough length (the costs stay >= 1, so A*'s distance
+    heuristic stays admissible)."""
     margin_cells: int = 20
     """Cells added around the known bounding box so paths may skirt its edge and enter unknown space."""
+
+    def __post_init__(self):
+        if not (np.isfinite(self.unknown_weight) and self.unknown_weight >= 1.0):
+            raise ValueError(f"unknown_weight must be a finite number >= 1, got {self.unknown_weight}")
 
 
 @dataclass
@@ -193,15 +202,17 @@ def mark_unknown(graded: np.ndarray, unknown: np.ndarray | None,
                  config: CostmapConfig) -> tuple[np.ndarray, np.ndarray]:
     """(cost, weights) from `obstacle_costs` and the unexplored cells `unknown` (None: all known):
     the step weight of a cell is 1 + proximity_weight * cost / 252 of its obstacle cost (so an
-    unexplored cell near an obstacle keeps its proximity weight), inf from INSCRIBED up, and inf
-    on unexplored cells unless `unknown_is_free`; unexplored cells below INSCRIBED read
-    NO_INFORMATION. Elementwise: any window of a region gives that window of the region's."""
+    unexplored cell near an obstacle keeps its proximity weight), inf from INSCRIBED up; on
+    unexplored cells inf unless `unknown_is_free`, else times `unknown_weight`; unexplored cells
+    below INSCRIBED read NO_INFORMATION. Elementwise: any window of a region gives that window of the region's."""
     weights = _weight_table(config.proximity_weight)[graded]
     if unknown is None:
         return graded.copy(), weights
     cost = np.where(unknown & (graded < INSCRIBED), np.uint8(NO_INFORMATION), graded)
     if not config.unknown_is_free:
         weights[unknown] = np.inf
+    elif config.unknown_weight != 1.0:
+        weights[unknown] *= np.float32(config.unknown_weight)
     return cost, weights
 
 

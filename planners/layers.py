@@ -78,7 +78,7 @@ class MapLayers:
         self._store = GrowingWindow(self.shape, {
             "obstacle": (bool, False), "explored": (bool, False), "collision": (bool, False),
             "graded": (np.uint8, FREE_SPACE), "cost": (np.uint8, NO_INFORMATION),
-            "weights": (np.float32, 1.0 if config.unknown_is_free else np.inf), "frontier": (bool, False)},
+            "weights": (np.float32, config.unknown_weight if config.unknown_is_free else np.inf), "frontier": (bool, False)},
             WINDOW_SLACK_CELLS)
         """The merged obstacle, explored and collision bits, the obstacle costs, the costmap (cost,
         weights) and the frontier mask."""

@@ -1,6 +1,7 @@
 """Costmap values, inflation and crop."""
 
 import numpy as np
+import pytest
 
 from planners.costmap import INSCRIBED, LETHAL, NO_INFORMATION, CostmapConfig, build_costmap
 
@@ -39,3 +40,27 @@ def test_collision_cells_are_obstacles():
     collision[3, 3] = True
     cm = build_costmap(occ, None, 0.08, CostmapConfig(margin_cells=0), collision=collision)
     assert cm.cost[3, 3] == LETHAL
+
+
+def test_unknown_weight_scales_only_unexplored_passable_cells():
+    # One obstacle at (5, 5); the left half (cols < 5) is explored. Weights by hand:
+    # free known 1; free unknown 1 * 3; a known cell at proximity cost c: 1 + c / 252, an unknown one 3x that.
+    obstacle = np.zeros((11, 11), dtype=bool)
+    obstacle[5, 5] = True
+    explored = np.zeros((11, 11), dtype=bool)
+    explored[:, :5] = True
+    plain = build_costmap(obstacle, explored, 0.08, CostmapConfig(margin_cells=5))
+    cm = build_costmap(obstacle, explored, 0.08, CostmapConfig(margin_cells=5, unknown_weight=3.0))
+    assert np.array_equal(cm.cost, plain.cost)
+    assert cm.weights[0, 0] == 1.0 and cm.weights[0, 10] == 3.0
+    near_known, near_unknown = (5, 3), (5, 7)  # two cells from the obstacle, either side
+    c = int(cm.cost[near_known])
+    assert 0 < c < INSCRIBED and cm.cost[near_unknown] == NO_INFORMATION
+    assert cm.weights[near_known] == np.float32(1 + c / 252)
+    assert cm.weights[near_unknown] == np.float32(3 * np.float32(1 + c / 252))
+    assert np.isinf(cm.weights[5, 6]) and np.isinf(plain.weights[5, 6])  # inscribed stays impassable
+
+
+def test_unknown_weight_below_one_is_refused():
+    with pytest.raises(ValueError, match="unknown_weight"):
+        CostmapConfig(unknown_weight=0.5)

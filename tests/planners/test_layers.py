@@ -29,7 +29,8 @@ def random_edit(rng, obstacle, explored, centre):
 
 
 @pytest.mark.parametrize("seed,config", [(0, CostmapConfig(margin_cells=10)), (1, CostmapConfig()),
-                                         (2, CostmapConfig(unknown_is_free=False, inflation_radius_m=0.45))])
+                                         (2, CostmapConfig(unknown_is_free=False, inflation_radius_m=0.45)),
+                                         (3, CostmapConfig(unknown_weight=2.5))])
 def test_layers_equal_from_scratch_builds_under_random_edits(seed, config):
     rng = np.random.default_rng(seed)
     shape = (400, 420)
