@@ -256,7 +256,7 @@ class Agent:
 
 def step_reward(decision: Decision, explored_before_m2: float, explored_after_m2: float, pose_after,
                 config: RewardConfig = RewardConfig(), new_goals_seen: int = 0, collided: bool = False,
-                progress_m: float = 0.0) -> RewardTerms:
+                progress_m: float = 0.0, path_area_m2: float = 0.0) -> RewardTerms:
     """The camera reward of the step `decision` was taken for (camera.reward), given the explored
     area before and after it and the pose after it: the one computation training, the viewer and
     the diagnosis share."""
@@ -265,7 +265,7 @@ def step_reward(decision: Decision, explored_before_m2: float, explored_after_m2
                                           pose_after.camera_yaw_rad, config.offset_tolerance_rad)
     return camera_reward(explored_before_m2, explored_after_m2, decision.theta_before_rad,
                          heuristic_theta_after(decision, pose_after), moved, config, new_goals_seen, collided,
-                         progress_m)
+                         progress_m, path_area_m2)
 
 
 def heuristic_theta_after(decision: Decision, pose) -> float:

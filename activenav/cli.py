@@ -193,6 +193,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="penalty per step whose body motion collided (not in the paper: 0)")
     tc.add_argument("--progress-weight", type=_non_negative_float, default=0.0,
                     help="reward per metre of geodesic progress to the current goal (not in the paper: 0)")
+    tc.add_argument("--path-area-weight", type=_non_negative_float, default=0.0,
+                    help="reward per m^2 newly explored within 1 m of the next 3 m of the planned path (not in the paper: 0)")
     tc.add_argument("--checkpoint-every", type=_positive_int, default=10, help="write the checkpoint every N updates")
     tc.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")
 

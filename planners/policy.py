@@ -58,3 +58,7 @@ class NavigationPolicy(Protocol):
 
     def observe_result(self, collided: bool, moved_m: float) -> None:
         """What the previous action did in the simulator (collision flag, distance moved)."""
+
+    @property
+    def path(self) -> np.ndarray | None:
+        """The (K, 2) full-map cells of the path being followed, None before the first plan."""

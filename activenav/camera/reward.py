@@ -9,7 +9,7 @@
 - the turn penalty is paid when the camera's offset from the body changed, i.e. the camera did not
   simply turn with the body (a fixed camera never pays it).
 
-Three terms that are not in the paper, 0 by default (the paper's reward), added because on
+Four terms that are not in the paper, 0 by default (the paper's reward), added because on
 multi-room houses the paper's terms do not tell a good camera from a bad one (docs/results.md,
 "Why EXPO loses"): explored area per episode hardly differs between cameras, and the heading term
 is maximised by the rule-based heuristic camera, which navigates worse than a fixed camera:
@@ -22,6 +22,12 @@ is maximised by the rule-based heuristic camera, which navigates worse than a fi
   term pays a camera for navigation that works, which area and heading do not measure. Training
   uses the simulator's ground-truth geodesics for it; nothing at evaluation reads them.
 
+- path area: `path_area_weight` x the floor (m^2) newly explored during the step within
+  `path_radius_m` of the next `path_ahead_m` of the path the navigation policy follows: what the
+  camera shows of where the body is about to go. Unlike progress, which a camera action changes
+  only steps later, this term pays the step that looked (the paper's coordination argument: a
+  camera that reveals the route lets the planner re-plan early).
+
 The terms are returned separately, each already weighted, so that logs can show them apart; the
 reward is their sum.
 """
@@ -29,6 +35,8 @@ reward is their sum.
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+import numpy as np
 
 from mapping.grid import wrap_angle
 
@@ -47,6 +55,12 @@ class RewardConfig:
     """Penalty of a step whose body motion collided; 0 in the paper."""
     progress_weight: float = 0.0
     """Reward per metre of geodesic progress toward the current goal (module docstring); 0 in the paper."""
+    path_area_weight: float = 0.0
+    """Reward per m^2 newly explored near the path ahead (module docstring); 0 in the paper."""
+    path_ahead_m: float = 3.0
+    """Length of the path ahead of the body whose neighbourhood the path-area term counts."""
+    path_radius_m: float = 1.0
+    """Radius of that neighbourhood around the path's cells."""
 
 
 @dataclass(frozen=True)
@@ -63,14 +77,16 @@ class RewardTerms:
     """-collision_weight when the step collided, else 0."""
     progress: float = 0.0
     """progress_weight x the geodesic metres gained toward the current goal (negative when lost)."""
+    path_area: float = 0.0
+    """path_area_weight x the m^2 newly explored near the path ahead."""
 
     @property
     def total(self) -> float:
-        return self.area + self.heading + self.turn + self.goal + self.collision + self.progress
+        return self.area + self.heading + self.turn + self.goal + self.collision + self.progress + self.path_area
 
     def as_dict(self) -> dict[str, float]:
         return {"area": self.area, "heading": self.heading, "turn": self.turn, "goal": self.goal,
-                "collision": self.collision, "progress": self.progress}
+                "collision": self.collision, "progress": self.progress, "path_area": self.path_area}
 
 
 def camera_moved_relative_to_body(
@@ -93,6 +109,7 @@ def camera_reward(
     new_goals_seen: int = 0,
     collided: bool = False,
     progress_m: float = 0.0,
+    path_area_m2: float = 0.0,
 ) -> RewardTerms:
     """The reward terms of one step (module docstring)."""
     heading = config.heading_weight * (abs(wrap_angle(theta_before_rad)) - abs(wrap_angle(theta_after_rad)))
@@ -103,4 +120,28 @@ def camera_reward(
         goal=float(config.goal_weight) * new_goals_seen,
         collision=-float(config.collision_weight) if collided else 0.0,
         progress=float(config.progress_weight) * float(progress_m),
+        path_area=float(config.path_area_weight) * float(path_area_m2),
     )
+
+
+def path_neighbourhood(path_rc: np.ndarray, pos_rc, ahead_cells: float, radius_cells: float,
+                       shape: tuple[int, int]) -> tuple[tuple[slice, slice], np.ndarray] | None:
+    """The cells within `radius_cells` of the path's next `ahead_cells` of arc length past its
+    point nearest `pos_rc` (distances between cell centres; path cells are full-map (row, col),
+    `pos_rc` a continuous cell position): ((rows, cols) slices of a map of `shape`, bool mask of
+    that window). None for a path of no cells."""
+    path = np.asarray(path_rc, dtype=np.float64).reshape(-1, 2)
+    if not len(path):
+        return None
+    centres = path + 0.5
+    nearest = int(np.argmin(np.linalg.norm(centres - np.asarray(pos_rc, dtype=np.float64), axis=1)))
+    ahead = centres[nearest:]
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(ahead, axis=0), axis=1))])
+    ahead = ahead[arc <= ahead_cells + 1e-9]
+    lo = np.maximum(np.floor(ahead.min(axis=0) - radius_cells), 0).astype(int)
+    hi = np.minimum(np.ceil(ahead.max(axis=0) + radius_cells) + 1, shape).astype(int)
+    rows = np.arange(lo[0], hi[0]) + 0.5
+    cols = np.arange(lo[1], hi[1]) + 0.5
+    d2 = ((rows[:, None, None] - ahead[None, None, :, 0]) ** 2
+          + (cols[None, :, None] - ahead[None, None, :, 1]) ** 2).min(axis=2)
+    return (slice(lo[0], hi[0]), slice(lo[1], hi[1])), d2 <= radius_cells ** 2

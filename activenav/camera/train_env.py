@@ -20,8 +20,10 @@ action is known, for the fallback) and that nav action.
 Reward (activenav.camera.reward, `agent.step_reward`): dA from the mapper, heading term with theta
 measured toward the heuristic direction chosen before the step, turn penalty when the camera moved
 relative to the body, and (0 unless their weights are set) a bonus per episode goal first seen in
-the semantic image after the sweep, a penalty per colliding step and the geodesic progress toward
-the current goal (the task's ground-truth distance before and after the step). With a look-ahead guard in
+the semantic image after the sweep, a penalty per colliding step, the geodesic progress toward
+the current goal (the task's ground-truth distance before and after the step) and the floor newly
+explored near the path the navigation policy follows (its `path`, the cells of the next few
+metres past the body). With a look-ahead guard in
 `config.stack` the executed camera action can differ from the learner's (`Agent.coordinate`): PPO
 then treats the guard as part of the environment (it stores the learner's action). The episode ends when the task ends (all goals found, or the
 step budget), or early when the navigation policy raises a PlanningError (a typed failure of the
@@ -39,7 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from activenav.agent import Agent, NavPolicyFactory, StackConfig, step_reward
-from activenav.camera.reward import RewardConfig
+from activenav.camera.reward import RewardConfig, path_neighbourhood
 from activenav.episode_loop import WorldCache, episode_context, world_views
 from activenav.navigation import nav_policy_factory
 from activenav.sim.actions import CameraAction
@@ -164,15 +166,22 @@ class CameraTrainingEnv:
         decision = self.agent.decision
         area_before = self.mapper.explored_area_m2
         left_before_m = self._goal_distance_m()
+        near = self._path_neighbourhood()
+        seen_before = None if near is None else self.mapper.explored[near[0]] != 0
         result = self.task.step(decision.nav, self.agent.coordinate(CameraAction(int(action))))
         self.agent.observe(result)
         progress_m = 0.0
         if left_before_m is not None:  # the goal it found has 0 left; otherwise the same goal's distance now
             progress_m = left_before_m - (0.0 if result.found_goal else self._goal_distance_m())
             progress_m = progress_m if math.isfinite(progress_m) else 0.0  # off the NavGrid's reach: no signal
+        path_area_m2 = 0.0
+        if near is not None:
+            window, mask = near
+            newly = mask & ~seen_before & (self.mapper.explored[window] != 0)
+            path_area_m2 = float(np.count_nonzero(newly)) * self.mapper.grid.resolution_m ** 2
         terms = step_reward(decision, area_before, self.mapper.explored_area_m2, result.observation.pose,
                             self.config.reward, self._new_goals_seen(result.observation.semantic), result.collided,
-                            progress_m)
+                            progress_m, path_area_m2)
         done = self.task.done
         failed = False
         if not done:
@@ -189,6 +198,18 @@ class CameraTrainingEnv:
                     "progress": float(m.progress), "spl": float(m.spl), "steps": self.task.steps,
                     "nav_failure": float(failed)}
         return self._last_obs, terms.as_dict(), done, info
+
+    def _path_neighbourhood(self):
+        """(window, mask) of the cells near the path ahead that the path-area term counts
+        (camera.reward.path_neighbourhood); None when the term is off or there is no path."""
+        reward = self.config.reward
+        path = self.agent.nav_policy.path if reward.path_area_weight else None
+        if path is None:
+            return None
+        grid = self.mapper.grid
+        x_m, y_m, _ = self.agent.decision.pose
+        return path_neighbourhood(path, grid.world_to_cell_float(x_m, y_m), reward.path_ahead_m / grid.resolution_m,
+                                  reward.path_radius_m / grid.resolution_m, self.mapper.explored.shape)
 
     def _goal_distance_m(self) -> float | None:
         """Geodesic metres left to the current goal, for the progress term; None when the term is

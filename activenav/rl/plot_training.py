@@ -51,10 +51,11 @@ def plot_training(rows: list[dict], png: str | Path, window: int = 10) -> None:
     ax = axes[0]
     terms = (("reward_area", "dA (m^2)"), ("reward_heading", "heading"), ("reward_turn", "turn penalty"),
              ("reward_goal", "goals seen"), ("reward_collision", "collision penalty"),
-             ("reward_progress", "geodesic progress"), ("reward_total", "total"))
+             ("reward_progress", "geodesic progress"), ("reward_path_area", "dA near the path"),
+             ("reward_total", "total"))
     for key, label in terms:
         vals = np.array([r.get(key, 0.0) for r in rows])  # goal / collision / progress: logged since they exist
-        if key in ("reward_goal", "reward_collision", "reward_progress") and not vals.any():
+        if key in ("reward_goal", "reward_collision", "reward_progress", "reward_path_area") and not vals.any():
             continue  # the paper's reward: always 0
         ax.plot(steps, vals, alpha=0.2)
         ax.plot(steps, smooth(vals, window), color=ax.lines[-1].get_color(), label=label)

@@ -37,7 +37,7 @@ from activenav.rl.vec_env import make_vec_env
 
 log = logging.getLogger(__name__)
 
-TERMS = ("area", "heading", "turn", "goal", "collision", "progress")
+TERMS = ("area", "heading", "turn", "goal", "collision", "progress", "path_area")
 """Reward terms, logged separately."""
 
 

@@ -82,7 +82,7 @@ def run_settings(args: argparse.Namespace, ids: list[str]) -> dict:
 def reward_from_args(args: argparse.Namespace) -> RewardConfig:
     return RewardConfig(heading_weight=args.heading_weight, turn_weight=args.turn_weight,
                         goal_weight=args.goal_weight, collision_weight=args.collision_weight,
-                        progress_weight=args.progress_weight)
+                        progress_weight=args.progress_weight, path_area_weight=args.path_area_weight)
 
 
 def minibatches_for(num_envs: int, wanted: int = 4) -> int:

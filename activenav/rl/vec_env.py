@@ -34,7 +34,7 @@ class CameraTrainEnv(Protocol):
 
     reset(seed) -> obs; step(camera_action) -> (obs, reward_terms, done, info).
     obs: {"crop": (C, S, S) uint8, "heuristic_bin": () int64, "nav_action": () int64}.
-    reward_terms: {"area", "heading", "turn", "goal", "collision", "progress"} -> float (camera.reward
+    reward_terms: {"area", "heading", "turn", "goal", "collision", "progress", "path_area"} -> float (camera.reward
     RewardTerms.as_dict), each already weighted; the reward is their sum. info: at an episode's end it should hold "explored_m2" (area explored in
     the episode). After done=True the trainer calls reset before the next step.
     """

@@ -23,6 +23,8 @@ from activenav.task.multion import MultiONTask, TaskConfig
 class BumpAndTurn:
     """FORWARD until a FORWARD collides, then TURN_LEFT twice (deterministic)."""
 
+    path = None  # it plans no path
+
     def __init__(self, task, grid, rng):
         self.turns = 0
 
@@ -69,8 +71,8 @@ def test_observation_and_reward_terms():
         rng = np.random.default_rng(0)
         while not done:
             obs, terms, done, info = env.step(int(rng.integers(0, 3)))
-            assert set(terms) == {"area", "heading", "turn", "goal", "collision", "progress"}
-            assert terms["goal"] == terms["collision"] == terms["progress"] == 0.0  # the paper's reward by default
+            assert set(terms) == {"area", "heading", "turn", "goal", "collision", "progress", "path_area"}
+            assert terms["goal"] == terms["collision"] == terms["progress"] == terms["path_area"] == 0.0  # the paper's reward
             assert terms["area"] >= 0.0 and terms["turn"] in (0.0, -1.0)
             total_area += terms["area"]
             steps += 1
@@ -303,5 +305,55 @@ def test_progress_term_is_the_geodesic_gain_toward_the_current_goal(monkeypatch)
             if not out.found_goal:
                 assert abs(value) <= w * (0.25 + 0.05 * math.sqrt(2) + 1e-6)
         assert checked >= 0.5 * len(got) and any(v > 0 for v in got) and any(v < 0 for v in got)
+    finally:
+        env.close()
+
+
+def test_path_area_term_counts_new_floor_near_the_fbe_path(monkeypatch):
+    """With path_area_weight w and FBE: each step pays w x the m^2 newly explored within 1 m of the
+    next 3 m of the path FBE followed this step, recomputed here from the explored map before and
+    after the step by plain distances to the path's cells; a part of dA, so never above w x dA."""
+    w = 3.0
+    env = CameraTrainingEnv(["procedural:1"], config=TrainEnvConfig(task=TaskConfig(max_steps=60),
+                                                                   reward=RewardConfig(path_area_weight=w)))
+    real_step = MultiONTask.step
+    expected = []
+
+    def step(self, n, c):
+        explored_before = env.mapper.explored.copy()
+        path = env.agent.nav_policy.path
+        x_m, y_m, _ = env.agent.decision.pose
+        out = real_step(self, n, c)
+        env.agent.observe(out)  # what the env does next: the mapper takes the new frame
+        env.agent.observe = lambda step: None  # ... once
+        newly = np.argwhere((env.mapper.explored != 0) & (explored_before == 0)) + 0.5
+        res = env.mapper.grid.resolution_m
+        if path is None or not len(newly):
+            expected.append(0.0)
+            return out
+        pos = np.array(env.mapper.grid.world_to_cell_float(x_m, y_m))
+        centres = path + 0.5
+        nearest = int(np.argmin(np.linalg.norm(centres - pos, axis=1)))
+        ahead = centres[nearest:]
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(ahead, axis=0), axis=1))])
+        ahead = ahead[arc <= 3.0 / res + 1e-9]
+        d = np.sqrt(((newly[:, None, :] - ahead[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
+        expected.append(float(np.count_nonzero(d <= 1.0 / res)) * res * res)
+        return out
+
+    try:
+        env.reset(2)
+        real_observe = env.agent.observe
+        monkeypatch.setattr(MultiONTask, "step", step)
+        got, done = [], False
+        while not done:
+            env.agent.observe = real_observe
+            _, terms, done, _ = env.step(1)
+            got.append(terms)
+        assert len(got) == len(expected) > 20
+        for terms, area_m2 in zip(got, expected):
+            assert terms["path_area"] == pytest.approx(w * area_m2, abs=1e-9)
+            assert 0.0 <= terms["path_area"] <= w * terms["area"] + 1e-9
+        assert sum(t["path_area"] > 0 for t in got) >= 5
     finally:
         env.close()

@@ -35,7 +35,7 @@ class ToyEnv:
     def step(self, action):
         good = action == (1 if self.left_only else self._bin % 3)
         terms = {"area": 1.0 if good else 0.0, "heading": 0.1 * (self._bin % 2), "turn": -0.1 if action else 0.0,
-                 "goal": 0.0, "collision": 0.0, "progress": 0.0}
+                 "goal": 0.0, "collision": 0.0, "progress": 0.0, "path_area": 0.0}
         self._area += terms["area"]
         self._t += 1
         done = self._t >= self._len
@@ -95,7 +95,7 @@ def test_vec_env_autoreset_and_replay(start_method):
                 ref_obs = ref.reset(episode_seed(7, 0, episodes))
                 assert infos[0]["episode"]["explored_m2"] == infos[0]["explored_m2"]
             assert np.array_equal(obs["crop"][0], ref_obs["crop"])
-            assert set(terms) == {"area", "heading", "turn", "goal", "collision", "progress"} and terms["area"].shape == (2,)
+            assert set(terms) == {"area", "heading", "turn", "goal", "collision", "progress", "path_area"} and terms["area"].shape == (2,)
         assert episodes >= 2
         state = vec.get_state()
         assert state["episode"][0] == episodes
