@@ -143,6 +143,11 @@ class Agent:
         self._steps = 0
 
     @property
+    def steps(self) -> int:
+        """Steps of the episode observed so far (the forced sweep included)."""
+        return self._steps
+
+    @property
     def needs_heuristic(self) -> bool:
         return self.always_heuristic or (self.camera_policy is not None and self.camera_policy.needs_heuristic)
 

@@ -135,7 +135,7 @@ class Counters:
             c["collisions_after_turn"] += float(self._after_turn and step.collided)
             c["collisions_mapped"] += float(self._into_mapped and step.collided)
             c["guarded"] += float(decision.guarded)
-            if agent._steps > agent.config.initial_sweep_steps and decision.heuristic is not None:
+            if agent.steps > agent.config.initial_sweep_steps and decision.heuristic is not None:
                 terms = step_reward(decision, self._area, agent.mapper.explored_area_m2, step.observation.pose)
                 c["reward_area"] += terms.area
                 c["reward_heading"] += terms.heading
@@ -168,7 +168,7 @@ class CountingAgent(Agent):
 
     def act(self):
         nav, cam = super().act()
-        if self._steps >= self.config.initial_sweep_steps:
+        if self.steps >= self.config.initial_sweep_steps:
             offset = self.decision.camera_obs.camera_offset_rad + pan_steps(cam) * math.radians(CameraConfig().pan_deg)
             self.counters.before_step(self, wrap_angle(offset))
         return nav, cam
