@@ -264,7 +264,8 @@ def step_reward(decision: Decision, explored_before_m2: float, explored_after_m2
                 progress_m: float = 0.0, path_area_m2: float = 0.0) -> RewardTerms:
     """The camera reward of the step `decision` was taken for (camera.reward), given the explored
     area before and after it and the pose after it: the one computation training, the viewer and
-    the diagnosis share."""
+    the diagnosis share. The terms that need the simulator's ground truth or the planner's path
+    (progress, path area) are measured by the training env and passed in; elsewhere they are 0."""
     before = decision.camera_obs
     moved = camera_moved_relative_to_body(before.body_yaw_rad, before.camera_yaw_rad, pose_after.yaw_rad,
                                           pose_after.camera_yaw_rad, config.offset_tolerance_rad)

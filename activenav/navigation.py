@@ -25,10 +25,12 @@ def with_body(navigator: NavigatorConfig, body: AgentConfig) -> NavigatorConfig:
                                     turn_deg=body.turn_deg))
 
 
-def explorer_config(body: AgentConfig) -> ExplorerConfig:
-    """FBE's settings (also the OccAnt explorers') for this body."""
-    config = ExplorerConfig()
-    return replace(config, navigator=with_body(config.navigator, body))
+def explorer_config(body: AgentConfig, unknown_weight: float = 1.0) -> ExplorerConfig:
+    """FBE's settings (also the OccAnt explorers') for this body; `unknown_weight` is the costmap's
+    weight of unexplored cells (planners.costmap.CostmapConfig; 1, the default, treats them as free)."""
+    navigator = with_body(ExplorerConfig().navigator, body)
+    navigator = replace(navigator, costmap=replace(navigator.costmap, unknown_weight=unknown_weight))
+    return replace(ExplorerConfig(), navigator=navigator)
 
 
 def _truth_of(context: EpisodeContext, planner: str) -> EpisodeTruth:
@@ -50,11 +52,12 @@ def oracle_factory() -> NavPolicyFactory:
     return make
 
 
-def fbe_factory() -> NavPolicyFactory:
-    """Mapping + frontier-based exploration on the mapper's maps (official target rule)."""
+def fbe_factory(unknown_weight: float = 1.0) -> NavPolicyFactory:
+    """Mapping + frontier-based exploration on the mapper's maps (official target rule);
+    `unknown_weight` as in `explorer_config`."""
 
     def make(context, grid, rng):
-        return FrontierExplorer(rng, explorer_config(context.body), grid)
+        return FrontierExplorer(rng, explorer_config(context.body, unknown_weight), grid)
 
     return make
 

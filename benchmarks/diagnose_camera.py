@@ -6,10 +6,12 @@
 Each variant is a camera policy (`activenav eval --camera` names) with optional modifiers:
 `+guard` turns on the look-ahead guard (activenav.camera.guard), `+guardL` the guard with a
 look-ahead of L metres (e.g. `+guard1.5`; default 0.5), `+unknownW` FBE with its costmap's
-weight of unexplored cells set to W (planners.costmap.CostmapConfig.unknown_weight; default 1);
+weight of unexplored cells set to W >= 1 (planners.costmap.CostmapConfig.unknown_weight; without
+the modifier 1);
 `expo:NAME` (or `expo-sample:NAME`) loads the EXPO checkpoint given as `--checkpoints NAME=PATH`
 instead of the shipped one. Every variant runs the same episodes as `activenav eval` with the
-same --scenes / --goals / --seed (episode N, agent rng seeded with (seed, N)), FBE planner. Per episode it counts, besides the eval metrics:
+same --scenes / --goals / --seed (episode N, agent rng seeded with (seed, N)), FBE planner. Per
+episode it counts, besides the eval metrics:
 
 - hypothesis (a), frontier switches: changes of FBE's exploration target;
 - hypothesis (b), blind FORWARD steps: the body's corridor of the next 0.5 m holds unexplored
@@ -35,7 +37,7 @@ import math
 import os
 import sys
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -47,13 +49,12 @@ from activenav.camera.base import pan_steps
 from activenav.camera.guard import GuardConfig, LookAheadGuard, corridor_cells
 from activenav.episode_loop import run_episode
 from activenav.model_files import file_digest
-from activenav.navigation import explorer_config
+from activenav.navigation import fbe_factory
 from activenav.report import bootstrap_mean
 from activenav.runner import camera_policy_from_args
 from activenav.sim.actions import NavAction
 from activenav.sim.config import AgentConfig, CameraConfig
 from activenav.suite import EpisodeSuite, SuiteSpec
-from planners.fbe import FrontierExplorer
 from mapping.grid import wrap_angle
 
 COUNTS = ("blind_forward", "blind_collisions", "collisions_after_turn", "collisions_mapped", "frontier_switches",
@@ -63,6 +64,8 @@ METRICS = ("success", "spl", "collisions", "walked_m") + COUNTS
 
 @dataclass(frozen=True)
 class Variant:
+    """What a variant name (module docstring) asks for."""
+
     camera: str
     """`activenav eval --camera` name."""
     checkpoint: str | None
@@ -101,23 +104,13 @@ def parse_variant(name: str, checkpoints: dict[str, str]) -> Variant:
     return Variant(camera, checkpoints.get(tag) if tag else None, guard, unknown_weight)
 
 
-def fbe_with(unknown_weight: float):
-    """FBE's factory (activenav.navigation.fbe_factory) with its costmap's unknown_weight set."""
-
-    def make(context, grid, rng):
-        config = explorer_config(context.body)
-        costmap = replace(config.navigator.costmap, unknown_weight=unknown_weight)
-        return FrontierExplorer(rng, replace(config, navigator=replace(config.navigator, costmap=costmap)), grid)
-
-    return make
-
-
 class Counters:
     """The StepHook that counts what the module docstring lists."""
 
     def __init__(self):
         self.probe = LookAheadGuard(GuardConfig(), CameraConfig().pan_deg, AgentConfig().turn_deg)
-        self.swept = GuardConfig(look_ahead_m=AgentConfig().step_m + AgentConfig().radius_m)
+        body = AgentConfig()
+        self.swept = GuardConfig(look_ahead_m=body.step_m + body.radius_m, half_width_m=body.radius_m)
         self.max_offset_rad = math.radians(GuardConfig().max_offset_deg)
         self.counts = dict.fromkeys(COUNTS, 0.0)
         self._target = None
@@ -182,13 +175,13 @@ def run_one(job: tuple) -> dict:
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(1)
-    spec, seed, variant, checkpoints, index, max_steps = job
+    spec, seed, name, checkpoints, index, max_steps = job
     if _SUITE is None:
         _SUITE = EpisodeSuite(spec)
-    spec_v = parse_variant(variant, checkpoints)
+    variant = parse_variant(name, checkpoints)
     rng = np.random.default_rng([seed, index])
-    policy = camera_policy_from_args(argparse.Namespace(camera=spec_v.camera, checkpoint=spec_v.checkpoint), rng)
-    agent = CountingAgent(fbe_with(spec_v.unknown_weight), policy, StackConfig(guard=spec_v.guard),
+    policy = camera_policy_from_args(argparse.Namespace(camera=variant.camera, checkpoint=variant.checkpoint), rng)
+    agent = CountingAgent(fbe_factory(variant.unknown_weight), policy, StackConfig(guard=variant.guard),
                           always_heuristic=True)
     agent.counters = Counters()
     result = run_episode(_SUITE, _SUITE.episode(index), agent, rng, max_steps=max_steps, hook=agent.counters)

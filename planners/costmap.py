@@ -48,7 +48,9 @@ class CostmapConfig:
     """When `unknown_is_free`: the step weight of an unexplored cell is multiplied by this. 1 treats
     unseen space as free space; above 1 a path prefers space the camera has seen, and crosses
     unseen cells only where that saves enough length (the costs stay >= 1, so A*'s distance
-    heuristic stays admissible)."""
+    heuristic stays admissible). Path costs are then no longer lengths in cells: a caller that
+    thresholds a cost as a distance (a recovery radius, FBE's utility radius) reaches less far
+    through unseen space."""
     margin_cells: int = 20
     """Cells added around the known bounding box so paths may skirt its edge and enter unknown space."""
 
@@ -243,9 +245,9 @@ def passability_costmap(occ: np.ndarray, resolution_m: float, config: CostmapCon
     minimum over its cells of a translation-invariant metric), computed by the same
     cv2.distanceTransform on a small image: the same costmap without the full distance
     transform. The costs are LETHAL, INSCRIBED or FREE_SPACE (no unknown marks: with unknown
-    cells free they change no search)."""
-    if config.proximity_weight != 0 or not config.unknown_is_free:
-        raise ValueError("passability_costmap needs proximity_weight 0 and unknown_is_free")
+    cells free at weight 1 they change no search)."""
+    if config.proximity_weight != 0 or not config.unknown_is_free or config.unknown_weight != 1.0:
+        raise ValueError("passability_costmap needs proximity_weight 0, unknown_is_free and unknown_weight 1")
     inscribed = (config.robot_radius_m + 0.5 * resolution_m) / resolution_m
     cost = np.where(occ, np.uint8(LETHAL), np.uint8(FREE_SPACE))
     blocked = cv2.dilate(occ.view(np.uint8), _inscribed_element(inscribed)) != 0

@@ -189,7 +189,7 @@ class FrontierExplorer:
 
     @property
     def path(self) -> np.ndarray | None:
-        """The path being followed (full-map cells), for display."""
+        """The path being followed (full-map cells), None when none is (`GoalNavigator.path`)."""
         return None if self.navigator is None else self.navigator.path
 
     def _changed_box(self, maps: np.ndarray, cell: np.ndarray, window) -> Box:
@@ -242,6 +242,7 @@ class FrontierExplorer:
             self._target_age += 1
             return action
         log.debug("no reachable target at %s this step: turning", tuple(cell))
+        self.navigator.drop_path()
         self.navigator.monitor.record_action(NavCode.TURN_LEFT, pos, yaw_rad)
         return NavCode.TURN_LEFT
 

@@ -67,14 +67,38 @@ def bearing_rad(pos_rc, target_rc) -> float:
     return float(np.arctan2(-d_row, d_col))
 
 
+def path_arc(path: np.ndarray, pos_rc) -> tuple[np.ndarray, np.ndarray]:
+    """(centres, arc): the cell centres (path cell + 0.5) of the path from its point nearest
+    `pos_rc` on, and the arc length in cells from that point to each of them."""
+    centres = np.asarray(path, dtype=np.float64).reshape(-1, 2) + 0.5
+    nearest = int(np.argmin(np.linalg.norm(centres - np.asarray(pos_rc, dtype=np.float64), axis=1)))
+    centres = centres[nearest:]
+    return centres, np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(centres, axis=0), axis=1))])
+
+
 def lookahead_point(path: np.ndarray, pos_rc, lookahead_cells: float) -> np.ndarray:
     """The path point `lookahead_cells` of arc length past the path point nearest `pos_rc`
     (cell centres: path cell + 0.5); the last point when the path ends sooner."""
-    centres = path.astype(np.float64) + 0.5
-    nearest = int(np.argmin(np.linalg.norm(centres - np.asarray(pos_rc, dtype=np.float64), axis=1)))
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(centres[nearest:], axis=0), axis=1))])
-    ahead = int(np.searchsorted(arc, lookahead_cells))
-    return centres[min(nearest + ahead, len(centres) - 1)]
+    centres, arc = path_arc(path, pos_rc)
+    return centres[min(int(np.searchsorted(arc, lookahead_cells)), len(centres) - 1)]
+
+
+def path_neighbourhood(path: np.ndarray, pos_rc, ahead_cells: float, radius_cells: float,
+                       shape: tuple[int, int]) -> tuple[tuple[slice, slice], np.ndarray] | None:
+    """The cells within `radius_cells` of the path's next `ahead_cells` of arc length past its
+    point nearest `pos_rc` (distances between cell centres): ((rows, cols) slices of a map of
+    `shape`, bool mask of that window). None for a path of no cells."""
+    if not len(path):
+        return None
+    centres, arc = path_arc(path, pos_rc)
+    ahead = centres[arc <= ahead_cells + 1e-9]
+    lo = np.maximum(np.floor(ahead.min(axis=0) - radius_cells), 0).astype(int)
+    hi = np.minimum(np.ceil(ahead.max(axis=0) + radius_cells) + 1, shape).astype(int)
+    rows = np.arange(lo[0], hi[0]) + 0.5
+    cols = np.arange(lo[1], hi[1]) + 0.5
+    d2 = ((rows[:, None, None] - ahead[None, None, :, 0]) ** 2
+          + (cols[None, :, None] - ahead[None, None, :, 1]) ** 2).min(axis=2)
+    return (slice(lo[0], hi[0]), slice(lo[1], hi[1])), d2 <= radius_cells ** 2
 
 
 def steer(path: np.ndarray, pos_rc, yaw_rad: float, resolution_m: float, config: FollowerConfig) -> NavCode:

@@ -60,7 +60,8 @@ class GoalNavigator:
     def reset(self) -> None:
         self.monitor.reset()
         self.path: np.ndarray | None = None
-        """The last planned path (full-map cells), for display."""
+        """The path being followed (full-map cells); None before the first plan and while no path
+        is followed (recovery turns, `drop_path`)."""
         self._recovery_turns: deque = deque()
         self._recovery_goal: np.ndarray | None = None
         self._recovery_left = 0
@@ -138,6 +139,10 @@ class GoalNavigator:
             return False
         return bool(cm.passable(self.path[nearest + 1 :]).all())
 
+    def drop_path(self) -> None:
+        """No path is followed now (the caller acts on its own); the next `act` plans afresh."""
+        self.path, self._path_target, self._path_age = None, None, 0
+
     def observe_result(self, collided: bool, moved_m: float) -> None:
         """What the last action did (from the simulator)."""
         self.monitor.observe_result(collided, moved_m)
@@ -151,7 +156,7 @@ class GoalNavigator:
         turn = NavCode.TURN_LEFT if self.rng.random() < 0.5 else NavCode.TURN_RIGHT
         self._recovery_turns = deque([turn] * fc.recovery_turn_steps)
         self.monitor.clear_stuck()
-        self._path_target = None
+        self.drop_path()
         cell = np.floor(pos).astype(np.int64)
         cm = self.costmap(obstacle, explored, cell[None], static)
         radius = fc.recovery_radius_m / self.resolution_m

@@ -93,7 +93,7 @@ class OracleAgent:
 
     @property
     def path(self) -> np.ndarray | None:
-        """The path being followed (full-map cells), for display."""
+        """The path being followed (full-map cells), None when none is (`GoalNavigator.path`)."""
         return self.navigator.path
 
 

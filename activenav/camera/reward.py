@@ -34,9 +34,8 @@ reward is their sum.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-import numpy as np
+import math
+from dataclasses import asdict, dataclass
 
 from mapping.grid import wrap_angle
 
@@ -62,6 +61,12 @@ class RewardConfig:
     path_radius_m: float = 1.0
     """Radius of that neighbourhood around the path's cells."""
 
+    def __post_init__(self):
+        for name in ("path_ahead_m", "path_radius_m"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value}")
+
 
 @dataclass(frozen=True)
 class RewardTerms:
@@ -82,11 +87,10 @@ class RewardTerms:
 
     @property
     def total(self) -> float:
-        return self.area + self.heading + self.turn + self.goal + self.collision + self.progress + self.path_area
+        return sum(self.as_dict().values())
 
     def as_dict(self) -> dict[str, float]:
-        return {"area": self.area, "heading": self.heading, "turn": self.turn, "goal": self.goal,
-                "collision": self.collision, "progress": self.progress, "path_area": self.path_area}
+        return asdict(self)
 
 
 def camera_moved_relative_to_body(
@@ -123,25 +127,3 @@ def camera_reward(
         path_area=float(config.path_area_weight) * float(path_area_m2),
     )
 
-
-def path_neighbourhood(path_rc: np.ndarray, pos_rc, ahead_cells: float, radius_cells: float,
-                       shape: tuple[int, int]) -> tuple[tuple[slice, slice], np.ndarray] | None:
-    """The cells within `radius_cells` of the path's next `ahead_cells` of arc length past its
-    point nearest `pos_rc` (distances between cell centres; path cells are full-map (row, col),
-    `pos_rc` a continuous cell position): ((rows, cols) slices of a map of `shape`, bool mask of
-    that window). None for a path of no cells."""
-    path = np.asarray(path_rc, dtype=np.float64).reshape(-1, 2)
-    if not len(path):
-        return None
-    centres = path + 0.5
-    nearest = int(np.argmin(np.linalg.norm(centres - np.asarray(pos_rc, dtype=np.float64), axis=1)))
-    ahead = centres[nearest:]
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(ahead, axis=0), axis=1))])
-    ahead = ahead[arc <= ahead_cells + 1e-9]
-    lo = np.maximum(np.floor(ahead.min(axis=0) - radius_cells), 0).astype(int)
-    hi = np.minimum(np.ceil(ahead.max(axis=0) + radius_cells) + 1, shape).astype(int)
-    rows = np.arange(lo[0], hi[0]) + 0.5
-    cols = np.arange(lo[1], hi[1]) + 0.5
-    d2 = ((rows[:, None, None] - ahead[None, None, :, 0]) ** 2
-          + (cols[None, :, None] - ahead[None, None, :, 1]) ** 2).min(axis=2)
-    return (slice(lo[0], hi[0]), slice(lo[1], hi[1])), d2 <= radius_cells ** 2

@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from activenav.agent import Agent, NavPolicyFactory, StackConfig, step_reward
-from activenav.camera.reward import RewardConfig, path_neighbourhood
+from activenav.camera.reward import RewardConfig
 from activenav.episode_loop import WorldCache, episode_context, world_views
 from activenav.navigation import nav_policy_factory
 from activenav.sim.actions import CameraAction
@@ -50,6 +50,7 @@ from activenav.suite import EpisodeSuite, SuiteSpec
 from activenav.task.episodes import Episode, EpisodeConfig, EpisodeGenerationError, generate_episodes
 from activenav.task.multion import MultiONTask, TaskConfig
 from planners.errors import PlanningError
+from planners.follower import path_neighbourhood
 
 log = logging.getLogger(__name__)
 
@@ -201,7 +202,7 @@ class CameraTrainingEnv:
 
     def _path_neighbourhood(self):
         """(window, mask) of the cells near the path ahead that the path-area term counts
-        (camera.reward.path_neighbourhood); None when the term is off or there is no path."""
+        (planners.follower.path_neighbourhood); None when the term is off or no path is followed."""
         reward = self.config.reward
         path = self.agent.nav_policy.path if reward.path_area_weight else None
         if path is None:

@@ -8,12 +8,19 @@ from __future__ import annotations
 
 import json
 import sys
+from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
 
 from activenav.atomic import replacing
+from activenav.camera.reward import RewardTerms
 from activenav.errors import InputError
+
+TERM_LABELS = {"area": "dA (m^2)", "heading": "heading", "turn": "turn penalty", "goal": "goals seen",
+               "collision": "collision penalty", "progress": "geodesic progress", "path_area": "dA near the path",
+               "total": "total"}
+"""Legend of each reward term (camera.reward.RewardTerms fields) and of their sum."""
 
 
 def read_metrics(path: str | Path) -> list[dict]:
@@ -49,14 +56,12 @@ def plot_training(rows: list[dict], png: str | Path, window: int = 10) -> None:
     steps = np.array([r["env_steps"] for r in rows], dtype=float)
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
     ax = axes[0]
-    terms = (("reward_area", "dA (m^2)"), ("reward_heading", "heading"), ("reward_turn", "turn penalty"),
-             ("reward_goal", "goals seen"), ("reward_collision", "collision penalty"),
-             ("reward_progress", "geodesic progress"), ("reward_path_area", "dA near the path"),
-             ("reward_total", "total"))
-    for key, label in terms:
-        vals = np.array([r.get(key, 0.0) for r in rows])  # goal / collision / progress: logged since they exist
-        if key in ("reward_goal", "reward_collision", "reward_progress", "reward_path_area") and not vals.any():
-            continue  # the paper's reward: always 0
+    for term in (*(f.name for f in fields(RewardTerms)), "total"):
+        key = f"reward_{term}"
+        vals = np.array([r.get(key, 0.0) for r in rows])  # a term added later is absent from older logs
+        if term != "total" and not vals.any():
+            continue  # a term whose weight was 0 in this run
+        label = TERM_LABELS[term]
         ax.plot(steps, vals, alpha=0.2)
         ax.plot(steps, smooth(vals, window), color=ax.lines[-1].get_color(), label=label)
     ax.axhline(0.0, color="k", lw=0.5)

@@ -22,7 +22,7 @@ import os
 import random
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -31,14 +31,15 @@ from torch import nn
 
 from activenav.atomic import open_append, write_text
 from activenav.camera.expo import ExpoNet, ExpoNetConfig, read_checkpoint, save_expo_checkpoint
+from activenav.camera.reward import RewardTerms
 from activenav.errors import CheckpointError
 from activenav.heap import keep_freed_memory_in_the_heap
 from activenav.rl.vec_env import make_vec_env
 
 log = logging.getLogger(__name__)
 
-TERMS = ("area", "heading", "turn", "goal", "collision", "progress", "path_area")
-"""Reward terms, logged separately."""
+TERMS = tuple(f.name for f in fields(RewardTerms))
+"""Reward terms (camera.reward.RewardTerms), logged separately."""
 
 
 @dataclass(frozen=True)

@@ -2,9 +2,7 @@ import math
 
 import pytest
 
-import numpy as np
-
-from activenav.camera.reward import RewardConfig, camera_moved_relative_to_body, camera_reward, path_neighbourhood
+from activenav.camera.reward import RewardConfig, camera_moved_relative_to_body, camera_reward
 
 D30 = math.radians(30)
 
@@ -58,20 +56,23 @@ def test_path_area_term_is_weighted_square_metres():
     assert camera_reward(0.0, 1.0, 0.0, 0.0, False, path_area_m2=0.3).path_area == 0.0  # the paper's weights
 
 
-def test_path_neighbourhood_of_a_straight_path_by_hand():
-    # Path along row 10, cols 0..20; the body at (10.5, 4.5), nearest path cell (10, 4). The next
-    # 5 cells of arc length: cells (10, 4) .. (10, 9). Radius 2 cells around their centres: a
-    # stadium of rows 8..12; row 10 spans cols 2..11, rows 9 / 11 cols 3..10 (sqrt(1 + dc^2) <= 2
-    # for dc <= 1), rows 8 / 12 cols 4..9 (exactly 2 above a centre).
-    path = np.stack([np.full(21, 10), np.arange(21)], axis=1)
-    window, mask = path_neighbourhood(path, (10.5, 4.5), 5.0, 2.0, (40, 40))
-    full = np.zeros((40, 40), bool)
-    full[window] = mask
-    assert set(map(tuple, np.argwhere(full[10]))) == {(c,) for c in range(2, 12)}
-    assert np.array_equal(np.flatnonzero(full[9]), np.arange(3, 11)) and np.array_equal(full[9], full[11])
-    assert np.array_equal(np.flatnonzero(full[8]), np.arange(4, 10)) and np.array_equal(full[8], full[12])
-    assert full.sum() == 10 + 2 * 8 + 2 * 6
-    assert path_neighbourhood(np.zeros((0, 2)), (1.0, 1.0), 5.0, 2.0, (40, 40)) is None
-    # clipped at the map's edge
-    window, mask = path_neighbourhood(path, (10.5, 0.5), 2.0, 2.0, (40, 40))
-    assert window[1].start == 0 and mask.shape == (window[0].stop - window[0].start, window[1].stop - window[1].start)
+
+def test_path_settings_must_be_positive():
+    for bad in (dict(path_ahead_m=0.0), dict(path_radius_m=-1.0), dict(path_radius_m=float("nan"))):
+        with pytest.raises(ValueError, match="path_"):
+            RewardConfig(**bad)
+
+
+def test_every_reward_term_is_logged_and_labelled():
+    from dataclasses import fields
+
+    from activenav.camera.reward import RewardTerms
+    from activenav.rl.plot_training import TERM_LABELS
+    from activenav.rl.ppo import TERMS
+
+    names = [f.name for f in fields(RewardTerms)]
+    assert list(TERMS) == names == list(camera_reward(0.0, 1.0, 0.0, 0.0, False).as_dict())
+    assert set(TERM_LABELS) == {*names, "total"}
+    t = camera_reward(0.0, 1.0, 0.3, 0.1, True, RewardConfig(goal_weight=1, collision_weight=1, progress_weight=1,
+                                                             path_area_weight=1), 2, True, 0.5, 0.25)
+    assert t.total == pytest.approx(1.0 + 10 * 0.2 - 1.0 + 2 - 1 + 0.5 + 0.25)

@@ -17,6 +17,7 @@ from activenav.sim.config import GOAL_COLOURS
 from activenav.rl.vec_env import SerialVecEnv, episode_seed
 from activenav.sim.actions import NavAction
 from planners.errors import NoPathFound
+from planners.follower import path_neighbourhood
 from activenav.task.multion import MultiONTask, TaskConfig
 
 
@@ -309,51 +310,34 @@ def test_progress_term_is_the_geodesic_gain_toward_the_current_goal(monkeypatch)
         env.close()
 
 
-def test_path_area_term_counts_new_floor_near_the_fbe_path(monkeypatch):
-    """With path_area_weight w and FBE: each step pays w x the m^2 newly explored within 1 m of the
-    next 3 m of the path FBE followed this step, recomputed here from the explored map before and
-    after the step by plain distances to the path's cells; a part of dA, so never above w x dA."""
+
+def test_path_area_term_counts_new_floor_near_the_fbe_path():
+    """With path_area_weight w and FBE: each step pays w x the m^2 that the step newly explored
+    within 1 m of the next 3 m of the path FBE followed for it (from the body's pose before the
+    step; the neighbourhood's geometry is tested by hand in tests/planners): read here from the
+    explored map before and after env.step. A part of dA, so never above w x dA."""
     w = 3.0
     env = CameraTrainingEnv(["procedural:1"], config=TrainEnvConfig(task=TaskConfig(max_steps=60),
                                                                    reward=RewardConfig(path_area_weight=w)))
-    real_step = MultiONTask.step
-    expected = []
-
-    def step(self, n, c):
-        explored_before = env.mapper.explored.copy()
-        path = env.agent.nav_policy.path
-        x_m, y_m, _ = env.agent.decision.pose
-        out = real_step(self, n, c)
-        env.agent.observe(out)  # what the env does next: the mapper takes the new frame
-        env.agent.observe = lambda step: None  # ... once
-        newly = np.argwhere((env.mapper.explored != 0) & (explored_before == 0)) + 0.5
-        res = env.mapper.grid.resolution_m
-        if path is None or not len(newly):
-            expected.append(0.0)
-            return out
-        pos = np.array(env.mapper.grid.world_to_cell_float(x_m, y_m))
-        centres = path + 0.5
-        nearest = int(np.argmin(np.linalg.norm(centres - pos, axis=1)))
-        ahead = centres[nearest:]
-        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(ahead, axis=0), axis=1))])
-        ahead = ahead[arc <= 3.0 / res + 1e-9]
-        d = np.sqrt(((newly[:, None, :] - ahead[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
-        expected.append(float(np.count_nonzero(d <= 1.0 / res)) * res * res)
-        return out
-
     try:
         env.reset(2)
-        real_observe = env.agent.observe
-        monkeypatch.setattr(MultiONTask, "step", step)
-        got, done = [], False
+        res = env.mapper.grid.resolution_m
+        done, checked, paid = False, 0, 0
         while not done:
-            env.agent.observe = real_observe
+            explored_before = env.mapper.explored != 0
+            path = env.agent.nav_policy.path
+            x_m, y_m, _ = env.agent.decision.pose
             _, terms, done, _ = env.step(1)
-            got.append(terms)
-        assert len(got) == len(expected) > 20
-        for terms, area_m2 in zip(got, expected):
-            assert terms["path_area"] == pytest.approx(w * area_m2, abs=1e-9)
+            newly = (env.mapper.explored != 0) & ~explored_before
+            expected_m2 = 0.0
+            if path is not None:
+                window, mask = path_neighbourhood(path, env.mapper.grid.world_to_cell_float(x_m, y_m), 3.0 / res,
+                                                  1.0 / res, newly.shape)
+                expected_m2 = float(np.count_nonzero(newly[window] & mask)) * res * res
+            assert terms["path_area"] == pytest.approx(w * expected_m2, abs=1e-9)
             assert 0.0 <= terms["path_area"] <= w * terms["area"] + 1e-9
-        assert sum(t["path_area"] > 0 for t in got) >= 5
+            checked += 1
+            paid += terms["path_area"] > 0
+        assert checked > 20 and paid >= 5
     finally:
         env.close()

@@ -64,3 +64,23 @@ def test_unknown_weight_scales_only_unexplored_passable_cells():
 def test_unknown_weight_below_one_is_refused():
     with pytest.raises(ValueError, match="unknown_weight"):
         CostmapConfig(unknown_weight=0.5)
+
+
+def test_a_path_takes_a_seen_detour_when_unseen_cells_cost_more():
+    # Start and goal 20 cells apart on row 10; rows 2..10 of columns 0 and 20 and all of row 2 are
+    # explored free space, the straight line between them is unseen. The detour is 16 + 20 = 36
+    # cells: at weight 1 the straight line (20) wins, at weight 3 (straight line ~58) the detour does.
+    from planners.astar import AStarPlanner
+
+    explored = np.zeros((30, 30), dtype=bool)
+    explored[2, 0:21] = True
+    explored[2:11, 0] = explored[2:11, 20] = True
+    obstacle = np.zeros_like(explored)
+    start, goal = np.array([10, 0]), np.array([10, 20])
+    for weight, through_row_2 in ((1.0, False), (3.0, True)):
+        cm = build_costmap(obstacle, explored, 0.08, CostmapConfig(margin_cells=10, unknown_weight=weight),
+                           include=[start, goal])
+        path = AStarPlanner().plan_to_cells(start, goal[None], cm)
+        assert tuple(path[0]) == tuple(start) and tuple(path[-1]) == tuple(goal)
+        assert bool((path[:, 0] == 2).any()) == through_row_2
+        assert explored[path[:, 0], path[:, 1]].all() == through_row_2

@@ -1,4 +1,4 @@
-"""Steering, collision marking, loop detection, and the oracle around a corner in a tiny simulator."""
+"""Steering, the path ahead, collision marking, loop detection, and the oracle around a corner in a tiny simulator."""
 
 import math
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mapping.grid import GridSpec
-from planners.follower import FollowerConfig, MotionMonitor, NavCode, front_cells, steer
+from planners.follower import FollowerConfig, MotionMonitor, NavCode, front_cells, lookahead_point, path_neighbourhood, steer
 from planners.oracle import OracleAgent, OracleConfig
 
 CFG = FollowerConfig()
@@ -164,3 +164,29 @@ def test_oracle_plans_with_the_injected_planner(monkeypatch):
     agent = OracleAgent(occ, spec, {0: goal_xy}, np.random.default_rng(0), planner=planner)
     assert agent.navigator.planner is planner
     assert drive(agent) == default and default[-1] == NavCode.STOP and calls
+
+
+def test_path_neighbourhood_of_a_straight_path_by_hand():
+    # Path along row 10, cols 0..20; the body at (10.5, 4.5), nearest path cell (10, 4). The next
+    # 5 cells of arc length: cells (10, 4) .. (10, 9). Radius 2 cells around their centres: a
+    # stadium of rows 8..12; row 10 spans cols 2..11, rows 9 / 11 cols 3..10 (sqrt(1 + dc^2) <= 2
+    # for dc <= 1), rows 8 / 12 cols 4..9 (exactly 2 above a centre).
+    path = np.stack([np.full(21, 10), np.arange(21)], axis=1)
+    window, mask = path_neighbourhood(path, (10.5, 4.5), 5.0, 2.0, (40, 40))
+    full = np.zeros((40, 40), bool)
+    full[window] = mask
+    assert set(map(tuple, np.argwhere(full[10]))) == {(c,) for c in range(2, 12)}
+    assert np.array_equal(np.flatnonzero(full[9]), np.arange(3, 11)) and np.array_equal(full[9], full[11])
+    assert np.array_equal(np.flatnonzero(full[8]), np.arange(4, 10)) and np.array_equal(full[8], full[12])
+    assert full.sum() == 10 + 2 * 8 + 2 * 6
+    assert path_neighbourhood(np.zeros((0, 2)), (1.0, 1.0), 5.0, 2.0, (40, 40)) is None
+    # clipped at the map's edge
+    window, mask = path_neighbourhood(path, (10.5, 0.5), 2.0, 2.0, (40, 40))
+    assert window[1].start == 0 and mask.shape == (window[0].stop - window[0].start, window[1].stop - window[1].start)
+
+
+def test_lookahead_point_by_hand():
+    path = np.array([[10, c] for c in range(0, 21)])  # eastward along row 10
+    assert np.array_equal(lookahead_point(path, (10.5, 4.5), 3.0), [10.5, 7.5])  # 3 cells past (10, 4)
+    assert np.array_equal(lookahead_point(path, (10.5, 4.5), 2.5), [10.5, 7.5])  # the first point at least that far
+    assert np.array_equal(lookahead_point(path, (10.5, 19.5), 5.0), [10.5, 20.5])  # the path ends sooner
