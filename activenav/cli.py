@@ -195,6 +195,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="reward per metre of geodesic progress to the current goal (not in the paper: 0)")
     tc.add_argument("--path-area-weight", type=_non_negative_float, default=0.0,
                     help="reward per m^2 newly explored within 1 m of the next 3 m of the planned path (not in the paper: 0)")
+    tc.add_argument("--body-relative-actions", action="store_true",
+                    help="the policy's camera actions change the camera-to-body offset (NONE = turn with the body, "
+                         "the fixed camera) instead of panning in the world frame as the paper's")
     tc.add_argument("--checkpoint-every", type=_positive_int, default=10, help="write the checkpoint every N updates")
     tc.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")
 

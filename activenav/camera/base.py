@@ -110,6 +110,16 @@ def offset_tracking_action(obs: CameraObservation, target_offset_rad: float, pan
     return action_from_steps(best)
 
 
+def world_action(relative: CameraAction, obs: CameraObservation, pan_rad: float, turn_rad: float) -> CameraAction:
+    """The world-frame camera action executing a body-relative one: `relative` asks for the
+    camera-to-body offset to stay (NONE) or to change by one pan step (LEFT +, RIGHT -); the
+    action returned is the pan that brings the offset after this step (body turn included)
+    nearest to that. NONE thus turns the camera with the body (the fixed camera); a change the
+    body turn makes unreachable in one pan step gets as near as one step goes."""
+    target = obs.camera_offset_rad + pan_steps(relative) * pan_rad
+    return offset_tracking_action(obs, target, pan_rad, turn_rad)
+
+
 class NaiveCameraPolicy(CameraPolicy):
     """A fixed swing relative to the body (our definition of the paper's "naive" policy).
 

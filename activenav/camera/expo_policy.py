@@ -14,15 +14,17 @@ exact tie between two actions could be ordered differently.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
-from activenav.camera.base import CameraObservation, CameraPolicy
+from activenav.camera.base import CameraObservation, CameraPolicy, world_action
 from activenav.errors import CheckpointError
 from activenav.sim.actions import CameraAction
+from activenav.sim.config import AgentConfig, CameraConfig
 from activenav.tensorfile import read_torch_file
 from mapping.geometry import DEFAULT_MAP
 
@@ -69,14 +71,23 @@ class ExpoNetConfig:
     map_resolution_m: float = DEFAULT_MAP.resolution_m
     """Cell side of the crops the network was trained on (checkpoints from before it was stored
     were all trained on 0.08 m cells)."""
+    body_relative_actions: bool = False
+    """False (the paper's and official code's actions, and every checkpoint from before this was
+    stored): the network's actions are camera pans in the world frame (NONE keeps the camera's
+    world heading while the body turns). True: they are changes of the camera-to-body offset
+    (NONE keeps the offset, i.e. the fixed camera), executed by `camera.base.world_action`."""
 
     @classmethod
     def from_dict(cls, raw, source: str | Path) -> "ExpoNetConfig":
         """The config stored in a checkpoint; CheckpointError when it is not one."""
         names = {f.name for f in fields(cls)}
-        if not isinstance(raw, dict) or not names - {"map_resolution_m"} <= set(raw) <= names:
+        optional = {"map_resolution_m", "body_relative_actions"}  # added later: older checkpoints lack them
+        if not isinstance(raw, dict) or not names - optional <= set(raw) <= names:
             raise CheckpointError(source, "net_config is not an EXPO network configuration")
         values = dict(raw)
+        relative = values.pop("body_relative_actions", False)
+        if not isinstance(relative, bool):
+            raise CheckpointError(source, f"net_config body_relative_actions is {relative!r}, not true or false")
         resolution = values.pop("map_resolution_m", DEFAULT_MAP.resolution_m)
         if isinstance(resolution, bool) or not isinstance(resolution, (int, float)) or not resolution > 0:
             raise CheckpointError(source, f"net_config map_resolution_m is {resolution!r}, not a positive number")
@@ -87,7 +98,7 @@ class ExpoNetConfig:
         ints = [v for v in values.values() for v in (v if isinstance(v, tuple) else (v,))]
         if not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in ints):
             raise CheckpointError(source, "net_config holds a value that is not a non-negative integer")
-        return cls(**values, map_resolution_m=float(resolution))
+        return cls(**values, map_resolution_m=float(resolution), body_relative_actions=relative)
 
 
 def resize_index(config: ExpoNetConfig) -> np.ndarray:
@@ -207,18 +218,23 @@ def _load_cached(path: str, _size: int, _mtime_ns: int) -> ExpoInference:
 class ExpoCameraPolicy(CameraPolicy):
     """The learned camera policy: EXPO with its GRU state kept across steps.
 
-    greedy=True takes the most likely action; otherwise actions are sampled from `rng`.
+    greedy=True takes the most likely action; otherwise actions are sampled from `rng`. A network
+    with body-relative actions (`ExpoNetConfig.body_relative_actions`) has its choice executed as
+    the world-frame pan `camera.base.world_action` gives for the camera's pan and the body's turn.
     """
 
     needs_heuristic = True
 
-    def __init__(self, model: ExpoInference, greedy: bool = True, rng: np.random.Generator | None = None):
+    def __init__(self, model: ExpoInference, greedy: bool = True, rng: np.random.Generator | None = None,
+                 camera: CameraConfig = CameraConfig(), body: AgentConfig = AgentConfig()):
         if not greedy and rng is None:
             raise ValueError("a sampling ExpoCameraPolicy needs an rng")
         self.model = model
         self.greedy = greedy
         self._rng = rng
         self._hidden = model.initial_state()
+        self._pan_rad = math.radians(camera.pan_deg)
+        self._turn_rad = math.radians(body.turn_deg)
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, greedy: bool = True, rng: np.random.Generator | None = None):
@@ -236,7 +252,11 @@ class ExpoCameraPolicy(CameraPolicy):
     def act(self, obs: CameraObservation) -> CameraAction:
         logits, self._hidden = self.model.step(obs.crop, int(obs.heuristic_bin), int(obs.nav_action), self._hidden)
         if self.greedy:
-            return CameraAction(int(np.argmax(logits)))
-        z = logits.astype(np.float64)
-        probs = np.exp(z - z.max())
-        return CameraAction(int(self._rng.choice(len(probs), p=probs / probs.sum())))
+            choice = CameraAction(int(np.argmax(logits)))
+        else:
+            z = logits.astype(np.float64)
+            probs = np.exp(z - z.max())
+            choice = CameraAction(int(self._rng.choice(len(probs), p=probs / probs.sum())))
+        if self.model.config.body_relative_actions:
+            return world_action(choice, obs, self._pan_rad, self._turn_rad)
+        return choice

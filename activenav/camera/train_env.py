@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from activenav.agent import Agent, NavPolicyFactory, StackConfig, step_reward
+from activenav.camera.base import world_action
 from activenav.camera.reward import RewardConfig
 from activenav.episode_loop import WorldCache, episode_context, world_views
 from activenav.navigation import nav_policy_factory
@@ -71,6 +72,10 @@ class TrainEnvConfig:
     """The agent loop's initial sweep, heuristic-direction candidates and body kinematics."""
     reward: RewardConfig = field(default_factory=RewardConfig)
     """Reward weights."""
+    body_relative_actions: bool = False
+    """The learner's actions are changes of the camera-to-body offset, executed as the nearest
+    world-frame pan (`camera.base.world_action`; `ExpoNetConfig.body_relative_actions`); False:
+    world-frame pans, as the paper's."""
     crop_size: int | None = 50
     """Side of the crop returned in observations: the full crop sampled by nearest neighbour at
     `crop_sample_index(full, crop_size)` (the cells ExpoNet's own resize would pick, so the
@@ -169,7 +174,11 @@ class CameraTrainingEnv:
         left_before_m = self._goal_distance_m()
         near = self._path_neighbourhood()
         seen_before = None if near is None else self.mapper.explored[near[0]] != 0
-        result = self.task.step(decision.nav, self.agent.coordinate(CameraAction(int(action))))
+        camera = CameraAction(int(action))
+        if self.config.body_relative_actions:
+            camera = world_action(camera, decision.camera_obs, math.radians(self.task.world.camera_cfg.pan_deg),
+                                  math.radians(self.config.stack.body.turn_deg))
+        result = self.task.step(decision.nav, self.agent.coordinate(camera))
         self.agent.observe(result)
         progress_m = 0.0
         if left_before_m is not None:  # the goal it found has 0 left; otherwise the same goal's distance now

@@ -63,20 +63,23 @@ class EnvFactory:
     scene_ids: tuple[str, ...]
     max_steps: int = 500
     reward: RewardConfig = RewardConfig()
+    body_relative_actions: bool = False
 
     def __call__(self, index: int):
         from activenav.camera.train_env import CameraTrainingEnv, TrainEnvConfig
         from activenav.task.multion import TaskConfig
 
-        return CameraTrainingEnv(self.scene_ids, config=TrainEnvConfig(task=TaskConfig(max_steps=self.max_steps),
-                                                                       reward=self.reward))
+        return CameraTrainingEnv(self.scene_ids, config=TrainEnvConfig(
+            task=TaskConfig(max_steps=self.max_steps), reward=self.reward,
+            body_relative_actions=self.body_relative_actions))
 
 
 def run_settings(args: argparse.Namespace, ids: list[str]) -> dict:
     """What decides a run's environments besides the PPO config (kept in OUT/run.json; a resume
     must ask for the same)."""
     return {"scenes": len(ids), "scenes_sha256": hashlib.sha256("\n".join(ids).encode()).hexdigest(),
-            "max_steps": args.max_steps, "reward": asdict(reward_from_args(args)), "total_steps": args.total_steps}
+            "max_steps": args.max_steps, "reward": asdict(reward_from_args(args)), "total_steps": args.total_steps,
+            "body_relative_actions": args.body_relative_actions}
 
 
 def reward_from_args(args: argparse.Namespace) -> RewardConfig:
@@ -105,6 +108,7 @@ def export_policy(run_checkpoint: str | Path, dest: str | Path) -> dict:
 def train_camera_command(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from activenav.camera.expo_policy import ExpoNetConfig
     from activenav.rl.ppo import PPOConfig, train
 
     out = Path(args.out)
@@ -128,6 +132,8 @@ def train_camera_command(args: argparse.Namespace) -> int:
             raise InputError(settings_path, "is not the run's settings (unreadable JSON)") from None
         if isinstance(before, dict) and isinstance(before.get("reward"), dict):  # reward terms added since: their
             before["reward"] = {**asdict(RewardConfig()), **before["reward"]}  # default is what that run used
+        if isinstance(before, dict):
+            before.setdefault("body_relative_actions", False)  # likewise: runs before it were world-frame
         changed = sorted(k for k in settings if not isinstance(before, dict) or before.get(k, settings[k]) != settings[k])
         if changed:  # a key the file lacks (written by an older version) is not held against it
             raise InputError(settings_path, f"--resume with other settings than the run's ({', '.join(changed)})")
@@ -162,7 +168,8 @@ def train_camera_command(args: argparse.Namespace) -> int:
                          "entropy": f"{m['entropy']:.3f}"}, refresh=False)
 
     try:
-        train(cfg, EnvFactory(tuple(ids), args.max_steps, reward_from_args(args)), out, resume=args.resume,
+        train(cfg, EnvFactory(tuple(ids), args.max_steps, reward_from_args(args), args.body_relative_actions), out,
+              net_config=ExpoNetConfig(body_relative_actions=args.body_relative_actions), resume=args.resume,
               on_update=on_update)
     finally:
         bar.close()

@@ -123,3 +123,55 @@ def test_a_policy_trained_on_another_map_is_refused(tmp_path):
     del payload["net_config"]["map_resolution_m"]
     torch.save(payload, tmp_path / "old.pt")
     assert ExpoCameraPolicy.from_checkpoint(tmp_path / "old.pt").model.config.map_resolution_m == 0.08
+
+
+def test_world_action_of_body_relative_actions_by_hand():
+    """Pan and turn 30 deg. NONE keeps the offset (turns with the body); LEFT / RIGHT change it by
+    one pan step where one world pan reaches that, else get as near as one pan goes."""
+    import math
+
+    from activenav.camera.base import CameraObservation, world_action
+    from activenav.sim.actions import CameraAction as C
+    from activenav.sim.actions import NavAction as N
+
+    d30 = math.radians(30)
+    cases = [  # (nav, offset before in pan steps, relative action) -> world action
+        (N.FORWARD, 0, C.NONE, C.NONE), (N.FORWARD, 0, C.LEFT, C.LEFT), (N.FORWARD, 2, C.RIGHT, C.RIGHT),
+        (N.TURN_LEFT, 0, C.NONE, C.LEFT), (N.TURN_RIGHT, 1, C.NONE, C.RIGHT),
+        (N.TURN_LEFT, 0, C.RIGHT, C.NONE), (N.TURN_RIGHT, 0, C.LEFT, C.NONE),
+        (N.TURN_LEFT, 0, C.LEFT, C.LEFT), (N.TURN_RIGHT, -1, C.RIGHT, C.RIGHT),  # +-60 deg: one pan is the nearest
+    ]
+    for nav, offset, relative, expected in cases:
+        obs = CameraObservation(np.zeros((3, 4, 4), np.uint8), 0.0, 0, nav, 0.3, 0.3 + offset * d30)
+        assert world_action(relative, obs, d30, d30) == expected, (nav, offset, relative)
+
+
+def test_a_body_relative_policy_that_keeps_choosing_none_is_the_fixed_camera(tmp_path):
+    """An EXPO checkpoint with body_relative_actions whose network always picks index 0 turns the
+    camera with the body every step (FixedCameraPolicy's actions); the flag survives the file,
+    older files read as world-frame, and a flag that is not a boolean is refused."""
+    from activenav.camera.base import CameraObservation, FixedCameraPolicy
+    from activenav.camera.expo_policy import ExpoCameraPolicy, ExpoNetConfig
+    from activenav.sim.actions import NavAction
+
+    net = ExpoNet(ExpoNetConfig(body_relative_actions=True))
+    with torch.no_grad():
+        net.actor.weight.zero_()
+        net.actor.bias.copy_(torch.tensor([5.0, 0.0, 0.0]))
+    path = tmp_path / "relative.pt"
+    save_expo_checkpoint(path, net)
+    policy = ExpoCameraPolicy.from_checkpoint(path)
+    assert policy.model.config.body_relative_actions
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        nav = NavAction(int(rng.integers(1, 4)))
+        obs = CameraObservation(np.zeros((3, 125, 125), np.uint8), 0.0, 0, nav, 1.0, 1.0 + float(rng.integers(-3, 4)) * 0.5236)
+        assert policy.act(obs) == FixedCameraPolicy().act(obs)
+    payload = torch.load(path, weights_only=True)
+    del payload["net_config"]["body_relative_actions"]
+    torch.save(payload, tmp_path / "old.pt")
+    assert not ExpoCameraPolicy.from_checkpoint(tmp_path / "old.pt").model.config.body_relative_actions
+    payload["net_config"]["body_relative_actions"] = 1
+    torch.save(payload, tmp_path / "bad.pt")
+    with pytest.raises(CheckpointError, match="body_relative_actions is 1, not true or false"):
+        ExpoCameraPolicy.from_checkpoint(tmp_path / "bad.pt")

@@ -341,3 +341,30 @@ def test_path_area_term_counts_new_floor_near_the_fbe_path():
         assert checked > 20 and paid >= 5
     finally:
         env.close()
+
+
+def test_body_relative_actions_make_action_0_the_fixed_camera():
+    """With body_relative_actions the learner's NONE keeps the camera-to-body offset (the camera
+    turns with the body: no turn penalty, offset 0 all episode), and LEFT moves the offset by one
+    pan step on a FORWARD step; with world-frame actions NONE lets a body turn change the offset."""
+    def offsets(relative: bool, action: int) -> tuple[list[float], list[float]]:
+        env = CameraTrainingEnv(["procedural:1"], BumpAndTurn, TrainEnvConfig(task=TaskConfig(max_steps=40),
+                                                                             body_relative_actions=relative))
+        try:
+            env.reset(4)
+            out, turns, done = [], [], False
+            while not done:
+                _, terms, done, _ = env.step(action)
+                pose = env.task.world.pose
+                out.append(math.remainder(pose.camera_yaw_rad - pose.yaw_rad, 2 * math.pi))
+                turns.append(terms["turn"])
+            return out, turns
+        finally:
+            env.close()
+
+    kept, turns = offsets(True, 0)
+    assert max(abs(o) for o in kept) < 1e-9 and not any(turns)
+    drifted, turns = offsets(False, 0)
+    assert max(abs(o) for o in drifted) > 0.5 and any(turns)  # BumpAndTurn turns the body after bumps
+    left, _ = offsets(True, 1)
+    assert abs(left[0] - math.radians(30)) < 1e-9  # BumpAndTurn's first step is a FORWARD
