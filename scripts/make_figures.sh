@@ -10,7 +10,7 @@ set -euo pipefail
 py=${PYTHON:-python}
 activenav run --episode 0 --planner fbe --camera heuristic --max-steps 110 --snapshot docs/run_view.png
 "$py" -m activenav.rl.plot_training activenav/data/expo_fbe_train_log.jsonl docs/expo_training.png
-for name in paper revised progress nav5 calm; do
+for name in paper revised progress nav5; do
   f=checkpoints/ablation/$name-300k.metrics.jsonl
   [ -f "$f" ] && "$py" -m activenav.rl.plot_training "$f" "docs/training_$name-300k.png"
 done
