@@ -28,9 +28,9 @@ def with_body(navigator: NavigatorConfig, body: AgentConfig) -> NavigatorConfig:
 def explorer_config(body: AgentConfig, unknown_weight: float = 1.0) -> ExplorerConfig:
     """FBE's settings (also the OccAnt explorers') for this body; `unknown_weight` is the costmap's
     weight of unexplored cells (planners.costmap.CostmapConfig; 1, the default, treats them as free)."""
-    navigator = with_body(ExplorerConfig().navigator, body)
-    navigator = replace(navigator, costmap=replace(navigator.costmap, unknown_weight=unknown_weight))
-    return replace(ExplorerConfig(), navigator=navigator)
+    config = ExplorerConfig()
+    navigator = with_body(config.navigator, body)
+    return replace(config, navigator=replace(navigator, costmap=replace(navigator.costmap, unknown_weight=unknown_weight)))
 
 
 def _truth_of(context: EpisodeContext, planner: str) -> EpisodeTruth:

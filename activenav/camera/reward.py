@@ -126,4 +126,3 @@ def camera_reward(
         progress=float(config.progress_weight) * float(progress_m),
         path_area=float(config.path_area_weight) * float(path_area_m2),
     )
-

@@ -176,8 +176,9 @@ class CameraTrainingEnv:
         seen_before = None if near is None else self.mapper.explored[near[0]] != 0
         camera = CameraAction(int(action))
         if self.config.body_relative_actions:
-            camera = world_action(camera, decision.camera_obs, math.radians(self.task.world.camera_cfg.pan_deg),
-                                  math.radians(self.config.stack.body.turn_deg))
+            world = self.task.world  # the robot that executes the action
+            camera = world_action(camera, decision.camera_obs, math.radians(world.camera_cfg.pan_deg),
+                                  math.radians(world.agent_cfg.turn_deg))
         result = self.task.step(decision.nav, self.agent.coordinate(camera))
         self.agent.observe(result)
         progress_m = 0.0
