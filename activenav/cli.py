@@ -55,6 +55,13 @@ def _non_negative_float(text: str) -> float:
     return value
 
 
+def _positive_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return value
+
+
 def _output_file(text: str) -> Path:
     """A file to write: its folder must exist and be writable (nothing is created on the way)."""
     path = Path(text)
@@ -198,6 +205,10 @@ def build_parser() -> argparse.ArgumentParser:
     tc.add_argument("--body-relative-actions", action="store_true",
                     help="the policy's camera actions change the camera-to-body offset (NONE = turn with the body, "
                          "the fixed camera) instead of panning in the world frame as the paper's")
+    tc.add_argument("--learning-rate", type=_positive_float, default=2.5e-4,
+                    help="Adam learning rate at the first update (paper: 2.5e-4)")
+    tc.add_argument("--constant-lr", action="store_true",
+                    help="keep the learning rate constant instead of annealing it linearly to 0 (official code anneals)")
     tc.add_argument("--checkpoint-every", type=_positive_int, default=10, help="write the checkpoint every N updates")
     tc.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")
 

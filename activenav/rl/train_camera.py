@@ -79,7 +79,8 @@ def run_settings(args: argparse.Namespace, ids: list[str]) -> dict:
     must ask for the same)."""
     return {"scenes": len(ids), "scenes_sha256": hashlib.sha256("\n".join(ids).encode()).hexdigest(),
             "max_steps": args.max_steps, "reward": asdict(reward_from_args(args)), "total_steps": args.total_steps,
-            "body_relative_actions": args.body_relative_actions}
+            "body_relative_actions": args.body_relative_actions, "learning_rate": args.learning_rate,
+            "anneal_lr": not args.constant_lr}
 
 
 def reward_from_args(args: argparse.Namespace) -> RewardConfig:
@@ -134,6 +135,8 @@ def train_camera_command(args: argparse.Namespace) -> int:
             before["reward"] = {**asdict(RewardConfig()), **before["reward"]}  # default is what that run used
         if isinstance(before, dict):
             before.setdefault("body_relative_actions", False)  # likewise: runs before it were world-frame
+            before.setdefault("learning_rate", 2.5e-4)  # and ran at the paper's annealed rate
+            before.setdefault("anneal_lr", True)
         changed = sorted(k for k in settings if not isinstance(before, dict) or before.get(k, settings[k]) != settings[k])
         if changed:  # a key the file lacks (written by an older version) is not held against it
             raise InputError(settings_path, f"--resume with other settings than the run's ({', '.join(changed)})")
@@ -144,7 +147,8 @@ def train_camera_command(args: argparse.Namespace) -> int:
     else:
         done_steps = 0
     cfg = PPOConfig(num_envs=args.num_envs, num_workers=workers, num_minibatches=minibatches_for(args.num_envs),
-                    total_env_steps=args.total_steps, checkpoint_every=args.checkpoint_every, seed=args.seed)
+                    total_env_steps=args.total_steps, checkpoint_every=args.checkpoint_every, seed=args.seed,
+                    learning_rate=args.learning_rate, anneal_lr=not args.constant_lr)
     if cfg.num_updates < 1:
         raise InputError("--total-steps", f"{args.total_steps} is less than one rollout "
                          f"({cfg.num_steps} steps x {cfg.num_envs} envs)")

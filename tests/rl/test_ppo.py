@@ -15,17 +15,23 @@ CROP = 25
 NET = ExpoNetConfig(crop_size=CROP, resized=16, hidden=32, map_features=32)
 
 
+MIRROR = {0: 0, 1: 0, 2: 1, 3: 2}
+"""Camera action that turns with the body for each nav action (FOUND, FORWARD: NONE; LEFT; RIGHT)."""
+
+
 class ToyEnv:
     """Cheap deterministic env with the CameraTrainEnv interface: episodes of 5..12 steps, area
-    reward for the camera action equal to heuristic_bin % 3 (or always LEFT with left_only)."""
+    reward for the camera action equal to heuristic_bin % 3 (or always LEFT with left_only, or
+    MIRROR[nav_action] with mirror_nav)."""
 
-    def __init__(self, index: int, left_only: bool = False):
-        self.index, self.left_only = index, left_only
+    def __init__(self, index: int, left_only: bool = False, mirror_nav: bool = False):
+        self.index, self.left_only, self.mirror_nav = index, left_only, mirror_nav
 
     def _obs(self):
         self._bin = int(self._rng.integers(0, 36))
         crop = (self._rng.random((3, CROP, CROP)) < 0.3).astype(np.uint8)
-        return {"crop": crop, "heuristic_bin": np.int64(self._bin), "nav_action": np.int64(self._rng.integers(0, 4))}
+        self._nav = int(self._rng.integers(0, 4))
+        return {"crop": crop, "heuristic_bin": np.int64(self._bin), "nav_action": np.int64(self._nav)}
 
     def reset(self, seed):
         self._rng = np.random.default_rng(seed)
@@ -33,7 +39,7 @@ class ToyEnv:
         return self._obs()
 
     def step(self, action):
-        good = action == (1 if self.left_only else self._bin % 3)
+        good = action == (1 if self.left_only else MIRROR[self._nav] if self.mirror_nav else self._bin % 3)
         terms = {"area": 1.0 if good else 0.0, "heading": 0.1 * (self._bin % 2), "turn": -0.1 if action else 0.0,
                  "goal": 0.0, "collision": 0.0, "progress": 0.0, "path_area": 0.0}
         self._area += terms["area"]
@@ -238,3 +244,28 @@ def test_ppo_learns_the_toy_task(tmp_path):
     rows = [json.loads(x) for x in (tmp_path / "metrics.jsonl").read_text().splitlines()]
     first, last = np.mean([r["reward_area"] for r in rows[:2]]), np.mean([r["reward_area"] for r in rows[-2:]])
     assert first < 0.45 and last > 0.7  # chance is 1/3
+
+
+def greedy_accuracy(net, env: ToyEnv, rule, steps: int = 400) -> float:
+    """Share of `steps` steps on which the greedy action of `net` equals rule(obs)."""
+    obs, hidden, hits = env.reset(12345), net.initial_state(1), 0
+    with torch.no_grad():
+        for _ in range(steps):
+            logits, _, hidden = net(torch.from_numpy(obs["crop"])[None, None], torch.tensor([[obs["heuristic_bin"]]]),
+                                    torch.tensor([[obs["nav_action"]]]), hidden, torch.ones(1, 1))
+            action = int(logits[0, 0].argmax())
+            hits += action == rule(obs)
+            obs, _, done, _ = env.step(action)
+            if done:
+                obs, hidden = env.reset(int(env._rng.integers(1 << 30))), net.initial_state(1)
+    return hits / steps
+
+
+def test_ppo_learns_to_read_the_nav_action(tmp_path):
+    # The learner conditions on its inputs: rewarded for turning the camera with the body, the
+    # greedy policy answers each nav action with its own camera action. No input-blind rule does
+    # better than 50% (NONE is right for FOUND and FORWARD), which is where the policy starts.
+    cfg = small_config(total_env_steps=4 * 64 * 60, num_steps=64, learning_rate=3e-3, anneal_lr=False,
+                       checkpoint_every=100)
+    net = train(cfg, lambda i: ToyEnv(i, mirror_nav=True), tmp_path, NET)
+    assert greedy_accuracy(net, ToyEnv(0, mirror_nav=True), lambda obs: MIRROR[int(obs["nav_action"])]) > 0.95

@@ -49,10 +49,11 @@ def one_plan() -> list[str]:
 def test_short_real_run_and_resume(tmp_path, capsys):
     out = tmp_path / "run"
     args = ["train-camera", "--out", str(out), "--num-envs", "1", "--total-steps", "256", "--procedural", "1",
-            "--checkpoint-every", "1", "--max-steps", "60", *one_plan()]
+            "--checkpoint-every", "1", "--max-steps", "60", "--learning-rate", "5e-4", *one_plan()]
     assert main(args) == 0
     rows = [json.loads(x) for x in (out / "metrics.jsonl").read_text().splitlines()]
     assert [r["update"] for r in rows] == [1, 2] and rows[-1]["env_steps"] == 256
+    assert [r["lr"] for r in rows] == [5e-4, 2.5e-4]  # annealed linearly toward 0 over the 2 updates
     assert rows[-1]["episodes"] + rows[0]["episodes"] >= 2  # 60-step episodes (57 learner steps)
     assert load_expo_net(out / "checkpoint.pt").config.resized == 50
     meta = export_policy(out / "checkpoint.pt", tmp_path / "policy.pt")
@@ -68,6 +69,10 @@ def test_short_real_run_and_resume(tmp_path, capsys):
     assert main([*args, "--resume", "--goal-weight", "5"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "run.json" in err and "(reward)" in err
+    assert main([*args, "--resume", "--learning-rate", "1e-3"]) == 2
+    assert "(learning_rate)" in capsys.readouterr().err
+    assert main([*args, "--resume", "--constant-lr"]) == 2
+    assert "(anneal_lr)" in capsys.readouterr().err
     assert main([*args, "--resume"]) == 0
     assert "the run is finished (256 of 256 env steps); nothing to do" in capsys.readouterr().out
     # a run.json written before a reward term existed (checkpoints/expo_2m's lacks progress_weight)
@@ -100,6 +105,10 @@ def test_bad_input_is_one_line(tmp_path, capsys):
     assert main(["train-camera", "--out", str(tmp_path / "x"), "--num-envs", "2", "--workers", "3", "--procedural",
                  "1", *one_plan()]) == 2
     assert "3 workers for 2 envs" in capsys.readouterr().err
+    for bad in ("0", "-1e-3", "nan"):
+        with pytest.raises(SystemExit):
+            main(["train-camera", "--out", str(tmp_path / "x"), "--learning-rate", bad])
+        assert "--learning-rate" in capsys.readouterr().err
 
 
 def test_run_json_stale_or_corrupt(tmp_path, capsys):
