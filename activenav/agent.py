@@ -42,9 +42,10 @@ from activenav.sim.actions import CameraAction, NavAction
 from activenav.sim.camera import mapping_sensor
 from activenav.sim.config import AgentConfig, CameraConfig
 from activenav.task.multion import TaskStep
-from mapping.grid import GridSpec
+from mapping.grid import GridSpec, wrap_angle
 from mapping.mapper import Mapper
 from planners.astar import AStarPlanner
+from planners.follower import bearing_rad, lookahead_point
 from planners.policy import NavigationPolicy
 
 if TYPE_CHECKING:
@@ -217,7 +218,7 @@ class Agent:
             camera_obs = CameraObservation(
                 crop=crop, heuristic_angle_rad=direction.angle_rad if direction else 0.0,
                 heuristic_bin=direction.bin if direction else 0, nav_action=nav,
-                body_yaw_rad=pose.yaw_rad, camera_yaw_rad=pose.camera_yaw_rad)
+                body_yaw_rad=pose.yaw_rad, camera_yaw_rad=pose.camera_yaw_rad, path_angle_rad=self._path_angle(pose))
         self.decision = Decision(nav=nav, heuristic=direction, camera_obs=camera_obs, theta_before_rad=theta,
                                  pose=(pose.x_m, pose.y_m, pose.yaw_rad))
         return self.decision
@@ -249,6 +250,18 @@ class Agent:
             self._goal += 1
         self._pose = step.observation.pose
         self._map_frame(step.observation)
+
+    def _path_angle(self, pose) -> float | None:
+        """Camera-frame bearing of the point the camera policy asks for along the planned path
+        (`CameraPolicy.path_ahead_m`); None when it asks for none or no path is followed."""
+        ahead_m = None if self.camera_policy is None else self.camera_policy.path_ahead_m
+        path = None if ahead_m is None else self.nav_policy.path
+        if path is None or not len(path):
+            return None
+        grid = self.mapper.grid
+        here = grid.world_to_cell_float(pose.x_m, pose.y_m)
+        point = lookahead_point(path, here, ahead_m / grid.resolution_m)
+        return wrap_angle(bearing_rad(here, point) - pose.camera_yaw_rad)
 
     def _heuristic(self, pose, nav: NavAction) -> HeuristicDirection:
         grid = self.mapper.grid

@@ -105,3 +105,38 @@ def test_the_planners_assume_the_robots_body():
     assert wide.costmap.robot_radius_m == wide.follower.robot_radius_m == 0.25
     assert (wide.follower.step_m, wide.follower.turn_deg) == (0.1, 15.0)
     assert wide.astar == NavigatorConfig().astar  # the rest is untouched
+
+
+def test_the_lookahead_camera_gets_the_bearing_of_the_path_ahead():
+    # checked in world coordinates, independently of the planners' (row, col) bearing: the point
+    # 2 m along the followed path, measured cell by cell from the path cell nearest the body
+    suite, worlds = EpisodeSuite(SuiteSpec(num_goals=1)), WorldCache()
+    episode = suite.episode(1)
+    camera = make_camera_policy("lookahead")
+    agent = Agent(nav_policy_factory("fbe"), camera)
+    task = _task(suite, episode, worlds)
+    agent.reset(task.reset(episode), np.random.default_rng(0), episode_context(task), world_views(task.world))
+    checked = 0
+    for _ in range(60):
+        nav, cam = agent.act()
+        obs, path = agent.decision.camera_obs, agent.nav_policy.path
+        if agent.steps >= agent.config.initial_sweep_steps:
+            assert (obs.path_angle_rad is None) == (path is None or not len(path))
+        if obs.path_angle_rad is not None:
+            grid = agent.mapper.grid
+            x_m, y_m, _ = agent.decision.pose
+            xs, ys = grid.cell_to_world(path[:, 0], path[:, 1])
+            start = int(np.argmin(np.hypot(xs - x_m, ys - y_m)))
+            walked, i = 0.0, start
+            while i + 1 < len(path) and walked < 2.0 - 1e-9:
+                walked += float(np.hypot(xs[i + 1] - xs[i], ys[i + 1] - ys[i]))
+                i += 1
+            world = np.arctan2(ys[i] - y_m, xs[i] - x_m)
+            expected = (world - obs.camera_yaw_rad + np.pi) % (2 * np.pi) - np.pi
+            assert abs((obs.path_angle_rad - expected + np.pi) % (2 * np.pi) - np.pi) < 1e-9
+            checked += 1
+        if task.done:
+            break
+        agent.observe(task.step(nav, cam))
+    assert checked > 20
+    worlds.close()

@@ -40,6 +40,10 @@ class CameraObservation:
     """Body heading before this step."""
     camera_yaw_rad: float
     """Camera heading before this step."""
+    path_angle_rad: float | None = None
+    """Bearing in the camera frame (as heuristic_angle_rad) of the point `path_ahead_m` along the
+    path the navigation policy follows, for a policy that asks for it (`CameraPolicy.path_ahead_m`);
+    None otherwise or when no path is followed (recovery, look-around)."""
 
     @property
     def camera_offset_rad(self) -> float:
@@ -78,6 +82,9 @@ class CameraPolicy:
     extra_views_rad: tuple[float, ...] = ()
     needs_heuristic: bool = False
     """Whether `act` reads the heuristic direction (the agent skips computing it otherwise)."""
+    path_ahead_m: float | None = None
+    """Arc length along the planned path of the point whose bearing `act` reads
+    (`CameraObservation.path_angle_rad`); None: the policy does not read the path."""
 
     def reset(self) -> None:
         """Forget per-episode state; call at the start of every episode."""
@@ -179,3 +186,32 @@ class HeuristicCameraPolicy(CameraPolicy):
         if obs.heuristic_angle_rad < -self._threshold_rad:
             return CameraAction.RIGHT
         return CameraAction.NONE
+
+
+class LookaheadCameraPolicy(CameraPolicy):
+    """Look where the planner drives next: aim the camera at the point `ahead_m` along the path the
+    navigation policy follows, at most `max_offset_deg` off the body heading after this step.
+
+    The body turns only when the path ahead bends (the follower steers to a point a short way
+    ahead), and the depth camera sees nothing nearer than its minimum range, so a fixed camera
+    meets the floor it turns onto only after turning; this policy looks there before. With no
+    path (the navigator recovering or looking around) it keeps the camera on the body heading.
+    """
+
+    def __init__(self, ahead_m: float = 2.0, max_offset_deg: float = 60.0, camera: CameraConfig = CameraConfig(),
+                 agent: AgentConfig = AgentConfig()):
+        if not (math.isfinite(ahead_m) and ahead_m > 0):
+            raise ValueError(f"ahead_m must be a finite number > 0, got {ahead_m}")
+        if not (0 <= max_offset_deg <= 180):
+            raise ValueError(f"max_offset_deg must be in [0, 180], got {max_offset_deg}")
+        self.path_ahead_m = float(ahead_m)
+        self._max_offset_rad = math.radians(max_offset_deg)
+        self._pan_rad = math.radians(camera.pan_deg)
+        self._turn_rad = math.radians(agent.turn_deg)
+
+    def act(self, obs: CameraObservation) -> CameraAction:
+        target = 0.0
+        if obs.path_angle_rad is not None:  # bearing from the body heading after this step's turn
+            ahead = wrap_angle(obs.path_angle_rad + obs.camera_offset_rad - body_turn_steps(obs.nav_action) * self._turn_rad)
+            target = min(max(ahead, -self._max_offset_rad), self._max_offset_rad)
+        return offset_tracking_action(obs, target, self._pan_rad, self._turn_rad)

@@ -9,6 +9,7 @@ from activenav.camera.base import (
     CameraObservation,
     FixedCameraPolicy,
     HeuristicCameraPolicy,
+    LookaheadCameraPolicy,
     NaiveCameraPolicy,
     RandomCameraPolicy,
     wrap_angle,
@@ -86,6 +87,33 @@ def test_random_is_seeded():
     assert set(seq_a) == set(CameraAction)
 
 
+def test_lookahead_aims_at_the_path_ahead_within_its_limit():
+    p = LookaheadCameraPolicy(max_offset_deg=60)
+
+    def look(nav, path_deg, offset_deg=0.0):
+        o = CameraObservation(CROP, 0.0, 0, nav, 0.0, math.radians(offset_deg), math.radians(path_deg))
+        return p.act(o)
+
+    # walking on, the path bends 50 deg left ahead: one pan step toward it (offset 0 -> 30)
+    assert look(NavAction.FORWARD, 50) == CameraAction.LEFT
+    # already at 60 deg and the path 100 deg left: the limit holds the camera where it is
+    assert look(NavAction.FORWARD, 40, offset_deg=60) == CameraAction.NONE
+    # the body turns left 30 deg toward a path straight ahead of the camera: after the turn the
+    # point is 30 deg right of the body and so is the camera if it stays (NONE)
+    assert look(NavAction.TURN_LEFT, 0) == CameraAction.NONE
+    # camera 30 deg right of the body, the path 20 deg right of the camera (50 deg right of the
+    # body): one more step right (-60 is 10 deg from it, -30 is 20)
+    assert look(NavAction.FORWARD, -20, offset_deg=-30) == CameraAction.RIGHT
+    # no path (recovery, look-around): the fixed camera
+    for nav in NavAction:
+        o = CameraObservation(CROP, 0.0, 0, nav, 0.0, math.radians(30), None)
+        back = {NavAction.TURN_LEFT: CameraAction.NONE, NavAction.TURN_RIGHT: CameraAction.RIGHT}.get(nav, CameraAction.RIGHT)
+        assert p.act(o) == back  # offset 30 -> 0 (a left body turn takes it there by itself)
+    for bad in ({"ahead_m": 0.0}, {"ahead_m": float("nan")}, {"max_offset_deg": 200}):
+        with pytest.raises(ValueError):
+            LookaheadCameraPolicy(**bad)
+
+
 def test_heuristic_threshold():
     p = HeuristicCameraPolicy()
     assert p.act(obs(angle=math.radians(16))) == CameraAction.LEFT
@@ -105,7 +133,7 @@ def test_factory():
     assert isinstance(mf, MultiFixedCameraPolicy)
     assert mf.extra_views_rad == (0.0, math.pi / 2, math.pi, -math.pi / 2)
     assert FixedCameraPolicy().extra_views_rad == ()
-    assert set(CAMERAS) == {"fixed", "naive", "random", "heuristic", "multi-fixed", "expo", "expo-sample"}
+    assert set(CAMERAS) == {"fixed", "naive", "random", "heuristic", "lookahead", "multi-fixed", "expo", "expo-sample"}
     from activenav import cli
 
     assert cli.CAMERAS == tuple(CAMERAS) and cli.PLANNERS == tuple(PLANNERS)  # the CLI offers the registry
