@@ -41,7 +41,7 @@ CAMERAS: dict[str, Entry] = {
     "random": Entry("activenav.camera.base:RandomCameraPolicy", "a random camera action each step"),
     "heuristic": Entry("activenav.camera.base:HeuristicCameraPolicy", "turns toward the heuristic exploration direction"),
     "lookahead": Entry("activenav.camera.base:LookaheadCameraPolicy",
-                       "looks at the planned path 2 m ahead, at most 60 deg off the body heading"),
+                       "looks at the planned path 1 m ahead, at most 30 deg off the body heading"),
     "expo": Entry("activenav.camera:make_expo", "the learned EXPO policy, most likely action (--checkpoint)"),
     "expo-sample": Entry("activenav.camera:make_expo_sampled",
                          "EXPO with actions sampled from its distribution, as the official code evaluates"),

@@ -7,7 +7,8 @@ Each variant is a camera policy (`activenav eval --camera` names) with optional 
 `+guard` turns on the look-ahead guard (activenav.camera.guard), `+guardL` the guard with a
 look-ahead of L metres (e.g. `+guard1.5`; default 0.5), `+unknownW` FBE with its costmap's
 weight of unexplored cells set to W >= 1 (planners.costmap.CostmapConfig.unknown_weight; without
-the modifier 1);
+the modifier 1), `+aheadA` / `+maxD` the look-ahead camera aiming A metres along the path
+(default 2) / at most D degrees off the body (default 60);
 `expo:NAME` (or `expo-sample:NAME`) loads the EXPO checkpoint given as `--checkpoints NAME=PATH`
 instead of the shipped one. Every variant runs the same episodes as `activenav eval` with the
 same --scenes / --goals / --seed (episode N, agent rng seeded with (seed, N)), FBE planner. Per
@@ -44,7 +45,7 @@ import numpy as np
 
 from activenav.agent import Agent, StackConfig, step_reward
 from activenav.atomic import open_append, write_text
-from activenav.camera import SHIPPED_EXPO_CHECKPOINT
+from activenav.camera import SHIPPED_EXPO_CHECKPOINT, make_camera_policy
 from activenav.camera.base import pan_steps
 from activenav.camera.guard import GuardConfig, LookAheadGuard, corridor_cells
 from activenav.episode_loop import run_episode
@@ -74,6 +75,8 @@ class Variant:
     """The look-ahead guard's settings (None: no guard)."""
     unknown_weight: float = 1.0
     """FBE's costmap weight of unexplored cells (planners.costmap.CostmapConfig.unknown_weight)."""
+    camera_kwargs: tuple[tuple[str, float], ...] = ()
+    """Settings of the look-ahead camera (ahead_m, max_offset_deg) other than its defaults."""
 
 
 def _modifier_value(name: str, mod: str, prefix: str, default: float, minimum: float) -> float:
@@ -90,18 +93,27 @@ def _modifier_value(name: str, mod: str, prefix: str, default: float, minimum: f
 def parse_variant(name: str, checkpoints: dict[str, str]) -> Variant:
     """The variant a name describes (module docstring)."""
     policy, *mods = name.split("+")
-    guard, unknown_weight = None, 1.0
+    guard, unknown_weight, camera_kwargs = None, 1.0, []
     for mod in mods:
         if mod.startswith("guard"):
             guard = GuardConfig(look_ahead_m=_modifier_value(name, mod, "guard", GuardConfig().look_ahead_m, 0.01))
         elif mod.startswith("unknown"):
             unknown_weight = _modifier_value(name, mod, "unknown", math.nan, 1.0)
+        elif mod.startswith(("ahead", "max")) and policy == "lookahead":
+            key, prefix = ("ahead_m", "ahead") if mod.startswith("ahead") else ("max_offset_deg", "max")
+            camera_kwargs.append((key, _modifier_value(name, mod, prefix, math.nan, 0.01 if key == "ahead_m" else 0.0)))
         else:
-            raise SystemExit(f"variant {name!r}: unknown modifier {mod!r}; known: guard, guardL, unknownW")
+            raise SystemExit(f"variant {name!r}: unknown modifier {mod!r}; known: guard, guardL, unknownW, "
+                             "and for lookahead aheadA, maxD")
     camera, _, tag = policy.partition(":")
     if tag and tag not in checkpoints:
         raise SystemExit(f"variant {name!r}: no --checkpoints {tag}=PATH given")
-    return Variant(camera, checkpoints.get(tag) if tag else None, guard, unknown_weight)
+    if camera_kwargs:
+        try:
+            make_camera_policy(camera, **dict(camera_kwargs))
+        except ValueError as err:
+            raise SystemExit(f"variant {name!r}: {err}") from None
+    return Variant(camera, checkpoints.get(tag) if tag else None, guard, unknown_weight, tuple(camera_kwargs))
 
 
 class Counters:
@@ -180,7 +192,10 @@ def run_one(job: tuple) -> dict:
         _SUITE = EpisodeSuite(spec)
     variant = parse_variant(name, checkpoints)
     rng = np.random.default_rng([seed, index])
-    policy = camera_policy_from_args(argparse.Namespace(camera=variant.camera, checkpoint=variant.checkpoint), rng)
+    if variant.camera_kwargs:
+        policy = make_camera_policy(variant.camera, **dict(variant.camera_kwargs))
+    else:
+        policy = camera_policy_from_args(argparse.Namespace(camera=variant.camera, checkpoint=variant.checkpoint), rng)
     agent = CountingAgent(fbe_factory(variant.unknown_weight), policy, StackConfig(guard=variant.guard),
                           always_heuristic=True)
     agent.counters = Counters()

@@ -112,7 +112,7 @@ def test_the_lookahead_camera_gets_the_bearing_of_the_path_ahead():
     # 2 m along the followed path, measured cell by cell from the path cell nearest the body
     suite, worlds = EpisodeSuite(SuiteSpec(num_goals=1)), WorldCache()
     episode = suite.episode(1)
-    camera = make_camera_policy("lookahead")
+    camera = make_camera_policy("lookahead", ahead_m=2.0)
     agent = Agent(nav_policy_factory("fbe"), camera)
     task = _task(suite, episode, worlds)
     agent.reset(task.reset(episode), np.random.default_rng(0), episode_context(task), world_views(task.world))

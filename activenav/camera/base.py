@@ -196,9 +196,11 @@ class LookaheadCameraPolicy(CameraPolicy):
     ahead), and the depth camera sees nothing nearer than its minimum range, so a fixed camera
     meets the floor it turns onto only after turning; this policy looks there before. With no
     path (the navigator recovering or looking around) it keeps the camera on the body heading.
+    The defaults are the best of a grid on the house benchmark's val split (ahead 1 / 1.5 / 2 / 3 m,
+    limit 30 / 60 / 90 deg; docs/results.md).
     """
 
-    def __init__(self, ahead_m: float = 2.0, max_offset_deg: float = 60.0, camera: CameraConfig = CameraConfig(),
+    def __init__(self, ahead_m: float = 1.0, max_offset_deg: float = 30.0, camera: CameraConfig = CameraConfig(),
                  agent: AgentConfig = AgentConfig()):
         if not (math.isfinite(ahead_m) and ahead_m > 0):
             raise ValueError(f"ahead_m must be a finite number > 0, got {ahead_m}")
