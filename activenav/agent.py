@@ -218,7 +218,7 @@ class Agent:
             camera_obs = CameraObservation(
                 crop=crop, heuristic_angle_rad=direction.angle_rad if direction else 0.0,
                 heuristic_bin=direction.bin if direction else 0, nav_action=nav,
-                body_yaw_rad=pose.yaw_rad, camera_yaw_rad=pose.camera_yaw_rad, path_angle_rad=self._path_angle(pose))
+                body_yaw_rad=pose.yaw_rad, camera_yaw_rad=pose.camera_yaw_rad, path_angle_rad=self._path_angle_rad(pose))
         self.decision = Decision(nav=nav, heuristic=direction, camera_obs=camera_obs, theta_before_rad=theta,
                                  pose=(pose.x_m, pose.y_m, pose.yaw_rad))
         return self.decision
@@ -251,10 +251,10 @@ class Agent:
         self._pose = step.observation.pose
         self._map_frame(step.observation)
 
-    def _path_angle(self, pose) -> float | None:
+    def _path_angle_rad(self, pose) -> float | None:
         """Camera-frame bearing of the point the camera policy asks for along the planned path
-        (`CameraPolicy.path_ahead_m`); None when it asks for none or no path is followed."""
-        ahead_m = None if self.camera_policy is None else self.camera_policy.path_ahead_m
+        (`CameraPolicy.aim_ahead_m`); None when it asks for none or no path is followed."""
+        ahead_m = None if self.camera_policy is None else self.camera_policy.aim_ahead_m
         path = None if ahead_m is None else self.nav_policy.path
         if path is None or not len(path):
             return None

@@ -8,7 +8,7 @@ Each variant is a camera policy (`activenav eval --camera` names) with optional 
 look-ahead of L metres (e.g. `+guard1.5`; default 0.5), `+unknownW` FBE with its costmap's
 weight of unexplored cells set to W >= 1 (planners.costmap.CostmapConfig.unknown_weight; without
 the modifier 1), `+aheadA` / `+maxD` the look-ahead camera aiming A metres along the path
-(default 2) / at most D degrees off the body (default 60);
+/ at most D degrees off the body (defaults: the policy's; the records keep the values used);
 `expo:NAME` (or `expo-sample:NAME`) loads the EXPO checkpoint given as `--checkpoints NAME=PATH`
 instead of the shipped one. Every variant runs the same episodes as `activenav eval` with the
 same --scenes / --goals / --seed (episode N, agent rng seeded with (seed, N)), FBE planner. Per
@@ -33,6 +33,7 @@ first variant is printed.
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import math
 import os
@@ -46,13 +47,12 @@ import numpy as np
 from activenav.agent import Agent, StackConfig, step_reward
 from activenav.atomic import open_append, write_text
 from activenav.camera import SHIPPED_EXPO_CHECKPOINT, make_camera_policy
-from activenav.camera.base import pan_steps
+from activenav.camera.base import LookaheadCameraPolicy, pan_steps
 from activenav.camera.guard import GuardConfig, LookAheadGuard, corridor_cells
 from activenav.episode_loop import run_episode
 from activenav.model_files import file_digest
 from activenav.navigation import fbe_factory
 from activenav.report import bootstrap_mean
-from activenav.runner import camera_policy_from_args
 from activenav.sim.actions import NavAction
 from activenav.sim.config import AgentConfig, CameraConfig
 from activenav.suite import EpisodeSuite, SuiteSpec
@@ -61,6 +61,10 @@ from mapping.grid import wrap_angle
 COUNTS = ("blind_forward", "blind_collisions", "collisions_after_turn", "collisions_mapped", "frontier_switches",
           "reward_area", "reward_heading", "reward_turn", "guarded")
 METRICS = ("success", "spl", "collisions", "walked_m") + COUNTS
+
+
+LOOKAHEAD_SETTINGS = ("ahead_m", "max_offset_deg")
+"""The look-ahead camera's settings a variant may set (+aheadA, +maxD)."""
 
 
 @dataclass(frozen=True)
@@ -76,7 +80,8 @@ class Variant:
     unknown_weight: float = 1.0
     """FBE's costmap weight of unexplored cells (planners.costmap.CostmapConfig.unknown_weight)."""
     camera_kwargs: tuple[tuple[str, float], ...] = ()
-    """Settings of the look-ahead camera (ahead_m, max_offset_deg) other than its defaults."""
+    """Settings of the look-ahead camera (ahead_m, max_offset_deg), its defaults filled in; empty
+    for the other cameras."""
 
 
 def _modifier_value(name: str, mod: str, prefix: str, default: float, minimum: float) -> float:
@@ -108,7 +113,9 @@ def parse_variant(name: str, checkpoints: dict[str, str]) -> Variant:
     camera, _, tag = policy.partition(":")
     if tag and tag not in checkpoints:
         raise SystemExit(f"variant {name!r}: no --checkpoints {tag}=PATH given")
-    if camera_kwargs:
+    if camera == "lookahead":
+        defaults = inspect.signature(LookaheadCameraPolicy).parameters
+        camera_kwargs = sorted(({k: defaults[k].default for k in LOOKAHEAD_SETTINGS} | dict(camera_kwargs)).items())
         try:
             make_camera_policy(camera, **dict(camera_kwargs))
         except ValueError as err:
@@ -192,10 +199,7 @@ def run_one(job: tuple) -> dict:
         _SUITE = EpisodeSuite(spec)
     variant = parse_variant(name, checkpoints)
     rng = np.random.default_rng([seed, index])
-    if variant.camera_kwargs:
-        policy = make_camera_policy(variant.camera, **dict(variant.camera_kwargs))
-    else:
-        policy = camera_policy_from_args(argparse.Namespace(camera=variant.camera, checkpoint=variant.checkpoint), rng)
+    policy = make_camera_policy(variant.camera, rng=rng, checkpoint=variant.checkpoint, **dict(variant.camera_kwargs))
     agent = CountingAgent(fbe_factory(variant.unknown_weight), policy, StackConfig(guard=variant.guard),
                           always_heuristic=True)
     agent.counters = Counters()
@@ -249,9 +253,11 @@ def main(argv=None) -> int:
     runs: dict[str, dict] = {}
     jobs = []
     for v in args.variants:
-        checkpoint = parse_variant(v, checkpoints).checkpoint
+        variant = parse_variant(v, checkpoints)
         runs[v] = {"scenes": args.scenes, "goals": args.goals, "seed": args.seed, "max_steps": args.max_steps,
-                   "checkpoint_sha256": file_digest(checkpoint or SHIPPED_EXPO_CHECKPOINT)}
+                   "checkpoint_sha256": file_digest(variant.checkpoint or SHIPPED_EXPO_CHECKPOINT)}
+        if variant.camera_kwargs:
+            runs[v]["camera"] = dict(variant.camera_kwargs)
         done[v] = read_records(args.out / f"{v}.jsonl", runs[v])
         jobs += [(spec, args.seed, v, checkpoints, i, args.max_steps) for i in range(args.episodes) if i not in done[v]]
     with ProcessPoolExecutor(args.workers) as pool:

@@ -116,7 +116,7 @@ def test_the_lookahead_camera_gets_the_bearing_of_the_path_ahead():
     agent = Agent(nav_policy_factory("fbe"), camera)
     task = _task(suite, episode, worlds)
     agent.reset(task.reset(episode), np.random.default_rng(0), episode_context(task), world_views(task.world))
-    checked = 0
+    checked, off_body = 0, 0
     for _ in range(60):
         nav, cam = agent.act()
         obs, path = agent.decision.camera_obs, agent.nav_policy.path
@@ -135,8 +135,9 @@ def test_the_lookahead_camera_gets_the_bearing_of_the_path_ahead():
             expected = (world - obs.camera_yaw_rad + np.pi) % (2 * np.pi) - np.pi
             assert abs((obs.path_angle_rad - expected + np.pi) % (2 * np.pi) - np.pi) < 1e-9
             checked += 1
+            off_body += abs(obs.camera_offset_rad) > 0.1  # camera yaw, not body yaw, is the reference
         if task.done:
             break
         agent.observe(task.step(nav, cam))
-    assert checked > 20
+    assert checked > 20 and off_body > 0
     worlds.close()

@@ -15,6 +15,7 @@ from activenav.camera.base import (
     CameraPolicy,
     FixedCameraPolicy,
     HeuristicCameraPolicy,
+    LookaheadCameraPolicy,
     NaiveCameraPolicy,
     RandomCameraPolicy,
 )
@@ -66,7 +67,7 @@ def make_camera_policy(name: str, **kw) -> CameraPolicy:
 
 
 __all__ = [
-    "CameraObservation", "CameraPolicy", "FixedCameraPolicy", "HeuristicCameraPolicy",
+    "CameraObservation", "CameraPolicy", "FixedCameraPolicy", "HeuristicCameraPolicy", "LookaheadCameraPolicy",
     "MultiFixedCameraPolicy", "NaiveCameraPolicy", "RandomCameraPolicy", "SHIPPED_EXPO_CHECKPOINT",
     "make_camera_policy",
 ]

@@ -41,8 +41,8 @@ class CameraObservation:
     camera_yaw_rad: float
     """Camera heading before this step."""
     path_angle_rad: float | None = None
-    """Bearing in the camera frame (as heuristic_angle_rad) of the point `path_ahead_m` along the
-    path the navigation policy follows, for a policy that asks for it (`CameraPolicy.path_ahead_m`);
+    """Bearing in the camera frame (as heuristic_angle_rad) of the point `aim_ahead_m` along the
+    path the navigation policy follows, for a policy that asks for it (`CameraPolicy.aim_ahead_m`);
     None otherwise or when no path is followed (recovery, look-around)."""
 
     @property
@@ -82,7 +82,7 @@ class CameraPolicy:
     extra_views_rad: tuple[float, ...] = ()
     needs_heuristic: bool = False
     """Whether `act` reads the heuristic direction (the agent skips computing it otherwise)."""
-    path_ahead_m: float | None = None
+    aim_ahead_m: float | None = None
     """Arc length along the planned path of the point whose bearing `act` reads
     (`CameraObservation.path_angle_rad`); None: the policy does not read the path."""
 
@@ -206,7 +206,7 @@ class LookaheadCameraPolicy(CameraPolicy):
             raise ValueError(f"ahead_m must be a finite number > 0, got {ahead_m}")
         if not (0 <= max_offset_deg <= 180):
             raise ValueError(f"max_offset_deg must be in [0, 180], got {max_offset_deg}")
-        self.path_ahead_m = float(ahead_m)
+        self.aim_ahead_m = float(ahead_m)
         self._max_offset_rad = math.radians(max_offset_deg)
         self._pan_rad = math.radians(camera.pan_deg)
         self._turn_rad = math.radians(agent.turn_deg)

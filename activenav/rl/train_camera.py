@@ -135,7 +135,7 @@ def train_camera_command(args: argparse.Namespace) -> int:
             before["reward"] = {**asdict(RewardConfig()), **before["reward"]}  # default is what that run used
         if isinstance(before, dict):
             before.setdefault("body_relative_actions", False)  # likewise: runs before it were world-frame
-            before.setdefault("learning_rate", 2.5e-4)  # and ran at the paper's annealed rate
+            before.setdefault("learning_rate", PPOConfig().learning_rate)  # and at the paper's annealed rate
             before.setdefault("anneal_lr", True)
         changed = sorted(k for k in settings if not isinstance(before, dict) or before.get(k, settings[k]) != settings[k])
         if changed:  # a key the file lacks (written by an older version) is not held against it

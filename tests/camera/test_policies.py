@@ -104,11 +104,14 @@ def test_lookahead_aims_at_the_path_ahead_within_its_limit():
     # camera 30 deg right of the body, the path 20 deg right of the camera (50 deg right of the
     # body): one more step right (-60 is 10 deg from it, -30 is 20)
     assert look(NavAction.FORWARD, -20, offset_deg=-30) == CameraAction.RIGHT
-    # no path (recovery, look-around): the fixed camera
+    # no path (recovery, look-around): back toward the body heading, from an offset of 30 deg: a
+    # left body turn takes it there by itself (NONE), a right one leaves it 30 deg off after RIGHT
     for nav in NavAction:
         o = CameraObservation(CROP, 0.0, 0, nav, 0.0, math.radians(30), None)
-        back = {NavAction.TURN_LEFT: CameraAction.NONE, NavAction.TURN_RIGHT: CameraAction.RIGHT}.get(nav, CameraAction.RIGHT)
-        assert p.act(o) == back  # offset 30 -> 0 (a left body turn takes it there by itself)
+        assert p.act(o) == (CameraAction.NONE if nav == NavAction.TURN_LEFT else CameraAction.RIGHT)
+    # the defaults are val's choice (docs/results.md): 1 m ahead, 30 deg
+    default = LookaheadCameraPolicy()
+    assert default.aim_ahead_m == 1.0 and math.degrees(default._max_offset_rad) == pytest.approx(30.0)
     for bad in ({"ahead_m": 0.0}, {"ahead_m": float("nan")}, {"max_offset_deg": 200}):
         with pytest.raises(ValueError):
             LookaheadCameraPolicy(**bad)

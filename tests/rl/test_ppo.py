@@ -264,7 +264,7 @@ def greedy_accuracy(net, env: ToyEnv, rule, steps: int = 400) -> float:
 def test_ppo_learns_to_read_the_nav_action(tmp_path):
     # The learner conditions on its inputs: rewarded for turning the camera with the body, the
     # greedy policy answers each nav action with its own camera action. No input-blind rule does
-    # better than 50% (NONE is right for FOUND and FORWARD), which is where the policy starts.
+    # better than 50% (NONE is right for FOUND and FORWARD).
     cfg = small_config(total_env_steps=4 * 64 * 60, num_steps=64, learning_rate=3e-3, anneal_lr=False,
                        checkpoint_every=100)
     net = train(cfg, lambda i: ToyEnv(i, mirror_nav=True), tmp_path, NET)

@@ -83,6 +83,15 @@ def test_short_real_run_and_resume(tmp_path, capsys):
     capsys.readouterr()
     assert main([*args, "--resume", "--progress-weight", "1"]) == 2
     assert "(reward)" in capsys.readouterr().err
+    # likewise one written before the learning-rate settings were kept: those runs used the
+    # paper's annealed 2.5e-4 (this run asked for 5e-4, so the default now reads as a change)
+    del settings["learning_rate"], settings["anneal_lr"]
+    settings["reward"]["progress_weight"] = 0.0
+    (out / "run.json").write_text(json.dumps(settings))
+    assert main([*args, "--resume"]) == 2
+    assert "(learning_rate)" in capsys.readouterr().err
+    assert main([*[a for a in args if a not in ("--learning-rate", "5e-4")], "--resume"]) == 0
+    capsys.readouterr()
 
 
 def test_bad_input_is_one_line(tmp_path, capsys):
