@@ -33,7 +33,6 @@ first variant is printed.
 from __future__ import annotations
 
 import argparse
-import inspect
 import json
 import math
 import os
@@ -61,10 +60,6 @@ from mapping.grid import wrap_angle
 COUNTS = ("blind_forward", "blind_collisions", "collisions_after_turn", "collisions_mapped", "frontier_switches",
           "reward_area", "reward_heading", "reward_turn", "guarded")
 METRICS = ("success", "spl", "collisions", "walked_m") + COUNTS
-
-
-LOOKAHEAD_SETTINGS = ("ahead_m", "max_offset_deg")
-"""The look-ahead camera's settings a variant may set (+aheadA, +maxD)."""
 
 
 @dataclass(frozen=True)
@@ -113,13 +108,12 @@ def parse_variant(name: str, checkpoints: dict[str, str]) -> Variant:
     camera, _, tag = policy.partition(":")
     if tag and tag not in checkpoints:
         raise SystemExit(f"variant {name!r}: no --checkpoints {tag}=PATH given")
-    if camera == "lookahead":
-        defaults = inspect.signature(LookaheadCameraPolicy).parameters
-        camera_kwargs = sorted(({k: defaults[k].default for k in LOOKAHEAD_SETTINGS} | dict(camera_kwargs)).items())
+    if camera == "lookahead":  # the settings in effect, defaults included, for the records
         try:
-            make_camera_policy(camera, **dict(camera_kwargs))
+            look = LookaheadCameraPolicy(**dict(camera_kwargs))
         except ValueError as err:
             raise SystemExit(f"variant {name!r}: {err}") from None
+        camera_kwargs = [("ahead_m", look.aim_ahead_m), ("max_offset_deg", look.max_offset_deg)]
     return Variant(camera, checkpoints.get(tag) if tag else None, guard, unknown_weight, tuple(camera_kwargs))
 
 

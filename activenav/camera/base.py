@@ -207,6 +207,7 @@ class LookaheadCameraPolicy(CameraPolicy):
         if not (0 <= max_offset_deg <= 180):
             raise ValueError(f"max_offset_deg must be in [0, 180], got {max_offset_deg}")
         self.aim_ahead_m = float(ahead_m)
+        self.max_offset_deg = float(max_offset_deg)
         self._max_offset_rad = math.radians(max_offset_deg)
         self._pan_rad = math.radians(camera.pan_deg)
         self._turn_rad = math.radians(agent.turn_deg)

@@ -111,7 +111,7 @@ def test_lookahead_aims_at_the_path_ahead_within_its_limit():
         assert p.act(o) == (CameraAction.NONE if nav == NavAction.TURN_LEFT else CameraAction.RIGHT)
     # the defaults are val's choice (docs/results.md): 1 m ahead, 30 deg
     default = LookaheadCameraPolicy()
-    assert default.aim_ahead_m == 1.0 and math.degrees(default._max_offset_rad) == pytest.approx(30.0)
+    assert (default.aim_ahead_m, default.max_offset_deg) == (1.0, 30.0)
     for bad in ({"ahead_m": 0.0}, {"ahead_m": float("nan")}, {"max_offset_deg": 200}):
         with pytest.raises(ValueError):
             LookaheadCameraPolicy(**bad)
