@@ -274,14 +274,18 @@ class Agent:
 
 def step_reward(decision: Decision, explored_before_m2: float, explored_after_m2: float, pose_after,
                 config: RewardConfig = RewardConfig(), new_goals_seen: int = 0, collided: bool = False,
-                progress_m: float = 0.0, path_area_m2: float = 0.0) -> RewardTerms:
+                progress_m: float = 0.0, path_area_m2: float = 0.0, camera_moved: bool | None = None) -> RewardTerms:
     """The camera reward of the step `decision` was taken for (camera.reward), given the explored
     area before and after it and the pose after it: the one computation training, the viewer and
     the diagnosis share. The terms that need the simulator's ground truth or the planner's path
-    (progress, path area) are measured by the training env and passed in; elsewhere they are 0."""
+    (progress, path area) are measured by the training env and passed in; elsewhere they are 0.
+    `camera_moved` decides the turn penalty when given (a learner acting relative to a rule pays
+    it for leaving the rule); None: whether the camera-to-body offset changed."""
     before = decision.camera_obs
-    moved = camera_moved_relative_to_body(before.body_yaw_rad, before.camera_yaw_rad, pose_after.yaw_rad,
-                                          pose_after.camera_yaw_rad, config.offset_tolerance_rad)
+    moved = camera_moved
+    if moved is None:
+        moved = camera_moved_relative_to_body(before.body_yaw_rad, before.camera_yaw_rad, pose_after.yaw_rad,
+                                              pose_after.camera_yaw_rad, config.offset_tolerance_rad)
     return camera_reward(explored_before_m2, explored_after_m2, decision.theta_before_rad,
                          heuristic_theta_after(decision, pose_after), moved, config, new_goals_seen, collided,
                          progress_m, path_area_m2)

@@ -202,9 +202,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="reward per metre of geodesic progress to the current goal (not in the paper: 0)")
     tc.add_argument("--path-area-weight", type=_non_negative_float, default=0.0,
                     help="reward per m^2 newly explored within 1 m of the next 3 m of the planned path (not in the paper: 0)")
-    tc.add_argument("--body-relative-actions", action="store_true",
-                    help="the policy's camera actions change the camera-to-body offset (NONE = turn with the body, "
-                         "the fixed camera) instead of panning in the world frame as the paper's")
+    tc.add_argument("--action-frame", choices=tuple(registry.ACTION_FRAMES), default="world",
+                    help="what the policy's three camera actions are relative to: "
+                         + "; ".join(f"{k}: {v}" for k, v in registry.ACTION_FRAMES.items()) + " (default: world)")
     tc.add_argument("--learning-rate", type=_positive_float, default=2.5e-4,
                     help="Adam learning rate at the first update (paper: 2.5e-4)")
     tc.add_argument("--constant-lr", action="store_true",

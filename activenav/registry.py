@@ -1,4 +1,4 @@
-"""The one list of each kind of named choice: navigation planners and camera policies.
+"""The one list of each kind of named choice: navigation planners, camera policies, action frames.
 
 Each entry names the object that builds it ("module:attribute", imported only when asked for, so
 the CLI can offer the choices and their help without importing torch, numba or pybullet) and says
@@ -49,6 +49,13 @@ CAMERAS: dict[str, Entry] = {
                          "four fixed cameras (front, left, back, right) mapped at once: the reference"),
 }
 """Camera name -> policy constructor (activenav.camera.make_camera_policy passes what each takes)."""
+
+ACTION_FRAMES: dict[str, str] = {
+    "world": "pans of the camera's world heading, as the paper's (NONE keeps the heading while the body turns)",
+    "body": "changes of the camera-to-body offset (NONE = the fixed camera)",
+    "lookahead": "offsets from the look-ahead rule's aim (NONE = --camera lookahead, LEFT / RIGHT one pan step beside it)",
+}
+"""What a learned camera policy's three actions are relative to (`camera.base.executed_action`)."""
 
 
 def choices_help(entries: dict[str, Entry]) -> str:

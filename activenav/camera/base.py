@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from activenav.registry import ACTION_FRAMES
 from activenav.sim.actions import CameraAction, NavAction
 from activenav.sim.config import AgentConfig, CameraConfig
 from mapping.grid import wrap_angle
@@ -117,14 +118,25 @@ def offset_tracking_action(obs: CameraObservation, target_offset_rad: float, pan
     return action_from_steps(best)
 
 
-def world_action(relative: CameraAction, obs: CameraObservation, pan_rad: float, turn_rad: float) -> CameraAction:
-    """The world-frame camera action executing a body-relative one: `relative` asks for the
-    camera-to-body offset to stay (NONE) or to change by one pan step (LEFT +, RIGHT -); the
-    action returned is the pan that brings the offset after this step (body turn included)
-    nearest to that. NONE thus turns the camera with the body (the fixed camera); a change the
-    body turn makes unreachable in one pan step gets as near as one step goes."""
-    target = obs.camera_offset_rad + pan_steps(relative) * pan_rad
-    return offset_tracking_action(obs, target, pan_rad, turn_rad)
+def executed_action(choice: CameraAction, frame: str, obs: CameraObservation, pan_rad: float, turn_rad: float,
+                    rule: "LookaheadCameraPolicy | None" = None) -> CameraAction:
+    """The world-frame camera action that executes `choice` of a policy acting in `frame`
+    (activenav.registry.ACTION_FRAMES): "world" is executed as chosen. In the relative frames the choice names a camera-to-body offset after this
+    step — the reference (the current offset, or the `rule`'s target) plus one pan step for LEFT,
+    minus one for RIGHT — and the action returned is the pan that brings the offset after this step
+    (body turn included) nearest to it; an offset the body turn puts out of one pan step's reach
+    gets as near as one step goes."""
+    if frame == "world":
+        return CameraAction(choice)
+    if frame == "body":
+        reference = obs.camera_offset_rad
+    elif frame == "lookahead":
+        if rule is None:
+            raise ValueError("the lookahead action frame needs the rule it is relative to")
+        reference = rule.target_offset_rad(obs)
+    else:
+        raise ValueError(f"action frame {frame!r} is not one of {', '.join(ACTION_FRAMES)}")
+    return offset_tracking_action(obs, reference + pan_steps(choice) * pan_rad, pan_rad, turn_rad)
 
 
 class NaiveCameraPolicy(CameraPolicy):
@@ -188,6 +200,12 @@ class HeuristicCameraPolicy(CameraPolicy):
         return CameraAction.NONE
 
 
+LOOKAHEAD_AHEAD_M = 1.0
+LOOKAHEAD_MAX_OFFSET_DEG = 30.0
+"""The look-ahead rule's default settings: the best of a grid on the house benchmark's val split
+(ahead 1 / 1.5 / 2 / 3 m, limit 30 / 60 / 90 deg; docs/results.md)."""
+
+
 class LookaheadCameraPolicy(CameraPolicy):
     """Look where the planner drives next: aim the camera at the point `ahead_m` along the path the
     navigation policy follows, at most `max_offset_deg` off the body heading after this step.
@@ -196,12 +214,11 @@ class LookaheadCameraPolicy(CameraPolicy):
     ahead), and the depth camera sees nothing nearer than its minimum range, so a fixed camera
     meets the floor it turns onto only after turning; this policy looks there before. With no
     path (the navigator recovering or looking around) it keeps the camera on the body heading.
-    The defaults are the best of a grid on the house benchmark's val split (ahead 1 / 1.5 / 2 / 3 m,
-    limit 30 / 60 / 90 deg; docs/results.md).
+    Defaults: LOOKAHEAD_AHEAD_M, LOOKAHEAD_MAX_OFFSET_DEG.
     """
 
-    def __init__(self, ahead_m: float = 1.0, max_offset_deg: float = 30.0, camera: CameraConfig = CameraConfig(),
-                 agent: AgentConfig = AgentConfig()):
+    def __init__(self, ahead_m: float = LOOKAHEAD_AHEAD_M, max_offset_deg: float = LOOKAHEAD_MAX_OFFSET_DEG,
+                 camera: CameraConfig = CameraConfig(), agent: AgentConfig = AgentConfig()):
         if not (math.isfinite(ahead_m) and ahead_m > 0):
             raise ValueError(f"ahead_m must be a finite number > 0, got {ahead_m}")
         if not (0 <= max_offset_deg <= 180):
@@ -212,9 +229,13 @@ class LookaheadCameraPolicy(CameraPolicy):
         self._pan_rad = math.radians(camera.pan_deg)
         self._turn_rad = math.radians(agent.turn_deg)
 
+    def target_offset_rad(self, obs: CameraObservation) -> float:
+        """The camera-to-body offset this policy aims at after the step: the path point's bearing
+        from the body heading after this step's turn, clamped to +-max_offset_deg; 0 with no path."""
+        if obs.path_angle_rad is None:
+            return 0.0
+        ahead = wrap_angle(obs.path_angle_rad + obs.camera_offset_rad - body_turn_steps(obs.nav_action) * self._turn_rad)
+        return min(max(ahead, -self._max_offset_rad), self._max_offset_rad)
+
     def act(self, obs: CameraObservation) -> CameraAction:
-        target = 0.0
-        if obs.path_angle_rad is not None:  # bearing from the body heading after this step's turn
-            ahead = wrap_angle(obs.path_angle_rad + obs.camera_offset_rad - body_turn_steps(obs.nav_action) * self._turn_rad)
-            target = min(max(ahead, -self._max_offset_rad), self._max_offset_rad)
-        return offset_tracking_action(obs, target, self._pan_rad, self._turn_rad)
+        return offset_tracking_action(obs, self.target_offset_rad(obs), self._pan_rad, self._turn_rad)

@@ -21,8 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-from activenav.camera.base import CameraObservation, CameraPolicy, world_action
+from activenav.camera.base import (LOOKAHEAD_AHEAD_M, LOOKAHEAD_MAX_OFFSET_DEG, CameraObservation,
+                                  CameraPolicy, LookaheadCameraPolicy, executed_action)
 from activenav.errors import CheckpointError
+from activenav.registry import ACTION_FRAMES
 from activenav.sim.actions import CameraAction
 from activenav.sim.config import AgentConfig, CameraConfig
 from activenav.tensorfile import read_torch_file
@@ -71,26 +73,39 @@ class ExpoNetConfig:
     map_resolution_m: float = DEFAULT_MAP.resolution_m
     """Cell side of the crops the network was trained on (checkpoints from before it was stored
     were all trained on 0.08 m cells)."""
-    body_relative_actions: bool = False
-    """False (the paper's and official code's actions, and every checkpoint from before this was
-    stored): the network's actions are camera pans in the world frame (NONE keeps the camera's
-    world heading while the body turns). True: they are changes of the camera-to-body offset
-    (NONE keeps the offset, i.e. the fixed camera), executed by `camera.base.world_action`."""
+    action_frame: str = "world"
+    """What the network's actions are relative to (`activenav.registry.ACTION_FRAMES`, executed by
+    `camera.base.executed_action`): "world" (the paper's and official code's, and every checkpoint
+    from before this was stored), "body" (NONE is the fixed camera; older checkpoints say
+    `body_relative_actions: true`) or "lookahead" (NONE is the look-ahead rule with the two
+    settings below)."""
+    lookahead_ahead_m: float = LOOKAHEAD_AHEAD_M
+    """The look-ahead rule's `ahead_m`, for action_frame "lookahead"."""
+    lookahead_max_offset_deg: float = LOOKAHEAD_MAX_OFFSET_DEG
+    """The look-ahead rule's `max_offset_deg`, for action_frame "lookahead"."""
 
     @classmethod
     def from_dict(cls, raw, source: str | Path) -> "ExpoNetConfig":
         """The config stored in a checkpoint; CheckpointError when it is not one."""
         names = {f.name for f in fields(cls)}
-        optional = {"map_resolution_m", "body_relative_actions"}  # added later: older checkpoints lack them
-        if not isinstance(raw, dict) or not names - optional <= set(raw) <= names:
+        optional = {"map_resolution_m", "action_frame", "lookahead_ahead_m", "lookahead_max_offset_deg"}  # added later
+        legacy = {"body_relative_actions"}  # the action frame's bool before "lookahead" was added
+        if not isinstance(raw, dict) or not names - optional <= set(raw) <= names | legacy:
             raise CheckpointError(source, "net_config is not an EXPO network configuration")
         values = dict(raw)
         relative = values.pop("body_relative_actions", False)
         if not isinstance(relative, bool):
             raise CheckpointError(source, f"net_config body_relative_actions is {relative!r}, not true or false")
-        resolution = values.pop("map_resolution_m", DEFAULT_MAP.resolution_m)
-        if isinstance(resolution, bool) or not isinstance(resolution, (int, float)) or not resolution > 0:
-            raise CheckpointError(source, f"net_config map_resolution_m is {resolution!r}, not a positive number")
+        frame = values.pop("action_frame", "body" if relative else "world")
+        if frame not in ACTION_FRAMES:
+            raise CheckpointError(source, f"net_config action_frame is {frame!r}, not one of {', '.join(ACTION_FRAMES)}")
+        floats = {}
+        for key, default in (("map_resolution_m", DEFAULT_MAP.resolution_m), ("lookahead_ahead_m", LOOKAHEAD_AHEAD_M),
+                             ("lookahead_max_offset_deg", LOOKAHEAD_MAX_OFFSET_DEG)):
+            value = values.pop(key, default)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < math.inf:
+                raise CheckpointError(source, f"net_config {key} is {value!r}, not a positive number")
+            floats[key] = float(value)
         for key in ("conv_channels", "conv_strides"):
             if not isinstance(values[key], (list, tuple)) or len(values[key]) != 3:
                 raise CheckpointError(source, f"net_config {key} is not three integers")
@@ -98,7 +113,7 @@ class ExpoNetConfig:
         ints = [v for v in values.values() for v in (v if isinstance(v, tuple) else (v,))]
         if not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in ints):
             raise CheckpointError(source, "net_config holds a value that is not a non-negative integer")
-        return cls(**values, map_resolution_m=float(resolution), body_relative_actions=relative)
+        return cls(**values, **floats, action_frame=frame)
 
 
 def resize_index(config: ExpoNetConfig) -> np.ndarray:
@@ -219,8 +234,9 @@ class ExpoCameraPolicy(CameraPolicy):
     """The learned camera policy: EXPO with its GRU state kept across steps.
 
     greedy=True takes the most likely action; otherwise actions are sampled from `rng`. A network
-    with body-relative actions (`ExpoNetConfig.body_relative_actions`) has its choice executed as
-    the world-frame pan `camera.base.world_action` gives for the camera's pan and the body's turn.
+    whose actions are relative to the body or to the look-ahead rule (`ExpoNetConfig.action_frame`)
+    has its choice executed as the world-frame pan `camera.base.executed_action` gives; with the
+    rule it also reads the path bearing (`aim_ahead_m`).
     """
 
     needs_heuristic = True
@@ -235,6 +251,11 @@ class ExpoCameraPolicy(CameraPolicy):
         self._hidden = model.initial_state()
         self._pan_rad = math.radians(camera.pan_deg)
         self._turn_rad = math.radians(body.turn_deg)
+        c = model.config
+        self._rule = None
+        if c.action_frame == "lookahead":
+            self._rule = LookaheadCameraPolicy(c.lookahead_ahead_m, c.lookahead_max_offset_deg, camera, body)
+            self.aim_ahead_m = self._rule.aim_ahead_m
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, greedy: bool = True, rng: np.random.Generator | None = None):
@@ -257,6 +278,4 @@ class ExpoCameraPolicy(CameraPolicy):
             z = logits.astype(np.float64)
             probs = np.exp(z - z.max())
             choice = CameraAction(int(self._rng.choice(len(probs), p=probs / probs.sum())))
-        if self.model.config.body_relative_actions:
-            return world_action(choice, obs, self._pan_rad, self._turn_rad)
-        return choice
+        return executed_action(choice, self.model.config.action_frame, obs, self._pan_rad, self._turn_rad, self._rule)

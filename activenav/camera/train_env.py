@@ -41,10 +41,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from activenav.agent import Agent, NavPolicyFactory, StackConfig, step_reward
-from activenav.camera.base import world_action
+from activenav.camera.base import LookaheadCameraPolicy, executed_action
 from activenav.camera.reward import RewardConfig
 from activenav.episode_loop import WorldCache, episode_context, world_views
 from activenav.navigation import nav_policy_factory
+from activenav.registry import ACTION_FRAMES
 from activenav.sim.actions import CameraAction
 from activenav.sim.config import GOAL_COLOURS, AgentConfig
 from activenav.suite import EpisodeSuite, SuiteSpec
@@ -72,10 +73,12 @@ class TrainEnvConfig:
     """The agent loop's initial sweep, heuristic-direction candidates and body kinematics."""
     reward: RewardConfig = field(default_factory=RewardConfig)
     """Reward weights."""
-    body_relative_actions: bool = False
-    """The learner's actions are changes of the camera-to-body offset, executed as the nearest
-    world-frame pan (`camera.base.world_action`; `ExpoNetConfig.body_relative_actions`); False:
-    world-frame pans, as the paper's."""
+    action_frame: str = "world"
+    """What the learner's actions are relative to (`activenav.registry.ACTION_FRAMES`, executed by
+    `camera.base.executed_action`; `ExpoNetConfig.action_frame`): "world" pans as the paper's,
+    "body" (NONE is the fixed camera) or "lookahead" (NONE is `LookaheadCameraPolicy()`; the turn
+    penalty is then paid for a choice other than NONE, a departure from the rule, instead of for a
+    change of the camera-to-body offset)."""
     crop_size: int | None = 50
     """Side of the crop returned in observations: the full crop sampled by nearest neighbour at
     `crop_sample_index(full, crop_size)` (the cells ExpoNet's own resize would pick, so the
@@ -98,8 +101,13 @@ class CameraTrainingEnv:
         self.scene_ids = tuple(scene_ids)
         self.config = config
         self.body = agent
+        if config.action_frame not in ACTION_FRAMES:
+            raise ValueError(f"action_frame {config.action_frame!r} is not one of {', '.join(ACTION_FRAMES)}")
         nav = make_nav_policy if make_nav_policy is not None else nav_policy_factory("fbe")
-        self.agent = Agent(nav, camera_policy=None, config=config.stack, always_heuristic=True)
+        # the agent never runs its camera policy (the learner takes its place); the look-ahead rule
+        # is there for the path bearing it asks the agent for and that the lookahead frame reads
+        self._rule = LookaheadCameraPolicy(agent=agent) if config.action_frame == "lookahead" else None
+        self.agent = Agent(nav, camera_policy=self._rule, config=config.stack, always_heuristic=True)
         self._suite = EpisodeSuite(SuiteSpec(), agent=agent)
         self._worlds = WorldCache()
         self.task: MultiONTask | None = None
@@ -174,11 +182,10 @@ class CameraTrainingEnv:
         left_before_m = self._goal_distance_m()
         near = self._path_neighbourhood()
         seen_before = None if near is None else self.mapper.explored[near[0]] != 0
-        camera = CameraAction(int(action))
-        if self.config.body_relative_actions:
-            world = self.task.world  # the robot that executes the action
-            camera = world_action(camera, decision.camera_obs, math.radians(world.camera_cfg.pan_deg),
-                                  math.radians(world.agent_cfg.turn_deg))
+        choice = CameraAction(int(action))
+        world = self.task.world  # the robot that executes the action
+        camera = executed_action(choice, self.config.action_frame, decision.camera_obs,
+                                 math.radians(world.camera_cfg.pan_deg), math.radians(world.agent_cfg.turn_deg), self._rule)
         result = self.task.step(decision.nav, self.agent.coordinate(camera))
         self.agent.observe(result)
         progress_m = 0.0
@@ -192,7 +199,8 @@ class CameraTrainingEnv:
             path_area_m2 = float(np.count_nonzero(newly)) * self.mapper.grid.resolution_m ** 2
         terms = step_reward(decision, area_before, self.mapper.explored_area_m2, result.observation.pose,
                             self.config.reward, self._new_goals_seen(result.observation.semantic), result.collided,
-                            progress_m, path_area_m2)
+                            progress_m, path_area_m2,
+                            camera_moved=choice != CameraAction.NONE if self._rule is not None else None)
         done = self.task.done
         failed = False
         if not done:

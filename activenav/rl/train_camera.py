@@ -63,7 +63,7 @@ class EnvFactory:
     scene_ids: tuple[str, ...]
     max_steps: int = 500
     reward: RewardConfig = RewardConfig()
-    body_relative_actions: bool = False
+    action_frame: str = "world"
 
     def __call__(self, index: int):
         from activenav.camera.train_env import CameraTrainingEnv, TrainEnvConfig
@@ -71,7 +71,7 @@ class EnvFactory:
 
         return CameraTrainingEnv(self.scene_ids, config=TrainEnvConfig(
             task=TaskConfig(max_steps=self.max_steps), reward=self.reward,
-            body_relative_actions=self.body_relative_actions))
+            action_frame=self.action_frame))
 
 
 def run_settings(args: argparse.Namespace, ids: list[str]) -> dict:
@@ -79,7 +79,7 @@ def run_settings(args: argparse.Namespace, ids: list[str]) -> dict:
     must ask for the same)."""
     return {"scenes": len(ids), "scenes_sha256": hashlib.sha256("\n".join(ids).encode()).hexdigest(),
             "max_steps": args.max_steps, "reward": asdict(reward_from_args(args)), "total_steps": args.total_steps,
-            "body_relative_actions": args.body_relative_actions, "learning_rate": args.learning_rate,
+            "action_frame": args.action_frame, "learning_rate": args.learning_rate,
             "anneal_lr": not args.constant_lr}
 
 
@@ -134,7 +134,8 @@ def train_camera_command(args: argparse.Namespace) -> int:
         if isinstance(before, dict) and isinstance(before.get("reward"), dict):  # reward terms added since: their
             before["reward"] = {**asdict(RewardConfig()), **before["reward"]}  # default is what that run used
         if isinstance(before, dict):
-            before.setdefault("body_relative_actions", False)  # likewise: runs before it were world-frame
+            if "action_frame" not in before:  # likewise: runs before it said body-relative or world-frame
+                before["action_frame"] = "body" if before.pop("body_relative_actions", False) else "world"
             before.setdefault("learning_rate", PPOConfig().learning_rate)  # and at the paper's annealed rate
             before.setdefault("anneal_lr", True)
         changed = sorted(k for k in settings if not isinstance(before, dict) or before.get(k, settings[k]) != settings[k])
@@ -172,8 +173,8 @@ def train_camera_command(args: argparse.Namespace) -> int:
                          "entropy": f"{m['entropy']:.3f}"}, refresh=False)
 
     try:
-        train(cfg, EnvFactory(tuple(ids), args.max_steps, reward_from_args(args), args.body_relative_actions), out,
-              net_config=ExpoNetConfig(body_relative_actions=args.body_relative_actions), resume=args.resume,
+        train(cfg, EnvFactory(tuple(ids), args.max_steps, reward_from_args(args), args.action_frame), out,
+              net_config=ExpoNetConfig(action_frame=args.action_frame), resume=args.resume,
               on_update=on_update)
     finally:
         bar.close()

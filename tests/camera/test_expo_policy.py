@@ -125,12 +125,12 @@ def test_a_policy_trained_on_another_map_is_refused(tmp_path):
     assert ExpoCameraPolicy.from_checkpoint(tmp_path / "old.pt").model.config.map_resolution_m == 0.08
 
 
-def test_world_action_of_body_relative_actions_by_hand():
+def test_executed_action_of_body_relative_actions_by_hand():
     """Pan and turn 30 deg. NONE keeps the offset (turns with the body); LEFT / RIGHT change it by
     one pan step where one world pan reaches that, else get as near as one pan goes."""
     import math
 
-    from activenav.camera.base import CameraObservation, world_action
+    from activenav.camera.base import CameraObservation, executed_action
     from activenav.sim.actions import CameraAction as C
     from activenav.sim.actions import NavAction as N
 
@@ -143,35 +143,104 @@ def test_world_action_of_body_relative_actions_by_hand():
     ]
     for nav, offset, relative, expected in cases:
         obs = CameraObservation(np.zeros((3, 4, 4), np.uint8), 0.0, 0, nav, 0.3, 0.3 + offset * d30)
-        assert world_action(relative, obs, d30, d30) == expected, (nav, offset, relative)
+        assert executed_action(relative, "body", obs, d30, d30) == expected, (nav, offset, relative)
+        assert executed_action(relative, "world", obs, d30, d30) == relative
+
+
+def test_executed_action_relative_to_the_lookahead_rule_by_hand():
+    """Pan and turn 30 deg, camera on the body heading. Path point 20 deg left on a FORWARD step:
+    the rule aims at +20 deg, so NONE (the rule) pans LEFT (offset +30 is nearest), LEFT aims at
+    +50 (LEFT, the nearest reachable), RIGHT at -10 (NONE). With no path the rule aims at 0: the
+    actions are the body-relative ones. Path point 60 deg left on a TURN_LEFT step: the rule aims at
+    +30 deg from the turned body (60 - 30), so NONE pans LEFT (offset 0 after the step, the nearest
+    reachable); RIGHT aims at 0, also LEFT."""
+    import math
+
+    from activenav.camera.base import CameraObservation, LookaheadCameraPolicy, executed_action
+    from activenav.sim.actions import CameraAction as C
+    from activenav.sim.actions import NavAction as N
+
+    d = math.radians
+    rule = LookaheadCameraPolicy()
+    cases = [  # (nav, path bearing in the camera frame or None, choice) -> world action
+        (N.FORWARD, d(20), C.NONE, C.LEFT), (N.FORWARD, d(20), C.LEFT, C.LEFT), (N.FORWARD, d(20), C.RIGHT, C.NONE),
+        (N.FORWARD, None, C.NONE, C.NONE), (N.FORWARD, None, C.LEFT, C.LEFT), (N.FORWARD, None, C.RIGHT, C.RIGHT),
+        (N.TURN_LEFT, d(60), C.NONE, C.LEFT), (N.TURN_LEFT, d(60), C.RIGHT, C.LEFT),
+    ]
+    for nav, path, choice, expected in cases:
+        obs = CameraObservation(np.zeros((3, 4, 4), np.uint8), 0.0, 0, nav, 0.3, 0.3, path_angle_rad=path)
+        assert executed_action(choice, "lookahead", obs, d(30), d(30), rule) == expected, (nav, path, choice)
+        if choice == C.NONE:
+            assert rule.act(obs) == expected
+    with pytest.raises(ValueError, match="needs the rule"):
+        executed_action(C.NONE, "lookahead", obs, d(30), d(30))
+    with pytest.raises(ValueError, match="not one of world, body, lookahead"):
+        executed_action(C.NONE, "sideways", obs, d(30), d(30), rule)
+
+
+def _always_none(config):
+    net = ExpoNet(config)
+    with torch.no_grad():
+        net.actor.weight.zero_()
+        net.actor.bias.copy_(torch.tensor([5.0, 0.0, 0.0]))
+    return net
 
 
 def test_a_body_relative_policy_that_keeps_choosing_none_is_the_fixed_camera(tmp_path):
-    """An EXPO checkpoint with body_relative_actions whose network always picks index 0 turns the
-    camera with the body every step (FixedCameraPolicy's actions); the flag survives the file,
-    older files read as world-frame, and a flag that is not a boolean is refused."""
+    """An EXPO checkpoint with body-relative actions whose network always picks index 0 turns the
+    camera with the body every step (FixedCameraPolicy's actions); the frame survives the file,
+    files from before it was stored read as world-frame, files from before "lookahead" (a
+    `body_relative_actions` bool) as that bool says, and values of neither kind are refused."""
     from activenav.camera.base import CameraObservation, FixedCameraPolicy
     from activenav.camera.expo_policy import ExpoCameraPolicy, ExpoNetConfig
     from activenav.sim.actions import NavAction
 
-    net = ExpoNet(ExpoNetConfig(body_relative_actions=True))
-    with torch.no_grad():
-        net.actor.weight.zero_()
-        net.actor.bias.copy_(torch.tensor([5.0, 0.0, 0.0]))
     path = tmp_path / "relative.pt"
-    save_expo_checkpoint(path, net)
+    save_expo_checkpoint(path, _always_none(ExpoNetConfig(action_frame="body")))
     policy = ExpoCameraPolicy.from_checkpoint(path)
-    assert policy.model.config.body_relative_actions
+    assert policy.model.config.action_frame == "body" and policy.aim_ahead_m is None
     rng = np.random.default_rng(0)
     for _ in range(20):
         nav = NavAction(int(rng.integers(1, 4)))
         obs = CameraObservation(np.zeros((3, 125, 125), np.uint8), 0.0, 0, nav, 1.0, 1.0 + float(rng.integers(-3, 4)) * 0.5236)
         assert policy.act(obs) == FixedCameraPolicy().act(obs)
     payload = torch.load(path, weights_only=True)
-    del payload["net_config"]["body_relative_actions"]
-    torch.save(payload, tmp_path / "old.pt")
-    assert not ExpoCameraPolicy.from_checkpoint(tmp_path / "old.pt").model.config.body_relative_actions
-    payload["net_config"]["body_relative_actions"] = 1
-    torch.save(payload, tmp_path / "bad.pt")
-    with pytest.raises(CheckpointError, match="body_relative_actions is 1, not true or false"):
-        ExpoCameraPolicy.from_checkpoint(tmp_path / "bad.pt")
+    del payload["net_config"]["action_frame"]
+    for stored, frame in (({}, "world"), ({"body_relative_actions": True}, "body"),
+                          ({"body_relative_actions": False}, "world")):
+        torch.save({**payload, "net_config": {**payload["net_config"], **stored}}, tmp_path / "old.pt")
+        assert ExpoCameraPolicy.from_checkpoint(tmp_path / "old.pt").model.config.action_frame == frame
+    for bad, message in (({"body_relative_actions": 1}, "body_relative_actions is 1, not true or false"),
+                         ({"action_frame": "sideways"}, "action_frame is 'sideways', not one of world, body, lookahead"),
+                         ({"lookahead_ahead_m": -1.0}, "lookahead_ahead_m is -1.0, not a positive number")):
+        torch.save({**payload, "net_config": {**payload["net_config"], **bad}}, tmp_path / "bad.pt")
+        with pytest.raises(CheckpointError, match=message):
+            ExpoCameraPolicy.from_checkpoint(tmp_path / "bad.pt")
+
+
+def test_a_lookahead_relative_policy_that_keeps_choosing_none_is_the_lookahead_rule(tmp_path):
+    """action_frame "lookahead": a network that always picks index 0 acts as LookaheadCameraPolicy
+    with the settings stored in the checkpoint, and asks the agent for the path bearing at its
+    `ahead_m`."""
+    import math
+
+    from activenav.camera.base import CameraObservation, LookaheadCameraPolicy
+    from activenav.camera.expo_policy import ExpoCameraPolicy, ExpoNetConfig
+    from activenav.sim.actions import NavAction
+
+    path = tmp_path / "rule.pt"
+    save_expo_checkpoint(path, _always_none(ExpoNetConfig(action_frame="lookahead", lookahead_ahead_m=2.0,
+                                                          lookahead_max_offset_deg=60.0)))
+    policy = ExpoCameraPolicy.from_checkpoint(path)
+    assert policy.aim_ahead_m == 2.0
+    rule = LookaheadCameraPolicy(2.0, 60.0)
+    rng = np.random.default_rng(1)
+    differs_from_30 = 0
+    for _ in range(60):
+        nav = NavAction(int(rng.integers(1, 4)))
+        offset = float(rng.integers(-3, 4)) * math.radians(30)
+        path_angle = None if rng.random() < 0.2 else float(rng.uniform(-math.pi, math.pi))
+        obs = CameraObservation(np.zeros((3, 125, 125), np.uint8), 0.0, 0, nav, 1.0, 1.0 + offset, path_angle_rad=path_angle)
+        assert policy.act(obs) == rule.act(obs)
+        differs_from_30 += rule.act(obs) != LookaheadCameraPolicy().act(obs)
+    assert differs_from_30 > 0  # the stored limit is the one in effect

@@ -344,12 +344,12 @@ def test_path_area_term_counts_new_floor_near_the_fbe_path():
 
 
 def test_body_relative_actions_make_action_0_the_fixed_camera():
-    """With body_relative_actions the learner's NONE keeps the camera-to-body offset (the camera
+    """With body-relative actions the learner's NONE keeps the camera-to-body offset (the camera
     turns with the body: no turn penalty, offset 0 all episode), and LEFT moves the offset by one
     pan step on a FORWARD step; with world-frame actions NONE lets a body turn change the offset."""
     def offsets(relative: bool, action: int) -> tuple[list[float], list[float]]:
-        env = CameraTrainingEnv(["procedural:1"], BumpAndTurn, TrainEnvConfig(task=TaskConfig(max_steps=40),
-                                                                             body_relative_actions=relative))
+        env = CameraTrainingEnv(["procedural:1"], BumpAndTurn, TrainEnvConfig(
+            task=TaskConfig(max_steps=40), action_frame="body" if relative else "world"))
         try:
             env.reset(4)
             out, turns, done = [], [], False
@@ -368,3 +368,37 @@ def test_body_relative_actions_make_action_0_the_fixed_camera():
     assert max(abs(o) for o in drifted) > 0.5 and any(turns)  # BumpAndTurn turns the body after bumps
     left, _ = offsets(True, 1)
     assert abs(left[0] - math.radians(30)) < 1e-9  # BumpAndTurn's first step is a FORWARD
+
+
+def test_lookahead_relative_actions_make_action_0_the_lookahead_rule():
+    """action_frame "lookahead" (FBE): each NONE of the learner executes what LookaheadCameraPolicy
+    chooses for that step (the agent hands it the path bearing, there on most steps), the camera
+    leaves the body heading, and no turn penalty is paid; LEFT every step pays it every step."""
+    from activenav.camera.base import LookaheadCameraPolicy, pan_steps
+
+    rule = LookaheadCameraPolicy()
+    for action in (0, 1):
+        env = CameraTrainingEnv(["procedural:1"], config=TrainEnvConfig(
+            task=TaskConfig(max_steps=60), action_frame="lookahead", reward=RewardConfig(turn_weight=0.5)))
+        try:
+            env.reset(2)
+            done, steps, with_path, off_body, turns = False, 0, 0, 0, []
+            while not done:
+                obs = env.agent.decision.camera_obs
+                before = env.task.world.pose.camera_yaw_rad
+                expected = rule.act(obs)
+                _, terms, done, _ = env.step(action)
+                pose = env.task.world.pose
+                if action == 0:
+                    assert math.remainder(pose.camera_yaw_rad - before - pan_steps(expected) * math.radians(30),
+                                          2 * math.pi) == pytest.approx(0.0, abs=1e-9)
+                steps += 1
+                with_path += obs.path_angle_rad is not None
+                off_body += abs(math.remainder(pose.camera_yaw_rad - pose.yaw_rad, 2 * math.pi)) > 1e-6
+                turns.append(terms["turn"])
+            if action == 0:
+                assert with_path > steps // 2 and off_body > 0 and not any(turns)
+            else:
+                assert turns == [-0.5] * steps
+        finally:
+            env.close()
