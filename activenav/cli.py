@@ -143,6 +143,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--stdout", action="store_true",
                      help="stream the recording to standard output (rerun's --stdout: pipe it into `rerun -` or a "
                           ".rrd file); the episode's text goes to stderr")
+    run.add_argument("--serve", action="store_true",
+                     help="host the recording and rerun's web viewer in this process (rerun's --serve; ports 9876 "
+                          "and 9090), print the viewer's URL and keep serving after the episode until Ctrl-C")
     run.add_argument("--save", type=_output_file, default=None, help="write the rerun recording to this .rrd file")
     run.add_argument("--snapshot", type=_output_file, default=None,
                      help="draw the last step's view (map, crop, RGB, depth) with matplotlib to this PNG")
@@ -247,6 +250,10 @@ def check_conflicts(args: argparse.Namespace) -> None:
         raise InputError("--occant-checkpoint", "is an anticipation model, but no --planner occant is asked for")
     if args.command == "run" and args.stdout and (args.viz or args.save is not None or args.connect is not None):
         raise InputError("--stdout", "takes the whole recording: give it without --viz, --save or --connect")
+    if args.command == "run" and args.serve and (args.viz or args.save is not None or args.connect is not None
+                                                 or args.stdout):
+        raise InputError("--serve", "keeps the recording for its web viewer: give it without --viz, --save, "
+                                    "--connect or --stdout")
     if args.command == "eval":
         cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
         if args.workers > cores:

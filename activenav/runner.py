@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
+import time
 
 from typing import TYPE_CHECKING
 
@@ -71,12 +72,15 @@ def run_command(args: argparse.Namespace) -> int:
               file=text)
 
     hook = None
-    if args.viz or args.save is not None or args.snapshot is not None or args.connect is not None or args.stdout:
+    if (args.viz or args.save is not None or args.snapshot is not None or args.connect is not None or args.stdout
+            or args.serve):
         from activenav.viz import RerunLogger  # rerun is imported only when asked for
 
         hook = RerunLogger.open(episode, save=args.save, spawn=args.viz, snapshot=args.snapshot,
-                                connect=args.connect, stdout=args.stdout)
+                                connect=args.connect, stdout=args.stdout, serve=args.serve)
         agent.always_heuristic = True  # shown in the view whatever the camera policy
+        if hook.viewer_url is not None:
+            print(f"viewer: {hook.viewer_url}", file=text, flush=True)
     try:
         result = run_episode(suite, episode, agent, rng, max_steps=args.max_steps, on_goal=on_goal,
                                             hook=hook, want_rgb=hook is not None)
@@ -86,4 +90,11 @@ def run_command(args: argparse.Namespace) -> int:
     m = result.metrics
     print(f"result: success {m.success:.0f}  progress {m.progress:.3f}  spl {m.spl:.3f}  ppl {m.ppl:.3f}  "
           f"steps {result.steps}  walked {result.walked_m:.2f} m  explored {result.explored_m2:.1f} m2", file=text)
+    if args.serve:
+        print(f"serving the recording at {hook.viewer_url} until Ctrl-C", file=text, flush=True)
+        try:
+            while True:
+                time.sleep(3600)
+        except KeyboardInterrupt:
+            pass
     return 0

@@ -16,8 +16,10 @@ pixel coordinates) and logs it under these entities, with `rr.set_time("step", s
     metrics/*               explored m2, new area, reward terms, distance to goal, goals found...
 
 The blueprint (sent once) puts the map and the time series on the left, the 3D view, RGB, depth
-and crop on the right. Rerun has no headless screenshot, so `render_snapshot` draws the same
-Frame with matplotlib (docs/run_view.png is made this way: `activenav run --snapshot PNG`).
+and crop on the right. `activenav run --serve` keeps the recording in this process and hosts
+rerun's web viewer on it (`serve_recording`); docs/viewer.png is that viewer in headless Chromium
+(scripts/viewer_screenshot.py). `render_snapshot` draws the same Frame with matplotlib
+(docs/run_view.png: `activenav run --snapshot PNG`).
 """
 
 from __future__ import annotations
@@ -26,7 +28,9 @@ import logging
 import math
 import os
 import shutil
+import socket
 import sys
+import urllib.parse
 from pathlib import Path
 
 import cv2
@@ -41,6 +45,11 @@ from activenav.viz_frame import MAP_COLOURS, Frame, FrameBuilder, VizConfig
 log = logging.getLogger(__name__)
 
 APPLICATION_ID = "activenav"
+
+GRPC_PORT = 9876
+"""Port of the gRPC server `--serve` hosts the recording on (rerun's default)."""
+WEB_VIEWER_PORT = 9090
+"""Port of the web viewer `--serve` hosts (rerun's default)."""
 
 
 def display_available() -> bool:
@@ -73,13 +82,39 @@ def blueprint():
     )
 
 
-def open_recording(save: Path | None, spawn: bool, connect: str | None = None, stdout: bool = False):
+def serve_recording(rec) -> str:
+    """Host `rec` in this process (rerun's `--serve`): a gRPC server keeping the whole recording
+    for viewers that connect later, and rerun's web viewer pointed at it; the URL to open."""
+    import rerun as rr
+
+    for port in (GRPC_PORT, WEB_VIEWER_PORT):  # rerun's server only logs a port in use, from its thread
+        with socket.socket() as probe:
+            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # a listener fails it, TIME_WAIT does not
+            try:
+                probe.bind(("0.0.0.0", port))
+            except OSError as err:
+                raise InputError("--serve", f"port {port} is not free ({err.strerror}): stop what serves "
+                                            "there (another --serve, a rerun viewer)") from None
+    try:
+        grpc_url = rec.serve_grpc(grpc_port=GRPC_PORT, default_blueprint=blueprint())
+        rr.serve_web_viewer(web_port=WEB_VIEWER_PORT, open_browser=False, connect_to=grpc_url)
+    except Exception as err:  # rerun raises its own (Rust) error types, e.g. for a port in use
+        raise InputError("--serve", f"cannot serve on ports {GRPC_PORT} / {WEB_VIEWER_PORT}: "
+                                    f"{str(err).splitlines()[0]}") from None
+    return f"http://localhost:{WEB_VIEWER_PORT}/?url={urllib.parse.quote(grpc_url, safe='')}"
+
+
+def open_recording(save: Path | None, spawn: bool, connect: str | None = None, stdout: bool = False,
+                   serve: bool = False):
     """A recording stream writing to `save`, a spawned viewer and/or a viewer at the URL `connect`,
-    or (alone) to standard output; None when nothing is asked."""
-    if save is None and not spawn and connect is None and not stdout:
+    or (alone) to standard output or served to web viewers (`serve_recording`); None when nothing
+    is asked."""
+    if save is None and not spawn and connect is None and not stdout and not serve:
         return None
     import rerun as rr
 
+    if serve:
+        return rr.RecordingStream(APPLICATION_ID)  # its sink is the server `serve_recording` starts
     if stdout:
         rec = rr.RecordingStream(APPLICATION_ID)
         rec.stdout(default_blueprint=blueprint())
@@ -118,8 +153,11 @@ class RerunLogger:
     flush_timeout_s = 10.0
     """How long `close` waits for the viewer to take the queued data."""
 
-    def __init__(self, recording, episode: Episode, snapshot: Path | None = None, config: VizConfig = VizConfig()):
+    def __init__(self, recording, episode: Episode, snapshot: Path | None = None, config: VizConfig = VizConfig(),
+                 serve: bool = False):
         self.rec = recording
+        self.viewer_url = serve_recording(recording) if serve else None
+        """The web viewer's URL when the recording is served (`serve_recording`), else None."""
         self.episode = episode
         self.snapshot = snapshot
         self.builder = FrameBuilder(episode, config)
@@ -127,8 +165,8 @@ class RerunLogger:
 
     @classmethod
     def open(cls, episode: Episode, save: Path | None = None, spawn: bool = False, snapshot: Path | None = None,
-             connect: str | None = None, stdout: bool = False) -> "RerunLogger":
-        return cls(open_recording(save, spawn, connect, stdout), episode, snapshot)
+             connect: str | None = None, stdout: bool = False, serve: bool = False) -> "RerunLogger":
+        return cls(open_recording(save, spawn, connect, stdout, serve), episode, snapshot, serve=serve)
 
     def __call__(self, step_index, task, agent, step) -> None:
         if step_index == 0:
@@ -148,7 +186,10 @@ class RerunLogger:
                 self.rec.flush(timeout_sec=self.flush_timeout_s)
             except RuntimeError as err:  # a viewer that never came up; the file sink is complete anyway
                 log.warning("rerun: %s", str(err).splitlines()[0])
-            self.rec.disconnect()
+            if self.viewer_url is None:
+                self.rec.disconnect()
+            else:  # the server lives as long as its recording stream: keep it for the viewers to come
+                self._served = self.rec
             self.rec = None
 
     # ------------------------------------------------------------------ logging
@@ -283,4 +324,5 @@ def render_snapshot(frame: Frame, path: str | Path, title: str | None = None) ->
     return path
 
 
-__all__ = ["MAP_COLOURS", "RerunLogger", "blueprint", "display_available", "open_recording", "render_snapshot"]
+__all__ = ["MAP_COLOURS", "RerunLogger", "blueprint", "display_available", "open_recording", "render_snapshot",
+           "serve_recording"]

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Regenerates the figures in docs/ that do not need an eval run, from committed inputs:
 #   docs/run_view.png            the README's view of an episode (activenav run --snapshot)
+#   docs/viewer.png              the same episode in rerun's web viewer (--serve; needs chromium)
 #   docs/expo_training.png       the shipped EXPO's training curves (activenav/data/expo_fbe_train_log.jsonl)
 #   docs/training_*-300k.png     the controlled reward retrain (checkpoints/ablation/*-300k.metrics.jsonl)
 #   docs/training_2m.png         the 2 M-step run (checkpoints/expo_2m/metrics.jsonl)
@@ -9,6 +10,11 @@
 set -euo pipefail
 py=${PYTHON:-python}
 activenav run --episode 0 --planner fbe --camera heuristic --max-steps 110 --snapshot docs/run_view.png
+if command -v chromium >/dev/null || command -v chromium-browser >/dev/null || command -v google-chrome >/dev/null; then
+  "$py" scripts/viewer_screenshot.py --out docs/viewer.png
+else
+  echo "make_figures: no chromium: docs/viewer.png not regenerated" >&2
+fi
 "$py" -m activenav.rl.plot_training activenav/data/expo_fbe_train_log.jsonl docs/expo_training.png
 for name in paper revised progress nav5; do
   f=checkpoints/ablation/$name-300k.metrics.jsonl

@@ -365,6 +365,24 @@ def test_stdout_takes_the_whole_recording(capsys, tmp_path):
     assert "--stdout: takes the whole recording" in line
 
 
+def test_serve_takes_no_other_recording_sink(capsys, tmp_path):
+    for other in (["--save", str(tmp_path / "x.rrd")], ["--viz"], ["--connect"], ["--stdout"]):
+        line = one_line_error(capsys, ["run", "--episode", "0", "--serve", *other])
+        assert "--serve: keeps the recording for its web viewer" in line, other
+
+
+def test_serve_on_a_port_in_use_is_one_line(capsys):
+    import socket
+
+    from activenav.viz import GRPC_PORT
+
+    with socket.socket() as taken:
+        taken.bind(("0.0.0.0", GRPC_PORT))
+        taken.listen()
+        line = one_line_error(capsys, ["run", "--episode", "0", "--max-steps", "2", "--serve"])
+    assert f"--serve: port {GRPC_PORT} is not free" in line
+
+
 def test_input_errors_cross_process_boundaries():
     """A worker process's InputError (e.g. a model rewritten mid-run) is pickled back to the
     parent, which prints it as one line: every kind must unpickle to the same message."""
