@@ -164,7 +164,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="EXPO checkpoint (default: the one shipped in the package)")
     ev.add_argument("--occant-checkpoint", type=Path, default=None,
                     help="anticipation model of --planner occant (default: the shipped one)")
-    ev.add_argument("--workers", type=_positive_int, default=1, help="worker processes")
+    ev.add_argument("--workers", type=_positive_int, default=None,
+                    help="worker processes (default 1); with --ray, actors (default one per CPU of the cluster)")
+    ev.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+                    help="run the episodes on Ray actors: a local Ray instance, or the cluster at ADDRESS "
+                         "(what ray.init takes: auto, ray://head:10001); needs pip install 'activenav[ray]'")
     ev.add_argument("--out", type=Path, default=Path("eval-results"),
                     help="folder of the JSONL results, summary.md/.json and figures (reruns resume)")
 
@@ -214,6 +218,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="keep the learning rate constant instead of annealing it linearly to 0 (official code anneals)")
     tc.add_argument("--checkpoint-every", type=_positive_int, default=10, help="write the checkpoint every N updates")
     tc.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")
+    tc.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+                    help="put the --workers env workers on Ray actors: a local Ray instance, or the cluster at "
+                         "ADDRESS (as for eval); the same envs and results; needs pip install 'activenav[ray]'")
 
     to = sub.add_parser("train-occant", help="train the OccAnt-style anticipation model on simulator ground truth")
     _add_train_occant_args(to)
@@ -254,7 +261,7 @@ def check_conflicts(args: argparse.Namespace) -> None:
                                                  or args.stdout):
         raise InputError("--serve", "keeps the recording for its web viewer: give it without --viz, --save, "
                                     "--connect or --stdout")
-    if args.command == "eval":
+    if args.command == "eval" and args.ray is None and args.workers is not None:
         cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
         if args.workers > cores:
             print(f"activenav: note: --workers {args.workers} capped to this machine's {cores} cores", file=sys.stderr)

@@ -13,7 +13,8 @@ Layout of `--out DIR`:
 Episode N of an evaluation is exactly `activenav run --episode N` with the same settings: the same
 suite, the same rng seeded with (seed, N), an agent built the same way (runner.build_agent).
 With `--workers N > 1` episodes run in N 'spawn' processes, each with its own suite, world cache
-and agents; results come back per episode to the parent, the only writer of the files.
+and agents (with `--ray`, on N Ray actors: activenav.ray_cluster); results come back per episode
+to the parent, the only writer of the files.
 """
 
 from __future__ import annotations
@@ -151,19 +152,39 @@ def _init_worker(setup: EvalSetup, log_level: int) -> None:
     _WORKER = EpisodeRunner(setup)
 
 
-def _run_in_worker(job: EvalJob) -> tuple:
-    """("ok", record) or ("input_error", source, problem): InputError does not survive pickling
-    (its constructor takes two arguments), so it travels as plain strings."""
+def job_outcome(runner: EpisodeRunner, job: EvalJob) -> tuple:
+    """("ok", record) or ("input_error", source, problem) of `job` run by a worker's `runner`:
+    InputError does not survive pickling (its constructor takes two arguments), so it travels as
+    plain strings."""
     try:
-        return ("ok", _WORKER(job))
+        return ("ok", runner(job))
     except InputError as err:
         return ("input_error", err.source, err.problem)
 
 
-def execute(jobs: list[EvalJob], setup: EvalSetup, workers: int, on_record) -> None:
-    """Run `jobs`, calling on_record(record) in this process as each finishes (in any order)."""
+def raise_if_failed(outcome: tuple) -> dict:
+    """The record of a `job_outcome`, or its InputError raised here."""
+    if outcome[0] == "input_error":
+        raise InputError(outcome[1], outcome[2])
+    return outcome[1]
+
+
+def _run_in_worker(job: EvalJob) -> tuple:
+    return job_outcome(_WORKER, job)
+
+
+def execute(jobs: list[EvalJob], setup: EvalSetup, workers: int | None, on_record, ray_address: str | None = None) -> None:
+    """Run `jobs`, calling on_record(record) in this process as each finishes (in any order): in
+    this process, on `workers` processes, or on that many Ray actors of the cluster at
+    `ray_address` (activenav.ray_cluster; workers None: one per CPU of the cluster)."""
     if not jobs:
         return
+    if ray_address is not None:
+        from activenav.ray_cluster import execute_on_ray
+
+        execute_on_ray(jobs, setup, ray_address, workers, on_record)
+        return
+    workers = workers or 1
     if workers <= 1 or len(jobs) == 1:
         runner = EpisodeRunner(setup)
         for job in jobs:
@@ -173,9 +194,7 @@ def execute(jobs: list[EvalJob], setup: EvalSetup, workers: int, on_record) -> N
     with context.Pool(min(workers, len(jobs)), initializer=_init_worker,
                       initargs=(setup, logging.getLogger().level)) as pool:
         for outcome in pool.imap_unordered(_run_in_worker, jobs):
-            if outcome[0] == "input_error":
-                raise InputError(outcome[1], outcome[2])
-            on_record(outcome[1])
+            on_record(raise_if_failed(outcome))
 
 
 def report_command(args: argparse.Namespace) -> int:
@@ -263,9 +282,11 @@ def eval_command(args: argparse.Namespace) -> int:
             done[m] = result_log.open(setup.run_config(), setup.models_of(*m), setup.checkpoint_name)
         jobs = [EvalJob(p, c, i) for i in indices for p, c in methods if i not in done[(p, c)]]
         total = len(indices) * len(methods)
+        where = f"{args.workers or 1} worker(s)" if args.ray is None else \
+            f"Ray ({args.ray}, {args.workers or 'one per CPU of the cluster'} actor(s))"
         print(f"eval: {len(methods)} method(s) x {len(indices)} episodes; {total - len(jobs)} already in {out}, "
-              f"{len(jobs)} to run on {args.workers} worker(s)", flush=True)
-        _run_with_progress(jobs, setup, args.workers, total, logs, done)
+              f"{len(jobs)} to run on {where}", flush=True)
+        _run_with_progress(jobs, setup, args.workers, total, logs, done, args.ray)
     finally:
         for result_log in logs.values():
             result_log.close()
@@ -297,7 +318,7 @@ class ProgressLines:
             self._last, self._next = now, self._step_after(self.done)
 
 
-def _run_with_progress(jobs, setup, workers, total, logs, done) -> None:
+def _run_with_progress(jobs, setup, workers, total, logs, done, ray_address) -> None:
     from tqdm import tqdm
 
     lines = ProgressLines(total, total - len(jobs)) if not sys.stderr.isatty() else None
@@ -311,7 +332,7 @@ def _run_with_progress(jobs, setup, workers, total, logs, done) -> None:
             if lines is not None:
                 lines.update()
 
-        execute(jobs, setup, workers, on_record)
+        execute(jobs, setup, workers, on_record, ray_address)
 
 
 def _report(records: list[dict], setup: EvalSetup, methods, out: Path, args: argparse.Namespace) -> None:

@@ -270,11 +270,13 @@ def train(
     resume: bool = False,
     stop_after_updates: int | None = None,
     on_update: Callable[[dict], None] | None = None,
+    ray_address: str | None = None,
 ) -> ExpoNet:
     """Train (or resume) EXPO with PPO; returns the network. Files: out_dir/{checkpoint.pt, metrics.jsonl}.
 
     make_env(index) builds one env (CameraTrainEnv); stop_after_updates ends this call early
-    (a planned stop; resume continues from the last checkpoint); on_update gets each metrics dict.
+    (a planned stop; resume continues from the last checkpoint); on_update gets each metrics dict;
+    ray_address puts the env workers on Ray actors of that cluster (`vec_env.make_vec_env`).
     """
     if cfg.num_envs % cfg.num_minibatches:
         raise ValueError(f"num_envs ({cfg.num_envs}) must be a multiple of num_minibatches ({cfg.num_minibatches})")
@@ -299,7 +301,7 @@ def train(
         for key in ("num_envs", "num_steps", "seed"):
             if saved.get(key) != getattr(cfg, key):
                 raise CheckpointError(ckpt_path, f"{key} is {saved.get(key)} in the checkpoint, {getattr(cfg, key)} now")
-    envs = make_vec_env(make_env, cfg.num_envs, cfg.seed, cfg.num_workers, cfg.start_method)
+    envs = make_vec_env(make_env, cfg.num_envs, cfg.seed, cfg.num_workers, cfg.start_method, ray_address)
     try:
         first_update, env_steps = 1, 0
         if payload is not None:

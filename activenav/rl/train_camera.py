@@ -1,6 +1,7 @@
 """`activenav train-camera`: PPO training of the EXPO camera policy on the full stack.
 
-Each of the --workers processes steps its share of the --num-envs `CameraTrainingEnv`s (raycast
+Each of the --workers processes (with --ray, Ray actors: activenav.ray_cluster) steps its share
+of the --num-envs `CameraTrainingEnv`s (raycast
 world -> mapper -> FBE picks the nav action -> the learner's camera action);
 `activenav.rl.ppo.train` does the rest (metrics.jsonl, atomic checkpoint.pt, exact --resume).
 Training scenes: procedural houses plus the LIFULL *train* split; LIFULL plans of the val and
@@ -175,7 +176,7 @@ def train_camera_command(args: argparse.Namespace) -> int:
     try:
         train(cfg, EnvFactory(tuple(ids), args.max_steps, reward_from_args(args), args.action_frame), out,
               net_config=ExpoNetConfig(action_frame=args.action_frame), resume=args.resume,
-              on_update=on_update)
+              on_update=on_update, ray_address=args.ray)
     finally:
         bar.close()
     print(f"checkpoint: {ckpt}\nmetrics: {out / 'metrics.jsonl'}")

@@ -144,39 +144,69 @@ def worker_slices(num_envs: int, num_workers: int) -> list[range]:
     return [range(int(a), int(b)) for a, b in zip(starts[:-1], starts[1:])]
 
 
+def worker_command(envs: SerialVecEnv, cmd: str, data):
+    """What a worker holding `envs` answers to one command of a `SlicedVecEnv`."""
+    if cmd == "step":
+        return envs.step(data)
+    if cmd == "set_state":
+        return envs.set_state(data)
+    if cmd == "get_state":
+        return envs.get_state()
+    raise ValueError(f"unknown vec-env command {cmd!r}")
+
+
 def _worker(conn, make_env, base_seed: int, indices: range) -> None:
     envs = SerialVecEnv(make_env, len(indices), base_seed, indices.start)
     try:
         while True:
             cmd, data = conn.recv()
-            if cmd == "step":
-                conn.send(envs.step(data))
-            elif cmd == "set_state":
-                conn.send(envs.set_state(data))
-            elif cmd == "get_state":
-                conn.send(envs.get_state())
-            elif cmd == "close":
+            if cmd == "close":
                 break
+            conn.send(worker_command(envs, cmd, data))
     finally:
         envs.close()
         conn.close()
 
 
-class SubprocVecEnv:
-    """The envs spread over `num_workers` worker processes, talking over pipes; same interface
-    and the same results as SerialVecEnv (env i is seeded by its index i, whatever its worker).
+class SlicedVecEnv:
+    """The envs split over workers, each holding a SerialVecEnv of one consecutive slice
+    (`worker_slices`) and stepping all of it per command, so one vector step costs one message
+    each way per worker; same interface and results as SerialVecEnv (env i is seeded by its index
+    i, whatever its worker). Subclasses carry the commands (`_call`, answered by `worker_command`)."""
 
-    Each worker holds a consecutive slice of the envs (`worker_slices`) and steps all of them per
-    command, so one vector step costs one message each way per worker. start_method "spawn"
-    (safe with torch and pybullet in the parent; make_env must be picklable) or "fork" (fast
-    start; fine when the children do not use torch threads).
+    def __init__(self, num_envs: int, num_workers: int):
+        self.num_envs = num_envs
+        self._slices = worker_slices(num_envs, num_workers)
+
+    def _call(self, cmd: str, per_worker: list) -> list:
+        raise NotImplementedError
+
+    def reset(self) -> Obs:
+        return self.set_state(_fresh_state(self.num_envs))
+
+    def step(self, actions: np.ndarray):
+        actions = [int(a) for a in actions]
+        return _concat(self._call("step", [actions[s.start : s.stop] for s in self._slices]))
+
+    def get_state(self) -> dict:
+        parts = self._call("get_state", [None] * len(self._slices))
+        return {k: [v for p in parts for v in p[k]] for k in ("episode", "actions")}
+
+    def set_state(self, state: dict) -> Obs:
+        per_worker = [{k: state[k][s.start : s.stop] for k in ("episode", "actions")} for s in self._slices]
+        return _concat_obs(self._call("set_state", per_worker))
+
+
+class SubprocVecEnv(SlicedVecEnv):
+    """A SlicedVecEnv over `num_workers` worker processes, talking over pipes. start_method
+    "spawn" (safe with torch and pybullet in the parent; make_env must be picklable) or "fork"
+    (fast start; fine when the children do not use torch threads).
     """
 
     def __init__(self, make_env: Callable[[int], CameraTrainEnv], num_envs: int, base_seed: int,
                  num_workers: int, start_method: str = "spawn"):
+        super().__init__(num_envs, num_workers)
         ctx = mp.get_context(start_method)
-        self.num_envs = num_envs
-        self._slices = worker_slices(num_envs, num_workers)
         self._conns, self._procs = [], []
         for indices in self._slices:
             parent, child = ctx.Pipe()
@@ -191,21 +221,6 @@ class SubprocVecEnv:
             c.send((cmd, data))
         return [c.recv() for c in self._conns]
 
-    def reset(self) -> Obs:
-        return self.set_state(_fresh_state(self.num_envs))
-
-    def step(self, actions: np.ndarray):
-        actions = [int(a) for a in actions]
-        return _concat(self._call("step", [actions[s.start : s.stop] for s in self._slices]))
-
-    def get_state(self) -> dict:
-        parts = self._call("get_state", [None] * len(self._conns))
-        return {k: [v for p in parts for v in p[k]] for k in ("episode", "actions")}
-
-    def set_state(self, state: dict) -> Obs:
-        per_worker = [{k: state[k][s.start : s.stop] for k in ("episode", "actions")} for s in self._slices]
-        return _concat_obs(self._call("set_state", per_worker))
-
     def close(self) -> None:
         for c in self._conns:
             try:
@@ -219,8 +234,14 @@ class SubprocVecEnv:
 
 
 def make_vec_env(make_env: Callable[[int], CameraTrainEnv], num_envs: int, base_seed: int, num_workers: int,
-                 start_method: str | None):
-    """SerialVecEnv when start_method is None, else SubprocVecEnv over num_workers processes."""
+                 start_method: str | None, ray_address: str | None = None):
+    """RayVecEnv over num_workers Ray actors of the cluster at ray_address when one is given
+    (activenav.ray_cluster); else SerialVecEnv when start_method is None, else SubprocVecEnv over
+    num_workers processes."""
+    if ray_address is not None:
+        from activenav.ray_cluster import RayVecEnv
+
+        return RayVecEnv(ray_address, make_env, num_envs, base_seed, num_workers)
     if start_method is None:
         return SerialVecEnv(make_env, num_envs, base_seed)
     return SubprocVecEnv(make_env, num_envs, base_seed, num_workers, start_method)

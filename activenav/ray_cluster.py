@@ -1,0 +1,140 @@
+"""Ray, for runs that outgrow one machine (`eval --ray`, `train-camera --ray`; optional extra:
+`pip install 'activenav[ray]'`).
+
+`connected(address)` joins the Ray cluster at `address` ("local": start a Ray instance on this
+machine for the run and stop it after; otherwise anything `ray.init(address=...)` takes, e.g.
+"auto" for the cluster this machine belongs to or "ray://head:10001"). On the cluster:
+- `execute_on_ray` runs evaluation jobs on actors that each hold an `EpisodeRunner` (one suite and
+  world cache per actor, as a `--workers` process); records come back to this process, the only
+  writer of the result files, so a killed run resumes exactly as without Ray.
+- `RayVecEnv` spreads PPO's environments over actors that each step a `SerialVecEnv` of their
+  consecutive slice (a `SlicedVecEnv`): the same envs, seeds and resume state as `SubprocVecEnv`.
+Every node must see the files the run names at the same paths (a shared filesystem) and have
+activenav installed; actors work in this process's folder, so relative paths mean the same there.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import socket
+from collections.abc import Callable, Iterator
+from contextlib import ExitStack, contextmanager
+
+from activenav.errors import InputError
+from activenav.rl.vec_env import SerialVecEnv, SlicedVecEnv, worker_command
+
+LOCAL = "local"
+"""The --ray address that starts a Ray instance on this machine for the run."""
+
+
+@contextmanager
+def connected(address: str) -> Iterator:
+    """The `ray` module, connected to the cluster at `address` (module docstring) for the block;
+    InputError when Ray is not installed or the cluster cannot be reached."""
+    try:
+        import ray
+    except ImportError:
+        raise InputError("--ray", "needs Ray: pip install 'activenav[ray]'") from None
+    started = not ray.is_initialized()
+    if started:
+        _check_reachable(address)
+        try:
+            ray.init(address=None if address == LOCAL else address, include_dashboard=False,
+                     configure_logging=False, log_to_driver=True)
+        except (Exception, SystemExit) as err:  # ConnectionError, ValueError, Ray's own; SystemExit from its GCS client
+            raise InputError("--ray", f"cannot join the Ray cluster at {address!r}: "
+                                      f"{str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__}") from None
+    try:
+        yield ray
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
+    """InputError unless a "[ray://]host:port" address accepts a TCP connection: Ray itself would
+    retry an unreachable one for minutes and then exit the process."""
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if address == LOCAL or not sep or not port.isdigit():
+        return  # "local", "auto" and the like: Ray resolves them itself
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
+    except OSError as err:
+        raise InputError("--ray", f"cannot join the Ray cluster at {address!r}: "
+                                  f"{err.strerror or type(err).__name__} at {host}:{port}") from None
+
+
+def cluster_cpus(ray) -> int:
+    """CPUs the cluster has (at least 1)."""
+    return max(1, int(ray.cluster_resources().get("CPU", 1)))
+
+
+class _EpisodeActor:
+    """An evaluation worker on the cluster: the `--workers` process's EpisodeRunner."""
+
+    def __init__(self, setup, log_level: int, folder: str):
+        from activenav.evaluation import EpisodeRunner
+
+        if os.path.isdir(folder):
+            os.chdir(folder)
+        logging.basicConfig(level=log_level, format="%(levelname)s %(name)s: %(message)s")
+        self.runner = EpisodeRunner(setup)
+
+    def run(self, job) -> tuple:
+        from activenav.evaluation import job_outcome
+
+        return job_outcome(self.runner, job)
+
+
+def execute_on_ray(jobs: list, setup, address: str, actors: int | None, on_record) -> None:
+    """`evaluation.execute` on a Ray cluster: `actors` actors (default one per CPU of the cluster)
+    run the jobs; on_record(record) is called here as each finishes (in any order)."""
+    from activenav.evaluation import raise_if_failed
+
+    with connected(address) as ray:
+        from ray.util import ActorPool
+
+        count = min(actors or cluster_cpus(ray), len(jobs))
+        actor = ray.remote(num_cpus=1)(_EpisodeActor)
+        pool = ActorPool([actor.remote(setup, logging.getLogger().level, os.getcwd()) for _ in range(count)])
+        for outcome in pool.map_unordered(lambda a, job: a.run.remote(job), jobs):
+            on_record(raise_if_failed(outcome))
+
+
+class _EnvActor:
+    """PPO environments on the cluster: a SerialVecEnv of one consecutive slice of the envs."""
+
+    def __init__(self, make_env: Callable, num_envs: int, base_seed: int, first_index: int, folder: str):
+        if os.path.isdir(folder):
+            os.chdir(folder)
+        self.envs = SerialVecEnv(make_env, num_envs, base_seed, first_index)
+
+    def call(self, cmd: str, data):
+        if cmd == "close":
+            return self.envs.close()
+        return worker_command(self.envs, cmd, data)
+
+
+class RayVecEnv(SlicedVecEnv):
+    """PPO's envs on `num_workers` Ray actors of the cluster at `address` (module docstring),
+    connected (`connected`) from construction to `close`."""
+
+    def __init__(self, address: str, make_env: Callable, num_envs: int, base_seed: int, num_workers: int):
+        super().__init__(num_envs, num_workers)
+        self._connection = ExitStack()
+        self._ray = ray = self._connection.enter_context(connected(address))
+        actor = ray.remote(num_cpus=1)(_EnvActor)
+        self._actors = [actor.remote(make_env, len(s), base_seed, s.start, os.getcwd()) for s in self._slices]
+
+    def _call(self, cmd: str, per_worker: list) -> list:
+        return self._ray.get([a.call.remote(cmd, data) for a, data in zip(self._actors, per_worker)])
+
+    def close(self) -> None:
+        for a in self._actors:
+            try:
+                self._ray.get(a.call.remote("close", None))
+            except Exception:  # an actor already gone (its node lost): nothing left to close
+                pass
+            self._ray.kill(a)
+        self._connection.close()
