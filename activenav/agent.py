@@ -279,8 +279,10 @@ def step_reward(decision: Decision, explored_before_m2: float, explored_after_m2
     area before and after it and the pose after it: the one computation training, the viewer and
     the diagnosis share. The terms that need the simulator's ground truth or the planner's path
     (progress, path area) are measured by the training env and passed in; elsewhere they are 0.
-    `camera_moved` decides the turn penalty when given (a learner acting relative to a rule pays
-    it for leaving the rule); None: whether the camera-to-body offset changed."""
+    `camera_moved` decides the turn penalty when given: the training env of a policy acting
+    relative to the look-ahead rule passes whether its choice was not NONE (it pays for asking to
+    leave the rule; the viewer and the diagnosis, which do not know the frame, show the
+    offset-change penalty for it); None: whether the camera-to-body offset changed."""
     before = decision.camera_obs
     moved = camera_moved
     if moved is None:

@@ -22,6 +22,8 @@ from collections.abc import Callable, Iterator
 from contextlib import ExitStack, contextmanager
 
 from activenav.errors import InputError
+
+log = logging.getLogger(__name__)
 from activenav.rl.vec_env import SerialVecEnv, SlicedVecEnv, worker_command
 
 LOCAL = "local"
@@ -40,7 +42,7 @@ def connected(address: str) -> Iterator:
     if started:
         _check_reachable(address)
         try:
-            ray.init(address=None if address == LOCAL else address, include_dashboard=False,
+            ray.init(address=address, include_dashboard=False,  # "local": a new instance, whatever RAY_ADDRESS says
                      configure_logging=False, log_to_driver=True)
         except (Exception, SystemExit) as err:  # ConnectionError, ValueError, Ray's own; SystemExit from its GCS client
             raise InputError("--ray", f"cannot join the Ray cluster at {address!r}: "
@@ -70,6 +72,16 @@ def cluster_cpus(ray) -> int:
     return max(1, int(ray.cluster_resources().get("CPU", 1)))
 
 
+def actors_for(ray, wanted: int | None, what: str) -> int:
+    """How many one-CPU actors to start: `wanted` (None: one per CPU of the cluster), at most one
+    per CPU, since actors beyond the cluster's CPUs would never be scheduled and the run would wait
+    for them forever."""
+    cpus = cluster_cpus(ray)
+    if wanted is not None and wanted > cpus:
+        log.warning("--workers %d capped to the Ray cluster's %d CPUs (%s)", wanted, cpus, what)
+    return min(wanted or cpus, cpus)
+
+
 class _EpisodeActor:
     """An evaluation worker on the cluster: the `--workers` process's EpisodeRunner."""
 
@@ -88,14 +100,14 @@ class _EpisodeActor:
 
 
 def execute_on_ray(jobs: list, setup, address: str, actors: int | None, on_record) -> None:
-    """`evaluation.execute` on a Ray cluster: `actors` actors (default one per CPU of the cluster)
-    run the jobs; on_record(record) is called here as each finishes (in any order)."""
+    """`evaluation.execute` on a Ray cluster: `actors` actors (default and at most one per CPU of
+    the cluster, `actors_for`) run the jobs; on_record(record) is called here as each finishes (in any order)."""
     from activenav.evaluation import raise_if_failed
 
     with connected(address) as ray:
         from ray.util import ActorPool
 
-        count = min(actors or cluster_cpus(ray), len(jobs))
+        count = min(actors_for(ray, actors, "eval actors"), len(jobs))
         actor = ray.remote(num_cpus=1)(_EpisodeActor)
         pool = ActorPool([actor.remote(setup, logging.getLogger().level, os.getcwd()) for _ in range(count)])
         for outcome in pool.map_unordered(lambda a, job: a.run.remote(job), jobs):
@@ -121,11 +133,15 @@ class RayVecEnv(SlicedVecEnv):
     connected (`connected`) from construction to `close`."""
 
     def __init__(self, address: str, make_env: Callable, num_envs: int, base_seed: int, num_workers: int):
-        super().__init__(num_envs, num_workers)
         self._connection = ExitStack()
         self._ray = ray = self._connection.enter_context(connected(address))
-        actor = ray.remote(num_cpus=1)(_EnvActor)
-        self._actors = [actor.remote(make_env, len(s), base_seed, s.start, os.getcwd()) for s in self._slices]
+        try:  # env i is seeded by i whatever its worker, so fewer workers change no result
+            super().__init__(num_envs, actors_for(ray, num_workers, "env workers"))
+            actor = ray.remote(num_cpus=1)(_EnvActor)
+            self._actors = [actor.remote(make_env, len(s), base_seed, s.start, os.getcwd()) for s in self._slices]
+        except BaseException:
+            self._connection.close()
+            raise
 
     def _call(self, cmd: str, per_worker: list) -> list:
         return self._ray.get([a.call.remote(cmd, data) for a, data in zip(self._actors, per_worker)])

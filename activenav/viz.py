@@ -158,6 +158,8 @@ class RerunLogger:
         self.rec = recording
         self.viewer_url = serve_recording(recording) if serve else None
         """The web viewer's URL when the recording is served (`serve_recording`), else None."""
+        self._served = None
+        """The served recording after `close`: its server lives as long as the stream."""
         self.episode = episode
         self.snapshot = snapshot
         self.builder = FrameBuilder(episode, config)

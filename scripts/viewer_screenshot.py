@@ -15,11 +15,13 @@ from __future__ import annotations
 import argparse
 import base64
 import json
+import queue
 import shutil
 import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import urllib.request
 from pathlib import Path
@@ -119,20 +121,30 @@ class HeadlessChromium:
         self.close()
 
 
+def _pump(stream, lines: queue.Queue) -> None:
+    for line in stream:
+        lines.put(line)
+
+
 def serve_episode(max_steps: int, timeout_s: float = 300) -> tuple[subprocess.Popen, str]:
     """`activenav run ... --serve` started; (the process, the viewer URL it printed) once the
     episode is over and the whole recording is served."""
     command = [sys.executable, "-m", "activenav.cli", "run", "--episode", "0", "--planner", "fbe", "--camera",
                "heuristic", "--max-steps", str(max_steps), "--serve"]
     proc = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: queue.Queue = queue.Queue()
+    threading.Thread(target=_pump, args=(proc.stdout, lines), daemon=True).start()
     deadline = time.monotonic() + timeout_s
     line = ""
-    for line in proc.stdout:
+    while proc.poll() is None and time.monotonic() < deadline:
+        try:
+            line = lines.get(timeout=1.0)
+        except queue.Empty:
+            continue
         if line.startswith("serving the recording at "):
             return proc, line.split()[4]
-        if time.monotonic() > deadline:
-            break
     proc.kill()
+    proc.wait()
     raise RuntimeError(f"`{' '.join(command[2:])}` did not serve a recording (last output: {line.strip()!r})")
 
 

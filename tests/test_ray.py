@@ -1,6 +1,7 @@
 """Ray for users who outgrow one machine (activenav.ray_cluster), on a local Ray instance:
 `eval --ray` writes the per-episode records `--workers` writes, a killed Ray eval resumes without
-duplicates, and PPO's envs on Ray actors give the rollouts and resume state of envs in one process."""
+duplicates, and `train-camera --ray` trains the network worker processes train (the rollouts and
+resume state of envs on Ray actors: tests/rl/test_ppo.py::test_envs_in_workers_match_serial_envs)."""
 
 import json
 import os
@@ -9,7 +10,6 @@ import subprocess
 import sys
 import time
 
-import numpy as np
 import pytest
 
 ray = pytest.importorskip("ray", reason="the Ray extra (pip install 'activenav[ray]') is not installed")
@@ -62,63 +62,12 @@ def test_a_killed_ray_eval_resumes_without_duplicates(tmp_path):
     assert resumed == _records(tmp_path / "one", "fbe-fixed")
 
 
-class CountingEnv:
-    """A deterministic toy CameraTrainEnv: episodes of 3..8 steps, observations drawn from the seed."""
-
-    def __init__(self, index: int):
-        self.index = index
-
-    def _obs(self):
-        return {"crop": self._rng.integers(0, 2, (3, 5, 5)).astype(np.uint8),
-                "heuristic_bin": np.int64(self._rng.integers(36)), "nav_action": np.int64(self._rng.integers(4))}
-
-    def reset(self, seed):
-        self._rng = np.random.default_rng(seed)
-        self._len, self._t = int(self._rng.integers(3, 9)), 0
-        return self._obs()
-
-    def step(self, action):
-        self._t += 1
-        done = self._t >= self._len
-        return self._obs(), {"area": float(action == self.index % 3), "turn": -0.1 * bool(action)}, done, \
-            ({"explored_m2": float(self._t)} if done else {})
-
-    def close(self):
-        pass
-
-
-def test_envs_on_ray_actors_match_serial_envs():
-    """16 toy envs on 2 Ray actors: the rollout, episode seeds and resume state of 16 envs in one
-    process (the SubprocVecEnv test's checks)."""
-    from activenav.ray_cluster import RayVecEnv
-    from activenav.rl.vec_env import SerialVecEnv
-
-    this = sys.modules[__name__]
-    ray.cloudpickle.register_pickle_by_value(this)  # the actors cannot import the test module
-    serial, vec = SerialVecEnv(CountingEnv, 16, 5), RayVecEnv("local", CountingEnv, 16, 5, 2)
-    try:
-        first_s, first_v = serial.reset(), vec.reset()
-        for k in first_s:
-            assert np.array_equal(first_s[k], first_v[k])
-        rng = np.random.default_rng(1)
-        for _ in range(30):
-            a = rng.integers(0, 3, size=16)
-            (obs_s, terms_s, done_s, info_s), (obs_v, terms_v, done_v, info_v) = serial.step(a), vec.step(a)
-            for k in obs_s:
-                assert np.array_equal(obs_s[k], obs_v[k])
-            for k in terms_s:
-                assert np.array_equal(terms_s[k], terms_v[k])
-            assert np.array_equal(done_s, done_v) and info_s == info_v
-        state = vec.get_state()
-        assert state == serial.get_state() and sum(state["episode"]) >= 16
-        replayed = vec.set_state(state)
-        for k in obs_s:
-            assert np.array_equal(replayed[k], obs_s[k])
-    finally:
-        serial.close()
-        vec.close()
-        ray.cloudpickle.unregister_pickle_by_value(this)
-    assert not ray.is_initialized()
+def test_more_workers_than_the_cluster_has_cpus_are_capped(tmp_path, caplog):
+    """Actors beyond the cluster's CPUs would never be scheduled: the run would wait forever."""
+    assert main(["eval", "--episodes", "2", "--max-steps", "20", "--camera", "fixed", "--ray", "--workers", "64",
+                 "--out", str(tmp_path)]) == 0
+    assert len(_records(tmp_path, "fbe-fixed")) == 2
+    assert "--workers 64 capped to the Ray cluster's" in caplog.text
 
 
 def test_an_unreachable_cluster_is_one_line(capsys, tmp_path):

@@ -200,10 +200,10 @@ class HeuristicCameraPolicy(CameraPolicy):
         return CameraAction.NONE
 
 
+# The look-ahead rule's default settings: the best of a grid on the house benchmark's val split
+# (ahead 1 / 1.5 / 2 / 3 m, limit 30 / 60 / 90 deg; docs/results.md).
 LOOKAHEAD_AHEAD_M = 1.0
 LOOKAHEAD_MAX_OFFSET_DEG = 30.0
-"""The look-ahead rule's default settings: the best of a grid on the house benchmark's val split
-(ahead 1 / 1.5 / 2 / 3 m, limit 30 / 60 / 90 deg; docs/results.md)."""
 
 
 class LookaheadCameraPolicy(CameraPolicy):

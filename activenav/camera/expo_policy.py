@@ -100,11 +100,13 @@ class ExpoNetConfig:
         if frame not in ACTION_FRAMES:
             raise CheckpointError(source, f"net_config action_frame is {frame!r}, not one of {', '.join(ACTION_FRAMES)}")
         floats = {}
-        for key, default in (("map_resolution_m", DEFAULT_MAP.resolution_m), ("lookahead_ahead_m", LOOKAHEAD_AHEAD_M),
-                             ("lookahead_max_offset_deg", LOOKAHEAD_MAX_OFFSET_DEG)):
+        for key, default, valid, what in (
+                ("map_resolution_m", DEFAULT_MAP.resolution_m, lambda v: 0 < v < math.inf, "a positive number"),
+                ("lookahead_ahead_m", LOOKAHEAD_AHEAD_M, lambda v: 0 < v < math.inf, "a positive number"),
+                ("lookahead_max_offset_deg", LOOKAHEAD_MAX_OFFSET_DEG, lambda v: 0 <= v <= 180, "in [0, 180]")):
             value = values.pop(key, default)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < math.inf:
-                raise CheckpointError(source, f"net_config {key} is {value!r}, not a positive number")
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not valid(value):
+                raise CheckpointError(source, f"net_config {key} is {value!r}, not {what}")
             floats[key] = float(value)
         for key in ("conv_channels", "conv_strides"):
             if not isinstance(values[key], (list, tuple)) or len(values[key]) != 3:

@@ -77,8 +77,9 @@ class TrainEnvConfig:
     """What the learner's actions are relative to (`activenav.registry.ACTION_FRAMES`, executed by
     `camera.base.executed_action`; `ExpoNetConfig.action_frame`): "world" pans as the paper's,
     "body" (NONE is the fixed camera) or "lookahead" (NONE is `LookaheadCameraPolicy()`; the turn
-    penalty is then paid for a choice other than NONE, a departure from the rule, instead of for a
-    change of the camera-to-body offset)."""
+    penalty is then paid for a choice other than NONE, asking to depart from the rule, even where
+    one pan step executes it as the rule's own move, instead of for a change of the
+    camera-to-body offset)."""
     crop_size: int | None = 50
     """Side of the crop returned in observations: the full crop sampled by nearest neighbour at
     `crop_sample_index(full, crop_size)` (the cells ExpoNet's own resize would pick, so the

@@ -301,6 +301,10 @@ def train(
         for key in ("num_envs", "num_steps", "seed"):
             if saved.get(key) != getattr(cfg, key):
                 raise CheckpointError(ckpt_path, f"{key} is {saved.get(key)} in the checkpoint, {getattr(cfg, key)} now")
+        stored = ExpoNetConfig.from_dict(payload.get("net_config"), ckpt_path)
+        changed = [f.name for f in fields(ExpoNetConfig) if getattr(stored, f.name) != getattr(net_config, f.name)]
+        if changed:  # e.g. another --action-frame: the weights would be read in another meaning
+            raise CheckpointError(ckpt_path, f"its network differs from this run's ({', '.join(changed)})")
     envs = make_vec_env(make_env, cfg.num_envs, cfg.seed, cfg.num_workers, cfg.start_method, ray_address)
     try:
         first_update, env_steps = 1, 0

@@ -1,5 +1,6 @@
 """Vectorised camera-training environments: in-process (serial) or spread over worker processes
-(each worker steps its share of the envs per command).
+or Ray actors (`SlicedVecEnv`: each worker steps its share of the envs per command;
+activenav.ray_cluster.RayVecEnv).
 
 The env interface the trainer needs (`CameraTrainEnv`): the camera-training env runs the whole
 stack (sim -> mapping -> planner picks the nav action) and takes the camera action from the

@@ -1,5 +1,6 @@
 import json
 import math
+import sys
 from dataclasses import replace
 
 import numpy as np
@@ -119,11 +120,20 @@ def test_worker_slices():
         worker_slices(2, 3)
 
 
-@pytest.mark.parametrize("num_workers", [2, 3])
-def test_envs_in_workers_match_serial_envs(num_workers):
-    """16 envs grouped into worker processes give the same rollout, episode seeds and resume
-    state as 16 envs in one process."""
-    serial, vec = SerialVecEnv(ToyEnv, 16, 5), SubprocVecEnv(ToyEnv, 16, 5, num_workers, "fork")
+@pytest.mark.parametrize("kind, num_workers", [("fork", 2), ("fork", 3), ("ray", 2)])
+def test_envs_in_workers_match_serial_envs(kind, num_workers):
+    """16 envs grouped into worker processes (or Ray actors of a local instance,
+    activenav.ray_cluster) give the same rollout, episode seeds and resume state as 16 envs in one
+    process."""
+    serial = SerialVecEnv(ToyEnv, 16, 5)
+    if kind == "ray":
+        ray = pytest.importorskip("ray", reason="the Ray extra (pip install 'activenav[ray]') is not installed")
+        from activenav.ray_cluster import RayVecEnv
+
+        ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])  # actors cannot import this module
+        vec = RayVecEnv("local", ToyEnv, 16, 5, num_workers)
+    else:
+        vec = SubprocVecEnv(ToyEnv, 16, 5, num_workers, "fork")
     try:
         first_s, first_v = serial.reset(), vec.reset()
         for k in first_s:
@@ -145,6 +155,9 @@ def test_envs_in_workers_match_serial_envs(num_workers):
     finally:
         serial.close()
         vec.close()
+        if kind == "ray":
+            ray.cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+            assert not ray.is_initialized()  # the local instance it started is stopped again
 
 
 def small_config(**kw):

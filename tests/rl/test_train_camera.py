@@ -133,3 +133,25 @@ def test_run_json_stale_or_corrupt(tmp_path, capsys):
     assert main([*args, "--resume"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "run.json: is not the run's settings" in err
+
+
+def test_resume_reads_old_run_files_and_refuses_another_action_frame(tmp_path, capsys):
+    """A run.json from before --action-frame (`body_relative_actions: true`) resumes as the body
+    frame and refuses another; without run.json the checkpoint's own network configuration
+    refuses it."""
+    out = tmp_path / "run"
+    args = ["train-camera", "--out", str(out), "--num-envs", "1", "--total-steps", "128", "--procedural", "1",
+            "--max-steps", "40", "--action-frame", "body", *one_plan()]
+    assert main(args) == 0
+    settings = json.loads((out / "run.json").read_text())
+    assert settings.pop("action_frame") == "body"
+    (out / "run.json").write_text(json.dumps({**settings, "body_relative_actions": True}))
+    capsys.readouterr()
+    assert main([*args, "--resume"]) == 0 and "nothing to do" in capsys.readouterr().out
+    world = [a for a in args if a not in ("--action-frame", "body")]
+    assert main([*world, "--resume"]) == 2
+    assert "(action_frame)" in capsys.readouterr().err
+    (out / "run.json").unlink()
+    assert main([*world, "--resume", "--total-steps", "256"]) == 2
+    errors = [line for line in capsys.readouterr().err.splitlines() if line.startswith("activenav: error")]
+    assert len(errors) == 1 and "its network differs from this run's (action_frame)" in errors[0]
