@@ -266,6 +266,29 @@ def check_conflicts(args: argparse.Namespace) -> None:
         if args.workers > cores:
             print(f"activenav: note: --workers {args.workers} capped to this machine's {cores} cores", file=sys.stderr)
             args.workers = cores
+        available_mib = _available_memory_mib()
+        fits = max(1, int(available_mib // WORKER_MEMORY_MIB)) if available_mib is not None else args.workers
+        if args.workers > fits:
+            print(f"activenav: note: --workers {args.workers} capped to {fits}: {available_mib:.0f} MiB of memory "
+                  f"available, about {WORKER_MEMORY_MIB} MiB per worker", file=sys.stderr)
+            args.workers = fits
+
+
+WORKER_MEMORY_MIB = 400
+"""Memory an eval worker may need at its peak (measured 275-332 MB, docs/results.md "Speed issue"),
+with a margin: more workers than the available memory holds are capped."""
+
+
+def _available_memory_mib() -> float | None:
+    """MemAvailable of /proc/meminfo in MiB; None where there is none (not Linux)."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) / 1024
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,18 +1,23 @@
-"""Quality benchmark: every planner x camera combination on a fixed, seeded set of 1/2/3-ON
-episodes, printed in the supplement's Table D layout.
+"""Quality benchmark: rank the planners and cameras on the multi-room house benchmark, with paired
+intervals narrow enough to separate a 5-point SPL difference.
 
-Small by default (2 procedural + 2 LIFULL-test episodes per m-ON, when ../shared is there), about
-10-20 minutes on 2 cores; ACTIVENAV_FULL=1 runs 20 + 20 per m-ON. Each (source, m) runs
-`activenav eval --compare` into benchmarks/results/quality/<source>-<m>on/ (resumable: a rerun
-reuses finished episodes), then all records are merged into one table written to
-benchmarks/results/quality.md and quality.json (with ACTIVENAV_RECORD=1, benchmarks/results_io.py).
+Default (about 20-25 min on 2 idle cores): EPISODES (300) seeded 3-ON episodes of `house:val` (the
+benchmark's val split; never test) for FBE with the fixed, naive, look-ahead, shipped EXPO and 4
+fixed cameras, and the OccAnt (learned), OccAnt-GT and oracle planners with the fixed camera,
+every method on the same episodes. ACTIVENAV_FULL=1 is the paper-size run: every planner x camera
+(expo-sample and random left out) at 1-, 2- and 3-ON, EPISODES each (several hours). Each
+(m, method) runs `activenav eval` into benchmarks/results/quality/house-val-<m>on/ (resumable: a
+rerun reuses finished episodes). Printed, and written with ACTIVENAV_RECORD=1 to
+benchmarks/results/quality.md and quality.json: the methods ranked by SPL with 95% intervals, and
+the paired differences (per episode, bootstrap 95% interval) against the fixed camera with the
+same planner and against FBE with the same camera.
 
-What it asserts is what a table of this size can show: every record's Success, Progress and SPL
-recomputed from its raw fields (goals found, geodesic, walked path) by DESIGN.md section 4's
-formulas; every method ran the same episodes; the oracle, planning on the true map, fails in at
-most 3% of the distinct episodes, at least one allowed (DESIGN.md's target is >= 97%; 99-100% at
-500 steps on the benchmarks, docs/scenes.md). With 2
-episodes per cell no ranking between methods is asserted: docs/results.md does that, with intervals.
+Asserts: every record's Success, Progress and SPL recomputed from its raw fields (goals found,
+geodesic, walked path) by DESIGN.md section 4's formulas; every method ran the same episodes; the
+oracle, planning on the true map, fails in at most 3% of the episodes and beats FBE (interval
+above zero); and every paired SPL interval is at most +-5 points wide about its mean: what makes
+the ranking meaningful (a 5-point difference is then told apart from none). Which camera or
+planner wins is the measurement, not an assertion: docs/results.md discusses it.
 """
 
 import json
@@ -21,22 +26,21 @@ from pathlib import Path
 
 from activenav import registry
 from activenav.cli import main
+from activenav.paired import by_method_and_m, paired_difference
+from activenav.report import BootstrapConfig, summarise
 from results_io import record_text
-from activenav.report import BootstrapConfig, summarise, table_d
-from activenav.sim.scenes import default_lifull_root
 
 RESULTS = Path(__file__).parent / "results"
-PLANNERS = tuple(p for p in registry.PLANNERS if p != "occant-gt")  # its rows cost much; the house tables have them
-CAMERAS = tuple(c for c in registry.CAMERAS if c != "expo-sample")
 FULL = os.environ.get("ACTIVENAV_FULL") == "1"
-EPISODES = 20 if FULL else 2
-
-
-def _sources():
-    yield "procedural", []
-    lifull = default_lifull_root()
-    if lifull is not None:
-        yield "lifull-test", ["--scenes", str(lifull), "--split", "test"]
+EPISODES = int(os.environ.get("ACTIVENAV_QUALITY_EPISODES", "300"))
+GOALS = (1, 2, 3) if FULL else (3,)
+if FULL:
+    METHODS = [(p, c) for p in registry.PLANNERS for c in registry.CAMERAS if c not in ("expo-sample", "random")]
+else:
+    METHODS = [("fbe", c) for c in ("fixed", "naive", "lookahead", "expo", "multi-fixed")] + \
+              [(p, "fixed") for p in ("occant", "occant-gt", "oracle")]
+RESOLUTION_SPL = 5.0
+"""Largest half-width (SPL points) a paired interval may have: the difference the ranking resolves."""
 
 
 def _read_jsonl(path: Path) -> list[dict]:
@@ -50,36 +54,71 @@ def _read_jsonl(path: Path) -> list[dict]:
     return rows
 
 
-def test_quality_table_d():
+def _pct(estimate: dict) -> str:
+    return f"{100 * estimate['mean']:+.1f} [{100 * estimate['low']:+.1f}, {100 * estimate['high']:+.1f}]"
+
+
+def _tables(records: list[dict]) -> tuple[str, list[dict]]:
+    """The ranking and paired-difference tables as markdown, and the paired rows."""
+    summary = summarise(records, BootstrapConfig(seed=0))
+    grouped = by_method_and_m(records)
+    lines, paired = [], []
+    for m in GOALS:
+        rows = sorted(((method, by_m[m]) for method, by_m in summary.items() if m in by_m),
+                      key=lambda item: -item[1]["spl"]["mean"])
+        lines += [f"**{m}-ON**, ranked by SPL ({EPISODES} episodes each; values in percent, [95% interval])", "",
+                  "| rank | method | Success | SPL | SPL − fixed camera | SPL − FBE |", "|---:|---|---:|---:|---:|---:|"]
+        for rank, (method, row) in enumerate(rows, 1):
+            planner, camera = method.split("+", 1)
+            cells = []
+            for against, ref in (("camera", f"{planner}+fixed"), ("planner", f"fbe+{camera}")):
+                pair = None if ref == method or (ref, m) not in grouped else \
+                    paired_difference(grouped[(method, m)], grouped[(ref, m)], "spl", BootstrapConfig(seed=0))
+                cells.append("—" if pair is None else _pct(pair[1]))
+                if pair is not None:
+                    paired.append({"m": m, "method": method, "against": ref, "episodes": pair[0], **pair[1]})
+            succ, spl = row["success"], row["spl"]
+            lines.append(f"| {rank} | {method} | {100 * succ['mean']:.1f} | {100 * spl['mean']:.1f} "
+                         f"[{100 * spl['low']:.1f}, {100 * spl['high']:.1f}] | {cells[0]} | {cells[1]} |")
+        lines.append("")
+    return "\n".join(lines), paired
+
+
+def test_quality_ranking():
     workers = str(min(2, os.cpu_count() or 1))
     records = []
-    for source, scene_args in _sources():
-        for m in (1, 2, 3):
-            out = RESULTS / "quality" / f"{source}-{m}on"
-            argv = ["eval", "--compare", "--planner", *PLANNERS, "--camera", *CAMERAS, "--episodes", str(EPISODES),
-                    "--goals", str(m), "--workers", workers, "--out", str(out), *scene_args]
+    for m in GOALS:
+        out = RESULTS / "quality" / f"house-val-{m}on"
+        for planner, camera in METHODS:
+            argv = ["eval", "--planner", planner, "--camera", camera, "--scenes", "house:val", "--episodes",
+                    str(EPISODES), "--goals", str(m), "--workers", workers, "--out", str(out)]
             assert main(argv) == 0
-            records += [dict(r, source=source) for r in _read_jsonl_dir(out)]
-    summary = summarise(records, BootstrapConfig(seed=0))
-    table = table_d(summary)
-    print("\n" + table)
-    sources = ", ".join(s for s, _ in _sources())
-    text = (f"# Quality benchmark (Table D layout)\n\n{EPISODES} episodes per source and m-ON; sources: {sources}; "
-            f"max 500 steps, seed 0. Made by `pytest benchmarks/bench_quality.py -s`"
-            f"{' with ACTIVENAV_FULL=1' if FULL else ''}.\n\n{table}\n")
+        records += [r for path in sorted(out.glob("*.jsonl")) for r in _read_jsonl(path)
+                    if (r["planner"], r["camera"]) in METHODS]
+    tables, paired = _tables(records)
+    print("\n" + tables)
+    text = (f"# Quality benchmark: planners and cameras ranked on the multi-room houses (val)\n\n"
+            f"{EPISODES} seeded episodes per method and m-ON on `house:val`, max 500 steps, seed 0; paired "
+            f"differences per episode. Made by `ACTIVENAV_RECORD=1 pytest benchmarks/bench_quality.py -s`"
+            f"{' with ACTIVENAV_FULL=1' if FULL else ''}.\n\n{tables}")
     record_text(RESULTS / "quality.md", text)
-    record_text(RESULTS / "quality.json", json.dumps({"episodes_per_cell": EPISODES, "summary": {
-        method: {f"{m}-ON": row for m, row in by_m.items()} for method, by_m in summary.items()}}, indent=2) + "\n")
+    record_text(RESULTS / "quality.json", json.dumps({"episodes": EPISODES, "scenes": "house:val", "paired_spl": paired},
+                                                     indent=2) + "\n")
     for r in records:
         _check_metrics(r)
     episodes = {}
     for r in records:
-        episodes.setdefault((r["planner"], r["camera"]), set()).add((r["source"], r["num_goals"], r["episode_id"]))
-    assert len({frozenset(v) for v in episodes.values()}) == 1, "every method must run the same episodes"
+        episodes.setdefault((r["planner"], r["camera"]), set()).add((r["num_goals"], r["episode_id"]))
+    assert len(episodes) == len(METHODS) and len({frozenset(v) for v in episodes.values()}) == 1, \
+        "every method must run the same episodes"
     oracle = [r for r in records if r["planner"] == "oracle"]
-    distinct = {(r["source"], r["num_goals"], r["episode_id"]) for r in oracle}
-    failed = {(r["source"], r["num_goals"], r["episode_id"]) for r in oracle if r["success"] < 1.0}
-    assert oracle and len(failed) <= max(1, int(0.03 * len(distinct))), f"the oracle plans on the true map: {failed}"
+    failed = [r["episode_id"] for r in oracle if r["success"] < 1.0]
+    assert oracle and len(failed) <= max(1, int(0.03 * len(oracle))), f"the oracle plans on the true map: {failed}"
+    for row in paired:
+        if row["method"].startswith("oracle+") and row["against"].startswith("fbe+"):
+            assert row["low"] > 0, f"the oracle must beat FBE: {row}"
+    wide = [row for row in paired if 100 * max(row["high"] - row["mean"], row["mean"] - row["low"]) > RESOLUTION_SPL]
+    assert not wide, f"paired intervals wider than +-{RESOLUTION_SPL} SPL points: {wide}"
 
 
 def _check_metrics(r: dict) -> None:
@@ -94,11 +133,3 @@ def _check_metrics(r: dict) -> None:
     assert len(r["found_steps"]) == k and r["found_steps"] == sorted(r["found_steps"]), r
     assert all(0 <= s <= r["steps"] <= r["max_steps"] for s in r["found_steps"]) and r["steps"] <= r["max_steps"], r
     assert abs(r["path_length_m"] - r["walked_m"]) < 1e-3, r
-
-
-def _read_jsonl_dir(out: Path) -> list[dict]:
-    rows = []
-    for path in sorted(out.glob("*.jsonl")):
-        rows += _read_jsonl(path)
-    return rows
-

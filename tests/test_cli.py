@@ -278,6 +278,21 @@ def test_workers_are_capped_by_the_cores(capsys, tmp_path, monkeypatch):
     assert "1 to run on 2 worker(s)" in captured.out
 
 
+def test_workers_are_capped_by_the_available_memory(capsys, tmp_path, monkeypatch):
+    """With 900 MiB available and 400 MiB per worker, two workers fit, not eight."""
+    import os
+
+    from activenav import cli
+
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: set(range(8)))
+    monkeypatch.setattr(cli, "_available_memory_mib", lambda: 900.0)
+    assert main(["eval", *FAST, "--episodes", "1", "--max-steps", "3", "--workers", "8",
+                 "--out", str(tmp_path / "o")]) == 0
+    captured = capsys.readouterr()
+    assert "--workers 8 capped to 2: 900 MiB of memory available, about 400 MiB per worker" in captured.err
+    assert "1 to run on 2 worker(s)" in captured.out
+
+
 def test_a_checkpoint_replaced_between_runs_is_not_mixed_into_its_results(capsys, tmp_path):
     import shutil
 
