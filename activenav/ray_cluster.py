@@ -22,9 +22,9 @@ from collections.abc import Callable, Iterator
 from contextlib import ExitStack, contextmanager
 
 from activenav.errors import InputError
+from activenav.rl.vec_env import SerialVecEnv, SlicedVecEnv, worker_command
 
 log = logging.getLogger(__name__)
-from activenav.rl.vec_env import SerialVecEnv, SlicedVecEnv, worker_command
 
 LOCAL = "local"
 """The --ray address that starts a Ray instance on this machine for the run."""
