@@ -37,9 +37,11 @@ class MultiONEnv(gym.Env):
     must be sent the same turn).
 
     ## Observation Space
-    `Dict`: "rgb" uint8 (H, W, 3); "depth" float32 (H, W, 1) metres in [0.5, 5.0] (5.0 = no return);
-    "semantic" uint8 (H, W, 1), 0 = no goal, k + 1 = goal category k (images with a channel axis,
-    so CNN feature extractors such as SB3's take them as images); "pose" float32 (4,) = body x_m,
+    `Dict`: "rgb" uint8 (H, W, 3); "depth" float32 (H, W, 1) metres in [0.5, 5.0] (5.0 = no return),
+    or with depth_uint8 uint8 (H, W, 1) = round(255 x metres / 5.0) (2 cm steps: the dtype SB3's
+    CNN extractors and its check_env ask of an image); "semantic" uint8 (H, W, 1), 0 = no goal,
+    k + 1 = goal category k (space bounds [0, 255], as an image's; images with a channel axis, so
+    CNN feature extractors such as SB3's take them as images); "pose" float32 (4,) = body x_m,
     y_m, yaw_rad, camera yaw_rad (world frame, exact; yaws in [-pi, pi]); "goal_category" Discrete(8), the category
     of the goal to find now (GOAL_COLOURS order); "goal_index" Discrete(num_goals + 1), how many
     goals are found (num_goals once all are).
@@ -63,7 +65,7 @@ class MultiONEnv(gym.Env):
     ## Arguments
     num_goals (m of m-ON, default 3), max_steps (500), scenes (a SuiteSpec for LIFULL/ROS scenes;
     None = procedural houses), camera (CameraConfig: resolution), found_reward (2.5), step_penalty
-    (0.01), render_rgb (False skips RGB rendering: "rgb" is then all zeros).
+    (0.01), render_rgb (False skips RGB rendering: "rgb" is then all zeros), depth_uint8 (False).
     `info`: the step's collided flag, distance moved, goals found, the episode's metrics
     (success, progress, spl, ppl, ...) and "is_success" (all goals found so far; what SB3 reads at
     an episode's end).
@@ -75,7 +77,7 @@ class MultiONEnv(gym.Env):
 
     def __init__(self, num_goals: int = 3, max_steps: int | None = 500, scenes: SuiteSpec | None = None,
                  camera: CameraConfig = CameraConfig(), found_reward: float = 2.5, step_penalty: float = 0.01,
-                 render_rgb: bool = True, render_mode: str | None = None):
+                 render_rgb: bool = True, render_mode: str | None = None, depth_uint8: bool = False):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r} is not supported; choose one of "
                              f"{self.metadata['render_modes']} (the viewer of a run is `activenav run --viz`)")
@@ -86,12 +88,14 @@ class MultiONEnv(gym.Env):
         self.step_penalty = step_penalty
         self.render_rgb = render_rgb
         self.render_mode = render_mode
+        self.depth_uint8 = depth_uint8
         self.suite = EpisodeSuite(scenes or SuiteSpec(num_goals=num_goals), AgentConfig())
         h, w = camera.height_px, camera.width_px
         self.observation_space = spaces.Dict({
             "rgb": spaces.Box(0, 255, (h, w, 3), np.uint8),
-            "depth": spaces.Box(camera.min_depth_m, camera.max_depth_m, (h, w, 1), np.float32),
-            "semantic": spaces.Box(0, len(GOAL_COLOURS), (h, w, 1), np.uint8),
+            "depth": spaces.Box(0, 255, (h, w, 1), np.uint8) if depth_uint8 else
+            spaces.Box(camera.min_depth_m, camera.max_depth_m, (h, w, 1), np.float32),
+            "semantic": spaces.Box(0, 255, (h, w, 1), np.uint8),
             "pose": spaces.Box(np.array([-POSE_LIMIT_M, -POSE_LIMIT_M, -np.pi, -np.pi], np.float32),
                                np.array([POSE_LIMIT_M, POSE_LIMIT_M, np.pi, np.pi], np.float32), dtype=np.float32),
             "goal_category": spaces.Discrete(len(GOAL_COLOURS)),
@@ -144,6 +148,12 @@ class MultiONEnv(gym.Env):
         obs = self._observation(result.observation)
         return obs, float(reward), result.terminated, result.truncated, self._info(result.collided, result.moved_m)
 
+    def _depth(self, depth_m: np.ndarray) -> np.ndarray:
+        if not self.depth_uint8:
+            return depth_m.astype(np.float32, copy=False)
+        scaled = np.rint(np.clip(depth_m, 0.0, self.camera_config.max_depth_m) * (255.0 / self.camera_config.max_depth_m))
+        return scaled.astype(np.uint8)
+
     def _observation(self, observation) -> dict:
         pose = observation.pose
         index = self._task.goal_index
@@ -152,7 +162,7 @@ class MultiONEnv(gym.Env):
         self._last_obs = rgb
         return {
             "rgb": rgb,
-            "depth": observation.depth.astype(np.float32, copy=False)[..., None],
+            "depth": self._depth(observation.depth)[..., None],
             "semantic": observation.semantic[..., None],
             "pose": np.array([pose.x_m, pose.y_m, pose.yaw_rad, pose.camera_yaw_rad], dtype=np.float32),
             "goal_category": GOAL_COLOURS.index(category),

@@ -101,3 +101,30 @@ def test_make_vec_steps_several_envs():
         assert not np.array_equal(obs["pose"][0], obs["pose"][1])  # two episodes, two houses
     finally:
         vec.close()
+
+
+def test_stable_baselines3_checks_and_trains_the_env():
+    """SB3's own check_env passes without a warning (depth_uint8: the uint8 images its CNN
+    extractors take), and its PPO trains a few steps on the Dict observation with MultiInputPolicy,
+    each image through a CNN (not flattened), at 2 cm depth steps."""
+    import warnings
+
+    sb3 = pytest.importorskip("stable_baselines3", reason="stable-baselines3 (the test extra) is not installed")
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = MultiONEnv(num_goals=1, max_steps=30, depth_uint8=True, render_rgb=False)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            sb3_check_env(env, warn=True)
+        obs, _ = env.reset(seed=0)
+        assert obs["depth"].dtype == np.uint8 and obs["depth"].max() <= 255
+        metres = env._task.world.observe_view(env._task.world.pose.camera_yaw_rad).depth  # the same frame in metres
+        assert np.abs(obs["depth"][..., 0] / 255.0 * 5.0 - metres).max() <= 5.0 / 255.0 / 2 + 1e-6
+        model = sb3.PPO("MultiInputPolicy", env, n_steps=32, batch_size=16, n_epochs=1, seed=0, device="cpu")
+        extractors = model.policy.features_extractor.extractors
+        assert {k for k, v in extractors.items() if type(v).__name__ == "NatureCNN"} == {"rgb", "depth", "semantic"}
+        model.learn(64)
+        assert model.num_timesteps == 64
+    finally:
+        env.close()
