@@ -278,6 +278,14 @@ def test_workers_are_capped_by_the_cores(capsys, tmp_path, monkeypatch):
     assert "1 to run on 2 worker(s)" in captured.out
 
 
+def test_eval_prints_progress_lines_when_stderr_is_not_a_terminal(capsys, tmp_path):
+    """Logs (CI, nohup) get one line per tenth of the episodes instead of a progress bar."""
+    assert main(["eval", *FAST, "--episodes", "10", "--max-steps", "3", "--out", str(tmp_path / "o")]) == 0
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("eval: ")]
+    assert [line.split(" episodes")[0] for line in lines] == [f"eval: {k}/10" for k in range(1, 11)], lines
+    assert lines[-1].startswith("eval: 10/10 episodes (100%), ") and lines[-1].endswith(" min")
+
+
 def test_workers_are_capped_by_the_available_memory(capsys, tmp_path, monkeypatch):
     """With 900 MiB available and 400 MiB per worker, two workers fit, not eight."""
     import os
