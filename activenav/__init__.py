@@ -14,4 +14,4 @@ from gymnasium.envs.registration import register as _register
 
 _register(id="activenav/MultiON-v0", entry_point="activenav.env:MultiONEnv",
           kwargs={"max_steps": None}, max_episode_steps=500)
-_register(id="activenav/CameraTraining-v0", entry_point="activenav.camera.gym_env:CameraTrainingGymEnv")
+_register(id="activenav/CameraTraining-v0", entry_point="activenav.learn.camera_gym_env:CameraTrainingGymEnv")

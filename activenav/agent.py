@@ -137,6 +137,7 @@ class Agent:
         self._window_path_length = WindowPathLength(
             AStarPlanner(), res_m, config.heuristic.max_path_factor * config.heuristic.radius_cells * res_m)
         self.always_heuristic = always_heuristic
+        self._extra_views_rad = () if camera_policy is None else camera_policy.extra_views_rad
         self._guard = None if config.guard is None else LookAheadGuard(
             config.guard, CameraConfig().pan_deg, config.body.turn_deg)
         self.nav_policy: NavigationPolicy | None = None
@@ -157,7 +158,7 @@ class Agent:
         """A new episode from its first observation and its context. The agent then reads the body's
         pose from the observations it is given; `views` supplies the extra fixed views a
         multi-camera policy asks for (required then)."""
-        if views is None and any(abs(o) > 1e-9 for o in getattr(self.camera_policy, "extra_views_rad", ())):
+        if views is None and any(abs(o) > 1e-9 for o in self._extra_views_rad):
             raise ValueError("this camera policy takes extra views: pass a ViewSource to Agent.reset")
         self._views = views
         self._context = context
@@ -180,7 +181,7 @@ class Agent:
         pose) of each, for a navigation policy that keeps a map of its own (`observe_frame`)."""
         pose = observation.pose
         views = [(observation, pose.camera_yaw_rad)]
-        for offset in getattr(self.camera_policy, "extra_views_rad", ()):
+        for offset in self._extra_views_rad:
             if abs(offset) > 1e-9:
                 view = self._views(pose.yaw_rad + offset)
                 views.append((view, view.pose.camera_yaw_rad))
@@ -193,10 +194,9 @@ class Agent:
         return frames
 
     def _show_frames(self, frames) -> None:
-        observe_frame = getattr(self.nav_policy, "observe_frame", None)
-        if observe_frame is not None:
+        if self.nav_policy is not None:
             for depth, semantic, camera_pose in frames:
-                observe_frame(depth, semantic, camera_pose)
+                self.nav_policy.observe_frame(depth, semantic, camera_pose)
 
     def prepare(self) -> Decision:
         """Choose this step's nav action and build the camera policy's observation."""

@@ -81,12 +81,29 @@ def load_occant_checkpoint(path: Path = DEFAULT_OCCANT_CHECKPOINT):
 
 @lru_cache(maxsize=4)
 def _load_occant_version(path: Path, version):
-    from planners.occant import load_occant
+    return load_occant_model(path)
 
+
+def load_occant_model(path: str | Path):
+    """The anticipation model of an OccAnt checkpoint file, read afresh (planners.occant's payload
+    in activenav.io.checkpoint's file); CheckpointError (one line) when missing, corrupt or another
+    model's."""
+    from activenav.io.checkpoint import read_checkpoint
+    from planners.occant import CHECKPOINT_FORMAT, occant_from_payload
+
+    payload = read_checkpoint(path, CHECKPOINT_FORMAT, "an OccAnt")
     try:
-        return load_occant(path)
-    except (OSError, ValueError) as err:
-        raise CheckpointError(path, str(err).removeprefix(f"{path}: ")) from None
+        return occant_from_payload(payload)
+    except ValueError as err:
+        raise CheckpointError(path, str(err)) from None
+
+
+def save_occant_model(path: str | Path, model, meta: dict | None = None) -> None:
+    """Write the anticipation model (and `meta`) as the checkpoint `load_occant_model` reads, atomically."""
+    from activenav.io.checkpoint import write_checkpoint
+    from planners.occant import CHECKPOINT_FORMAT, occant_payload
+
+    write_checkpoint(path, CHECKPOINT_FORMAT, occant_payload(model, meta))
 
 
 def occant_factory(checkpoint: Path | None = None) -> NavPolicyFactory:

@@ -4,10 +4,10 @@
 `connected(address)` joins the Ray cluster at `address` ("local": start a Ray instance on this
 machine for the run and stop it after; otherwise anything `ray.init(address=...)` takes, e.g.
 "auto" for the cluster this machine belongs to or "ray://head:10001"). On the cluster:
-- `execute_on_ray` runs evaluation jobs on actors that each hold an `EpisodeRunner` (one suite and
-  world cache per actor, as a `--workers` process); records come back to this process, the only
+- `execute_on_ray` runs jobs on actors that each hold a runner (for `eval`: an `EpisodeRunner`, one
+  suite and world cache per actor, as a `--workers` process); records come back to this process, the only
   writer of the result files, so a killed run resumes exactly as without Ray.
-- `RayVecEnv` spreads PPO's environments over actors that each step a `SerialVecEnv` of their
+- `learn.vec_env.RayVecEnv` spreads PPO's environments over actors that each step a `SerialVecEnv` of their
   consecutive slice (a `SlicedVecEnv`): the same envs, seeds and resume state as `SubprocVecEnv`.
 Every node must see the files the run names at the same paths (a shared filesystem) and have
 activenav installed; actors work in this process's folder, so relative paths mean the same there.
@@ -19,10 +19,9 @@ import logging
 import os
 import socket
 from collections.abc import Callable, Iterator
-from contextlib import ExitStack, contextmanager
+from contextlib import contextmanager
 
 from activenav.errors import InputError
-from activenav.rl.vec_env import SerialVecEnv, SlicedVecEnv, worker_command
 
 log = logging.getLogger(__name__)
 
@@ -82,75 +81,32 @@ def actors_for(ray, wanted: int | None, what: str) -> int:
     return min(wanted or cpus, cpus)
 
 
-class _EpisodeActor:
-    """An evaluation worker on the cluster: the `--workers` process's EpisodeRunner."""
+class _JobActor:
+    """A job worker on the cluster (for `eval`: the `--workers` process's EpisodeRunner)."""
 
-    def __init__(self, setup, log_level: int, folder: str):
-        from activenav.evaluation import EpisodeRunner
-
+    def __init__(self, make_runner: Callable, run_job: Callable, log_level: int, folder: str):
         if os.path.isdir(folder):
             os.chdir(folder)
         logging.basicConfig(level=log_level, format="%(levelname)s %(name)s: %(message)s")
-        self.runner = EpisodeRunner(setup)
+        self.runner = make_runner()
+        self.run_job = run_job
 
-    def run(self, job) -> tuple:
-        from activenav.evaluation import job_outcome
-
-        return job_outcome(self.runner, job)
+    def run(self, job):
+        return self.run_job(self.runner, job)
 
 
-def execute_on_ray(jobs: list, setup, address: str, actors: int | None, on_record) -> None:
-    """`evaluation.execute` on a Ray cluster: `actors` actors (default and at most one per CPU of
-    the cluster, `actors_for`) run the jobs; on_record(record) is called here as each finishes (in any order)."""
-    from activenav.evaluation import raise_if_failed
-
+def execute_on_ray(jobs: list, make_runner: Callable, run_job: Callable, address: str, actors: int | None,
+                   on_outcome: Callable) -> None:
+    """Run `jobs` on a Ray cluster: `actors` actors (default and at most one per CPU of the
+    cluster, `actors_for`) each build a runner with make_runner() and turn a job into an outcome
+    with run_job(runner, job); on_outcome(outcome) is called here as each finishes (in any order).
+    `eval --ray` passes its EpisodeRunner and job_outcome (activenav.app.evaluation.execute)."""
     with connected(address) as ray:
         from ray.util import ActorPool
 
         count = min(actors_for(ray, actors, "eval actors"), len(jobs))
-        actor = ray.remote(num_cpus=1)(_EpisodeActor)
-        pool = ActorPool([actor.remote(setup, logging.getLogger().level, os.getcwd()) for _ in range(count)])
+        actor = ray.remote(num_cpus=1)(_JobActor)
+        pool = ActorPool([actor.remote(make_runner, run_job, logging.getLogger().level, os.getcwd())
+                          for _ in range(count)])
         for outcome in pool.map_unordered(lambda a, job: a.run.remote(job), jobs):
-            on_record(raise_if_failed(outcome))
-
-
-class _EnvActor:
-    """PPO environments on the cluster: a SerialVecEnv of one consecutive slice of the envs."""
-
-    def __init__(self, make_env: Callable, num_envs: int, base_seed: int, first_index: int, folder: str):
-        if os.path.isdir(folder):
-            os.chdir(folder)
-        self.envs = SerialVecEnv(make_env, num_envs, base_seed, first_index)
-
-    def call(self, cmd: str, data):
-        if cmd == "close":
-            return self.envs.close()
-        return worker_command(self.envs, cmd, data)
-
-
-class RayVecEnv(SlicedVecEnv):
-    """PPO's envs on `num_workers` Ray actors of the cluster at `address` (module docstring),
-    connected (`connected`) from construction to `close`."""
-
-    def __init__(self, address: str, make_env: Callable, num_envs: int, base_seed: int, num_workers: int):
-        self._connection = ExitStack()
-        self._ray = ray = self._connection.enter_context(connected(address))
-        try:  # env i is seeded by i whatever its worker, so fewer workers change no result
-            super().__init__(num_envs, actors_for(ray, num_workers, "env workers"))
-            actor = ray.remote(num_cpus=1)(_EnvActor)
-            self._actors = [actor.remote(make_env, len(s), base_seed, s.start, os.getcwd()) for s in self._slices]
-        except BaseException:
-            self._connection.close()
-            raise
-
-    def _call(self, cmd: str, per_worker: list) -> list:
-        return self._ray.get([a.call.remote(cmd, data) for a, data in zip(self._actors, per_worker)])
-
-    def close(self) -> None:
-        for a in self._actors:
-            try:
-                self._ray.get(a.call.remote("close", None))
-            except Exception:  # an actor already gone (its node lost): nothing left to close
-                pass
-            self._ray.kill(a)
-        self._connection.close()
+            on_outcome(outcome)

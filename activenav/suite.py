@@ -38,7 +38,7 @@ PROCEDURAL_HOUSES = 1_000_000
 
 @dataclass(frozen=True)
 class SuiteSpec:
-    """What the CLI asks for (see activenav.cli)."""
+    """What the CLI asks for (see activenav.app.cli)."""
 
     scenes: Path | None = None
     """LIFULL plan file/folder, ROS map yaml/folder, or house:<split>; None = embedded procedural houses."""

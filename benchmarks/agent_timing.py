@@ -17,7 +17,7 @@ import numpy as np
 
 def main(argv: list[str]) -> None:
     from activenav.episode_loop import run_episode
-    from activenav.runner import build_agent
+    from activenav.app.run import build_agent
     from activenav.sim.raycast import Raycaster
     from activenav.suite import EpisodeSuite, SuiteSpec
 

@@ -1,6 +1,6 @@
 """Wall time of `activenav --help` and of argument errors (fresh processes, median of RUNS), beside
 `python -c pass` and the parser as it was before the speed issue (building it imported
-activenav.occant_train, hence torch, pybullet and scipy), measured in the same run. Target of
+activenav.learn.occant_train, hence torch, pybullet and scipy), measured in the same run. Target of
 the speed issue: 0.5 s. An error the CLI cannot see before the command's module is loaded (an
 episode index past the end of the source) is timed too, as what remains slow.
 
@@ -18,10 +18,10 @@ from results_io import write_json
 RESULTS = Path(__file__).resolve().parent / "results" / "cli.json"
 RUNS = 5
 ENTRY = Path(sys.executable).with_name("activenav")  # the console script, as a user runs it
-CLI = [str(ENTRY)] if ENTRY.exists() else [sys.executable, "-m", "activenav.cli"]
+CLI = [str(ENTRY)] if ENTRY.exists() else [sys.executable, "-m", "activenav.app.cli"]
 CASES = {
     "python -c pass": [sys.executable, "-c", "pass"],
-    "reference: old parser (imports occant_train)": [sys.executable, "-c", "import activenav.cli, activenav.occant_train"],
+    "reference: old parser (imports occant_train)": [sys.executable, "-c", "import activenav.app.cli, activenav.learn.occant_train"],
     "activenav --help": [*CLI, "--help"],
     "activenav run --help": [*CLI, "run", "--help"],
     "run --scenes /nonexistent": [*CLI, "run", "--episode", "99999999", "--scenes", "/nonexistent"],

@@ -3,7 +3,7 @@ on procedural 3-ON episodes (FBE + EXPO), and one worker's resident memory over 
 consecutive episodes.
 
 1. episodes per minute with `--workers 2` (the speed issue's goal: >= 120), the same jobs the
-   CLI runs (`activenav.evaluation.execute`), timed from the pool's start to the last record;
+   CLI runs (`activenav.app.evaluation.execute`), timed from the pool's start to the last record;
 2. the peak resident set size of the workers (getrusage of this process's reaped children: the
    largest worker), goal <= 300 MB;
 3. one worker process running SERIES_EPISODES episodes in a row, its RSS after each: flat means
@@ -39,7 +39,7 @@ def _rss_mb(key: str = "VmRSS") -> float:
 
 def rss_series(episodes: int) -> None:
     """In a fresh process: run `episodes` FBE + EXPO episodes as an eval worker does; print RSS after each."""
-    from activenav.evaluation import EpisodeRunner, EvalJob, EvalSetup
+    from activenav.app.evaluation import EpisodeRunner, EvalJob, EvalSetup
     from activenav.suite import SuiteSpec
 
     runner = EpisodeRunner(EvalSetup(SuiteSpec(num_goals=3, seed=0), 500, 0, None))
@@ -51,7 +51,7 @@ def rss_series(episodes: int) -> None:
 
 
 def test_bench_eval():
-    from activenav.evaluation import EvalJob, EvalSetup, execute
+    from activenav.app.evaluation import EvalJob, EvalSetup, execute
     from activenav.suite import SuiteSpec
 
     load = os.getloadavg()[0]

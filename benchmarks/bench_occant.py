@@ -1,17 +1,17 @@
 """OccAnt-style anticipation: accuracy on held-aside scenes against "copy the depth projection"
 and against its morphological closing, and inference time per window.
 
-Held-aside scenes (activenav.occant_data SPLIT_EVAL): all LIFULL "val" plans and 40 houses of the
+Held-aside scenes (activenav.learn.occant_data SPLIT_EVAL): all LIFULL "val" plans and 40 houses of the
 house benchmark's val split (850000+, after the val houses `eval` tunes on), never used for
 training or for the trainer's validation; frames from random
 navigable poses and headings, rendered with the training renderer (raycast) and, on a subset,
 with pybullet's tiny renderer (the reference) to check the model does not depend on the renderer.
 
-Scores (activenav.occant_train.evaluate) per channel (occupied, explored), IoU and accuracy, over
+Scores (activenav.learn.occant_train.evaluate) per channel (occupied, explored), IoU and accuracy, over
 the inferable cells depth did NOT see ("unseen") and over all inferable cells ("all"). The model's
 window is `anticipate()`'s output (what the planners register: nonzero = set); the baseline is the
 depth projection itself (on unseen cells it says "free, unexplored" everywhere, so its IoU is 0)
-and a baseline that can score there, a 5x5 closing of the projection (activenav.occant_train
+and a baseline that can score there, a 5x5 closing of the projection (activenav.learn.occant_train
 closing_baseline: gaps in seen walls become walls, holes in the seen floor explored).
 
 Timing: one window on one CPU core (torch.set_num_threads(1)): the network forward pass, and the
@@ -27,10 +27,10 @@ import numpy as np
 import pytest
 import torch
 
-from activenav.occant_data import SPLIT_EVAL, DataConfig, generate_split, lifull_stems, load_split
-from activenav.occant_train import evaluate
+from activenav.learn.occant_data import SPLIT_EVAL, DataConfig, generate_split, lifull_stems, load_split
+from activenav.learn.occant_train import evaluate
+from activenav.navigation import load_occant_model
 from activenav.sim.world import RENDERER_PYBULLET
-from planners.occant import load_occant
 from results_io import write_json
 
 REPO = Path(__file__).resolve().parents[1]
@@ -82,7 +82,7 @@ def table(name: str, scores: dict) -> str:
 
 @pytest.mark.skipif(not CHECKPOINT.is_file(), reason="no shipped activenav/data/occant.pt")
 def test_occant_beats_depth_copy_on_held_aside_scenes(tmp_path):
-    model = load_occant(CHECKPOINT)
+    model = load_occant_model(CHECKPOINT)
     results = {"checkpoint": str(CHECKPOINT.relative_to(REPO)), "checkpoint_bytes": CHECKPOINT.stat().st_size,
                "parameters": sum(p.numel() for p in model.parameters()), "model_config": repr(model.config),
                "training": model.checkpoint_meta}

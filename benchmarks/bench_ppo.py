@@ -5,10 +5,10 @@ Measured on procedural houses (no shared data needed), torch with one thread in 
    this process, ms per step, and the share of its parts (cProfile cumulative times);
 2. net: EXPO inference per rollout step (one batch of `NUM_ENVS` observations), and one PPO
    update (128 x NUM_ENVS samples, 4 minibatches, 2 epochs) in ms per sample: the reference (the
-   network before the speed work, `tests/rl/expo_gru_loop.py`: one GRU-cell call per step),
+   network before the speed work, `tests/learn/expo_gru_loop.py`: one GRU-cell call per step),
    the new update (GRU over episode segments), and the new update once the trainer keeps freed
    memory in the heap (`keep_freed_memory_in_the_heap`, which `train` does);
-3. train: `activenav.rl.ppo.train` with NUM_ENVS envs over NUM_WORKERS spawned worker processes
+3. train: `activenav.learn.ppo.train` with NUM_ENVS envs over NUM_WORKERS spawned worker processes
    for UPDATES updates (the first, with the workers' start-up, not timed): collection and update
    ms per env step and the overall env-steps/s, beside the target (TARGET_STEPS_PER_S).
 The machine's load average is recorded with the figures (the 2 cores are shared with other jobs;
@@ -30,12 +30,12 @@ import torch
 
 from activenav.camera.expo import ExpoNet, count_parameters
 from activenav.heap import keep_freed_memory_in_the_heap
-from activenav.rl.ppo import PPOConfig, Rollout, ppo_update, train
-from activenav.rl.train_camera import EnvFactory
+from activenav.learn.ppo import PPOConfig, Rollout, ppo_update, train
+from activenav.learn.train_camera import EnvFactory
 from results_io import write_json
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests" / "rl"))
+sys.path.insert(0, str(ROOT / "tests" / "learn"))
 from expo_gru_loop import GRUCellLoopExpoNet  # noqa: E402  (the reference lives with the tests)
 
 RESULTS = ROOT / "benchmarks" / "results" / "ppo.json"

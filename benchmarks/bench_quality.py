@@ -25,9 +25,9 @@ import os
 from pathlib import Path
 
 from activenav import registry
-from activenav.cli import main
-from activenav.paired import by_method_and_m, paired_difference
-from activenav.report import BootstrapConfig, summarise
+from activenav.app.cli import main
+from activenav.app.paired import by_method_and_m, paired_difference
+from activenav.app.report import BootstrapConfig, summarise
 from results_io import record_text
 
 RESULTS = Path(__file__).parent / "results"

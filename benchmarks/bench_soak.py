@@ -57,7 +57,7 @@ def _rss_mib() -> float:
 
 def _run_jobs(jobs: list[tuple[str, int]]) -> dict:
     from activenav.episode_loop import run_episode
-    from activenav.runner import build_agent
+    from activenav.app.run import build_agent
 
     table = sources()
     suites: dict[tuple[str, int], EpisodeSuite] = {}

@@ -26,14 +26,14 @@ PARTS = (("planners.fbe", "FrontierExplorer", "act", "FBE act"),
          ("activenav.agent", "Agent", "_heuristic", "heuristic direction"),
          ("mapping.mapper", "Mapper", "update", "mapper update"),
          ("mapping.mapper", "Mapper", "crop", "crop"))
-IMPORT_GROUPS = ("numpy", "cv2", "scipy.ndimage", "pybullet", "numba", "planners.astar", "activenav.evaluation")
+IMPORT_GROUPS = ("numpy", "cv2", "scipy.ndimage", "pybullet", "numba", "planners.astar", "activenav.app.evaluation")
 
 
 def step_parts() -> tuple[float, dict]:
     import importlib
 
     from activenav.episode_loop import run_episode
-    from activenav.runner import build_agent
+    from activenav.app.run import build_agent
     from activenav.suite import EpisodeSuite, SuiteSpec
 
     spent = collections.Counter()

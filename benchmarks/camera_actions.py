@@ -20,8 +20,8 @@ import sys
 
 import numpy as np
 
+from activenav.app.run import build_agent
 from activenav.episode_loop import run_episode
-from activenav.runner import build_agent
 from activenav.sim.actions import CameraAction, NavAction
 from activenav.suite import EpisodeSuite, SuiteSpec
 

@@ -44,14 +44,14 @@ from pathlib import Path
 import numpy as np
 
 from activenav.agent import Agent, StackConfig, step_reward
-from activenav.atomic import open_append, write_text
+from activenav.app.report import bootstrap_mean
 from activenav.camera import SHIPPED_EXPO_CHECKPOINT, make_camera_policy
 from activenav.camera.base import LookaheadCameraPolicy, pan_steps
 from activenav.camera.guard import GuardConfig, LookAheadGuard, corridor_cells
 from activenav.episode_loop import run_episode
-from activenav.model_files import file_digest
+from activenav.io.atomic import open_append, write_text
+from activenav.io.model_files import file_digest
 from activenav.navigation import fbe_factory
-from activenav.report import bootstrap_mean
 from activenav.sim.actions import NavAction
 from activenav.sim.config import AgentConfig, CameraConfig
 from activenav.suite import EpisodeSuite, SuiteSpec

@@ -7,7 +7,7 @@ import json
 import os
 from pathlib import Path
 
-from activenav.atomic import write_text
+from activenav.io.atomic import write_text
 
 RECORDING = os.environ.get("ACTIVENAV_RECORD") == "1"
 

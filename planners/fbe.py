@@ -40,7 +40,7 @@ from planners.frontiers import (Frontier, FrontierTarget, random_free_cell, sele
                                 select_official)
 from planners.layers import MapLayers
 from planners.navigator import GoalNavigator, NavigatorConfig
-from planners.policy import PathPlanner
+from planners.policy import NavigationPolicy, PathPlanner, PlanOverlay
 from planners.window import Box, grow, union
 
 log = logging.getLogger(__name__)
@@ -113,7 +113,7 @@ class _LayeredNavigator(GoalNavigator):
         return self.layers.costmap(include)
 
 
-class FrontierExplorer:
+class FrontierExplorer(NavigationPolicy):
     """Mapping + FBE navigation policy (`planners.policy.NavigationPolicy`, plus `reset(grid)`).
 
     act(maps, pose, goal, window=None): maps uint8 (C, rows, cols) in the `mapping.cells` layout,
@@ -191,6 +191,13 @@ class FrontierExplorer:
     def path(self) -> np.ndarray | None:
         """The path being followed (full-map cells), None when none is (`GoalNavigator.path`)."""
         return None if self.navigator is None else self.navigator.path
+
+    def overlay(self) -> PlanOverlay:
+        """The path, the frontiers of the last selection and the frontier target."""
+        frontiers = self.frontiers
+        return PlanOverlay(path=self.path, frontier_cells=tuple(f.cells for f in frontiers),
+                           frontier_centroids=np.stack([f.centroid for f in frontiers]) if frontiers else None,
+                           target_cell=None if self.target is None else self.target.cell)
 
     def _changed_box(self, maps: np.ndarray, cell: np.ndarray, window) -> Box:
         r = self.config.update_radius_cells
@@ -308,9 +315,9 @@ class FrontierExplorer:
         return random_free_cell(free, self.rng, cm.offset)
 
 
-class InnerExplorerPolicy:
+class InnerExplorerPolicy(NavigationPolicy):
     """Base of the navigation policies that run a `FrontierExplorer` (`self.explorer`) on a map of
-    their own (the OccAnt variants): collisions and the display attributes go to that explorer."""
+    their own (the OccAnt variants): collisions, the path and the overlay are that explorer's."""
 
     explorer: FrontierExplorer
 
@@ -321,10 +328,5 @@ class InnerExplorerPolicy:
     def path(self) -> np.ndarray | None:
         return self.explorer.path
 
-    @property
-    def target(self) -> FrontierTarget | None:
-        return self.explorer.target
-
-    @property
-    def frontiers(self) -> list[Frontier]:
-        return self.explorer.frontiers
+    def overlay(self) -> PlanOverlay:
+        return self.explorer.overlay()

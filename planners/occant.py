@@ -11,7 +11,7 @@ UNet (3x3 conv + ReLU; max-pool down, 2x2 transposed conv up, skip connections),
 8 channels and pixel-shuffle back to 2 x 64 x 64, cropped to the window.
 
 Inferable region: anticipation is only claimed within `inferable_radius_m` of a cell depth saw
-(explored by the projection). The trainer masks its loss to the same region (activenav.occant_data),
+(explored by the projection). The trainer masks its loss to the same region (activenav.learn.occant_data),
 so outside it the network was never taught anything and `anticipate` writes nothing there.
 
 `anticipate` returns a uint8 window (2, size, size) in the `mapping.cells` encoding, ready for
@@ -23,9 +23,7 @@ into an obstacle, depth obstacles always stay, and every obstacle cell is explor
 """
 
 import math
-import os
 from dataclasses import asdict, dataclass, fields
-from pathlib import Path
 
 import cv2
 import numpy as np
@@ -33,11 +31,11 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from mapping.geometry import DEFAULT_MAP
 from mapping.cells import EMPTY, EXPLORED, MARKED, OBSTACLE
+from mapping.geometry import DEFAULT_MAP
 
 CHECKPOINT_FORMAT = "activenav-occant-v1"
-"""`format` entry of a model checkpoint written by save_occant."""
+"""`format` entry of a model checkpoint (`occant_payload`)."""
 IN_CHANNELS = 2
 """Input channels: (obstacle, explored) of the depth projection, in mapping.cells order."""
 OUT_CHANNELS = 2
@@ -166,31 +164,15 @@ class OccAntModel(nn.Module):
         return out[0] if single else out
 
 
-def save_occant(model: OccAntModel, path: str | Path, meta: dict | None = None) -> None:
-    """Write {format, config, state_dict, meta} atomically (temporary file + os.replace)."""
-    path = Path(path)
-    payload = {"format": CHECKPOINT_FORMAT, "config": asdict(model.config), "state_dict": model.state_dict(),
-               "meta": dict(meta or {})}
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(payload, tmp)
-    os.replace(tmp, path)
+def occant_payload(model: OccAntModel, meta: dict | None = None) -> dict:
+    """What a model checkpoint holds besides its format (written by activenav.io.checkpoint):
+    {config, state_dict, meta}."""
+    return {"config": asdict(model.config), "state_dict": model.state_dict(), "meta": dict(meta or {})}
 
 
-def load_occant(path: str | Path) -> OccAntModel:
-    """The model in a checkpoint written by save_occant, in eval mode.
-
-    Raises OSError (FileNotFoundError) for a missing file and ValueError for a corrupt, foreign or
-    mismatched one; both messages start with the path.
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such OccAnt checkpoint")
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # torch raises many types for truncated or foreign files
-        raise ValueError(f"{path}: not a readable checkpoint ({type(err).__name__})") from None
-    if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"{path}: not an OccAnt checkpoint (format is not {CHECKPOINT_FORMAT!r})")
+def occant_from_payload(payload: dict) -> OccAntModel:
+    """The model of an `occant_payload`, in eval mode; ValueError ("checkpoint does not match the
+    OccAnt model: ...") for a payload of another or a corrupt model."""
     try:
         raw = dict(payload["config"])
         known = {f.name for f in fields(OccAntConfig)}
@@ -204,6 +186,6 @@ def load_occant(path: str | Path) -> OccAntModel:
             raise ValueError(f"{bad[0]} holds NaN or infinite values")
     except (KeyError, TypeError, ValueError, RuntimeError) as err:
         problem = str(err).splitlines()[0][:200]
-        raise ValueError(f"{path}: checkpoint does not match the OccAnt model: {problem}") from None
+        raise ValueError(f"checkpoint does not match the OccAnt model: {problem}") from None
     model.checkpoint_meta = dict(payload.get("meta", {}))
     return model.eval()

@@ -9,7 +9,7 @@ import numpy as np
 from mapping.grid import GridSpec
 from planners.costmap import CostmapConfig, build_costmap
 from planners.navigator import GoalNavigator, NavigatorConfig
-from planners.policy import PathPlanner
+from planners.policy import NavigationPolicy, PathPlanner
 
 
 FLOOR_RING_CELLS = 2
@@ -29,7 +29,7 @@ class OracleConfig:
     so a path stays good until the agent strays from it (replanning every step cost ~30 ms)."""
 
 
-class OracleAgent:
+class OracleAgent(NavigationPolicy):
     """Implements `NavigationPolicy` on ground truth.
 
     occupancy: bool (rows, cols), True where the body cannot stand (walls, furniture, goal

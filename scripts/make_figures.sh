@@ -15,10 +15,10 @@ if command -v chromium >/dev/null || command -v chromium-browser >/dev/null || c
 else
   echo "make_figures: no chromium: docs/viewer.png not regenerated" >&2
 fi
-"$py" -m activenav.rl.plot_training activenav/data/expo_fbe_train_log.jsonl docs/expo_training.png
+"$py" -m activenav.app.plot_training activenav/data/expo_fbe_train_log.jsonl docs/expo_training.png
 for name in paper revised progress nav5; do
   f=checkpoints/ablation/$name-300k.metrics.jsonl
-  [ -f "$f" ] && "$py" -m activenav.rl.plot_training "$f" "docs/training_$name-300k.png"
+  [ -f "$f" ] && "$py" -m activenav.app.plot_training "$f" "docs/training_$name-300k.png"
 done
-[ -f checkpoints/expo_2m/metrics.jsonl ] && "$py" -m activenav.rl.plot_training checkpoints/expo_2m/metrics.jsonl docs/training_2m.png
+[ -f checkpoints/expo_2m/metrics.jsonl ] && "$py" -m activenav.app.plot_training checkpoints/expo_2m/metrics.jsonl docs/training_2m.png
 exit 0

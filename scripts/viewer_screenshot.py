@@ -29,7 +29,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from activenav.atomic import write_bytes
+from activenav.io.atomic import write_bytes
 
 ROOT = Path(__file__).resolve().parents[1]
 BROWSERS = ("chromium", "chromium-browser", "google-chrome")
@@ -43,9 +43,9 @@ def find_browser() -> str | None:
 
 
 def map_pixels(png: bytes) -> dict[str, int]:
-    """Pixels of each global-map cell colour (activenav.viz_frame.MAP_COLOURS) in a screenshot: the
+    """Pixels of each global-map cell colour (activenav.app.viz_frame.MAP_COLOURS) in a screenshot: the
     viewer draws images with nearest-neighbour sampling, so the exact colours survive."""
-    from activenav.viz_frame import MAP_COLOURS
+    from activenav.app.viz_frame import MAP_COLOURS
 
     image = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)[..., ::-1]
     return {name: int(np.all(image == np.array(rgb, np.uint8), axis=-1).sum()) for name, rgb in MAP_COLOURS.items()}
@@ -129,7 +129,7 @@ def _pump(stream, lines: queue.Queue) -> None:
 def serve_episode(max_steps: int, timeout_s: float = 300) -> tuple[subprocess.Popen, str]:
     """`activenav run ... --serve` started; (the process, the viewer URL it printed) once the
     episode is over and the whole recording is served."""
-    command = [sys.executable, "-m", "activenav.cli", "run", "--episode", "0", "--planner", "fbe", "--camera",
+    command = [sys.executable, "-m", "activenav.app.cli", "run", "--episode", "0", "--planner", "fbe", "--camera",
                "heuristic", "--max-steps", str(max_steps), "--serve"]
     proc = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines: queue.Queue = queue.Queue()

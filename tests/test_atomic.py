@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from activenav import atomic
-from activenav.cli import main
+from activenav.app.cli import main
+from activenav.io import atomic
 
 
 def test_write_replaces_a_planted_link_and_leaves_its_target_alone(tmp_path):
@@ -41,7 +41,7 @@ def test_a_replaced_file_keeps_its_mode(tmp_path):
 
 def test_a_fifo_at_the_results_file_is_refused_without_blocking(tmp_path):
     from activenav.errors import InputError
-    from activenav.result_log import ResultLog
+    from activenav.app.result_log import ResultLog
 
     os.mkfifo(tmp_path / "fbe-fixed.jsonl")
     with pytest.raises(InputError, match="is a link or not a regular file"):

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from activenav.cli import build_parser, main
+from activenav.app.cli import build_parser, main
 from activenav.errors import InputError
 from activenav.suite import EpisodeSuite, SuiteSpec
 from activenav.task.dataset import save_dataset
@@ -26,7 +26,7 @@ RERUN = Path(sys.executable).with_name("rerun")
 
 
 def command(*args) -> list[str]:
-    prefix = [str(ENTRY)] if ENTRY.exists() else [sys.executable, "-m", "activenav.cli"]
+    prefix = [str(ENTRY)] if ENTRY.exists() else [sys.executable, "-m", "activenav.app.cli"]
     return prefix + [str(a) for a in args]
 
 
@@ -188,7 +188,7 @@ def test_viz_without_display_says_how_to_save(capsys, monkeypatch):
 
 
 # ---------------------------------------------------------------- a parser that loads nothing heavy
-HEAVY_MODULES = ("torch", "pybullet", "numba", "scipy", "cv2", "activenav.runner", "activenav.occant_train")
+HEAVY_MODULES = ("torch", "pybullet", "numba", "scipy", "cv2", "activenav.app.run", "activenav.learn.occant_train")
 
 
 def test_help_and_argument_errors_import_no_heavy_module():
@@ -196,7 +196,7 @@ def test_help_and_argument_errors_import_no_heavy_module():
     assertion: benchmarks/bench_cli.py measures the time)."""
     code = (
         "import sys\n"
-        "from activenav.cli import main\n"
+        "from activenav.app.cli import main\n"
         "for argv in (['--help'], ['run', '--help'], ['run', '--episode', '0', '--scenes', '/nonexistent'],"
         " ['train-occant', '--epochs', 'x']):\n"
         "    try:\n"
@@ -219,16 +219,17 @@ def test_missing_scenes_or_dataset_path_is_one_line(capsys, tmp_path):
 
 
 def test_train_occant_options_default_to_the_shipped_training_config():
-    from activenav import occant_train
+    from activenav.app.train import occant_config_from_args
+    from activenav.learn.occant_train import TrainConfig
 
     def parse(*argv):
         return build_parser().parse_args(["train-occant", *argv])
 
-    assert occant_train.config_from_args(parse()) == occant_train.TrainConfig()
-    cfg = occant_train.config_from_args(parse("--epochs", "2", "--resume", "--seed", "4", "--out", "x"))
+    assert occant_config_from_args(parse()) == TrainConfig()
+    cfg = occant_config_from_args(parse("--epochs", "2", "--resume", "--seed", "4", "--out", "x"))
     assert (cfg.epochs, cfg.resume, cfg.seed, cfg.data.seed, cfg.out_dir) == (2, True, 4, 4, Path("x"))
     with pytest.raises(InputError, match="--batch-size: must be > 0"):
-        occant_train.config_from_args(parse("--batch-size", "0"))
+        occant_config_from_args(parse("--batch-size", "0"))
 
 
 def test_scenes_takes_a_house_split(capsys, tmp_path):
@@ -244,7 +245,7 @@ def test_scenes_takes_a_house_split(capsys, tmp_path):
 def test_an_episode_out_of_range_is_answered_before_the_agent_is_loaded():
     code = (
         "import sys\n"
-        "from activenav.cli import main\n"
+        "from activenav.app.cli import main\n"
         "assert main(['run', '--episode', '99999999']) == 2\n"
         "print(sorted(m for m in ('numba', 'torch', 'scipy', 'skimage', 'pybullet') if m in sys.modules))\n"
     )
@@ -290,7 +291,7 @@ def test_workers_are_capped_by_the_available_memory(capsys, tmp_path, monkeypatc
     """With 900 MiB available and 400 MiB per worker, two workers fit, not eight."""
     import os
 
-    from activenav import cli
+    from activenav.app import cli
 
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: set(range(8)))
     monkeypatch.setattr(cli, "_available_memory_mib", lambda: 900.0)
@@ -325,7 +326,7 @@ def test_a_checkpoint_rewritten_during_the_run_stops_it(capsys, tmp_path, monkey
     import json
     import shutil
 
-    from activenav import evaluation
+    from activenav.app import evaluation
     from activenav.camera import SHIPPED_EXPO_CHECKPOINT
     from activenav.camera.expo import ExpoNet, load_expo_net, save_expo_checkpoint
 
@@ -397,7 +398,7 @@ def test_serve_takes_no_other_recording_sink(capsys, tmp_path):
 def test_serve_on_a_port_in_use_is_one_line(capsys):
     import socket
 
-    from activenav.viz import GRPC_PORT
+    from activenav.app.viz import GRPC_PORT
 
     with socket.socket() as taken:
         taken.bind(("0.0.0.0", GRPC_PORT))

@@ -6,11 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from activenav.errors import InputError
-from activenav.atomic import write_text
-from activenav.evaluation import EpisodeRunner, EvalJob, EvalSetup
-from activenav.result_log import ResultLog
-from activenav.report import (
+from activenav.app.evaluation import EpisodeRunner, EvalJob, EvalSetup
+from activenav.app.report import (
     BootstrapConfig,
     bootstrap_mean,
     mean_explored_curve,
@@ -19,6 +16,9 @@ from activenav.report import (
     table_d,
     write_figures,
 )
+from activenav.app.result_log import ResultLog
+from activenav.errors import InputError
+from activenav.io.atomic import write_text
 from activenav.suite import SuiteSpec
 
 RUN = {"source": "procedural", "split": None, "goals": 3, "seed": 0, "max_steps": 500}

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from activenav.occant_train import _scores, closing_baseline
+from activenav.learn.occant_train import _scores, closing_baseline
 from mapping.cells import EXPLORED, OBSTACLE
 
 

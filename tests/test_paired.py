@@ -5,10 +5,10 @@ import json
 
 import pytest
 
+from activenav.app.evaluation import report_command
+from activenav.app.paired import explored_at, paired_difference, paired_table
+from activenav.app.report import BootstrapConfig
 from activenav.errors import InputError
-from activenav.evaluation import report_command
-from activenav.paired import explored_at, paired_difference, paired_table
-from activenav.report import BootstrapConfig
 
 RUN = {"source": "procedural", "split": None, "goals": 3, "seed": 0, "max_steps": 500}
 

@@ -1,7 +1,7 @@
 """Ray for users who outgrow one machine (activenav.ray_cluster), on a local Ray instance:
 `eval --ray` writes the per-episode records `--workers` writes, a killed Ray eval resumes without
 duplicates, and `train-camera --ray` trains the network worker processes train (the rollouts and
-resume state of envs on Ray actors: tests/rl/test_ppo.py::test_envs_in_workers_match_serial_envs)."""
+resume state of envs on Ray actors: tests/learn/test_ppo.py::test_envs_in_workers_match_serial_envs)."""
 
 import json
 import os
@@ -14,7 +14,7 @@ import pytest
 
 ray = pytest.importorskip("ray", reason="the Ray extra (pip install 'activenav[ray]') is not installed")
 
-from activenav.cli import main  # noqa: E402
+from activenav.app.cli import main  # noqa: E402
 
 EVAL = ["eval", "--episodes", "4", "--max-steps", "30", "--camera", "fixed", "expo", "--compare"]
 
@@ -42,7 +42,7 @@ def test_eval_on_ray_writes_the_records_of_worker_processes(tmp_path, reference,
 def test_a_killed_ray_eval_resumes_without_duplicates(tmp_path):
     """kill -9 of the eval and of the local Ray instance it started (one process group) after two
     records, then the same command again: every episode once, as an uninterrupted run writes them."""
-    command = [sys.executable, "-m", "activenav.cli", "eval", "--episodes", "8", "--max-steps", "40", "--camera",
+    command = [sys.executable, "-m", "activenav.app.cli", "eval", "--episodes", "8", "--max-steps", "40", "--camera",
                "fixed", "--ray", "--workers", "2", "--out", str(tmp_path / "ray")]
     proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     results = tmp_path / "ray" / "fbe-fixed.jsonl"

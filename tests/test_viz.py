@@ -16,14 +16,14 @@ import numpy as np
 import pytest
 
 from activenav.agent import Agent
+from activenav.app.viz import RerunLogger, render_snapshot
+from activenav.app.viz_frame import MAP_COLOURS, _direction_px, colourise
 from activenav.camera import make_camera_policy
 from activenav.episode_loop import run_episode
 from activenav.navigation import nav_policy_factory
 from activenav.suite import EpisodeSuite, SuiteSpec
-from activenav.viz import RerunLogger, render_snapshot
-from activenav.viz_frame import MAP_COLOURS, _direction_px, colourise
 from mapping.cells import EXPLORED, GOAL, OBSTACLE, goal_bit
-from planners.frontiers import Frontier, FrontierTarget
+from planners.policy import NavigationPolicy, PlanOverlay
 
 RERUN = Path(sys.executable).with_name("rerun")
 
@@ -47,19 +47,21 @@ def test_headings_in_pixel_coordinates():
     np.testing.assert_allclose(_direction_px(math.pi, 2.0), (-2.0, 0.0), atol=1e-12)
 
 
-class FrontierOracle:
-    """The oracle plus the attributes FBE exposes (frontiers, target), to check they are drawn."""
+class FrontierOracle(NavigationPolicy):
+    """The oracle plus an overlay of frontiers and a target as FBE's, to check they are drawn."""
 
     def __init__(self, inner, grid):
         self.inner = inner
         r, c = grid.rows // 2, grid.cols // 2
-        cells = np.array([[r - 5, c + 3], [r - 5, c + 4], [r - 6, c + 4]], dtype=np.int64)
-        self.frontiers = [Frontier(cells, cells.mean(axis=0), len(cells))]
-        self.target = FrontierTarget(cells[1], self.frontiers[0])
+        self.cells = np.array([[r - 5, c + 3], [r - 5, c + 4], [r - 6, c + 4]], dtype=np.int64)
 
     @property
     def path(self):
-        return self.inner.navigator.path
+        return self.inner.path
+
+    def overlay(self):
+        return PlanOverlay(path=self.path, frontier_cells=(self.cells,), frontier_centroids=self.cells.mean(axis=0)[None],
+                           target_cell=self.cells[1])
 
     def reset(self):
         self.inner.reset()

@@ -31,10 +31,11 @@ from pathlib import Path
 import torch
 from torch import nn
 
-from activenav.atomic import replacing
 from activenav.camera.expo_policy import (CHECKPOINT_FORMAT, KERNELS, NUM_CATEGORIES, ExpoNetConfig,
                                           resize_index)
 from activenav.errors import CheckpointError
+from activenav.io.checkpoint import read_checkpoint as read_versioned
+from activenav.io.checkpoint import write_checkpoint
 
 
 class ExpoNet(nn.Module):
@@ -69,7 +70,7 @@ class ExpoNet(nn.Module):
         (0 unexplored, 1 explored free, 2 obstacle, 3 goal object; goal > obstacle > free).
 
         S is crop_size (resized here by nearest neighbour) or already `resized` (a crop sampled at
-        the same cells beforehand, as the training env does: activenav.camera.train_env). The four
+        the same cells beforehand, as the training env does: activenav.learn.camera_env). The four
         planes are stacked last and viewed channels-first: the memory layout (strides) the
         convolutions have always run on, which fixes their floating-point results."""
         c = self.config
@@ -132,25 +133,13 @@ class ExpoNet(nn.Module):
 
 
 def save_expo_checkpoint(path: str | Path, net: ExpoNet, **extra) -> None:
-    """Write {format, net_config, model, **extra} atomically (temporary file + os.replace)."""
-    path = Path(path)
-    payload = {"format": CHECKPOINT_FORMAT, "net_config": asdict(net.config), "model": net.state_dict(), **extra}
-    with replacing(path) as tmp:
-        torch.save(payload, tmp)
+    """Write {format, net_config, model, **extra} atomically (activenav.io.checkpoint)."""
+    write_checkpoint(path, CHECKPOINT_FORMAT, {"net_config": asdict(net.config), "model": net.state_dict(), **extra})
 
 
 def read_checkpoint(path: str | Path) -> dict:
-    """Load a checkpoint dict (tensors and plain Python values only), or raise CheckpointError."""
-    path = Path(path)
-    if not path.is_file():
-        raise CheckpointError(path, "no such checkpoint file")
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # torch raises many types for truncated or foreign files
-        raise CheckpointError(path, f"not a readable checkpoint ({type(err).__name__})") from None
-    if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
-        raise CheckpointError(path, f"not an EXPO checkpoint (format is not {CHECKPOINT_FORMAT!r})")
-    return payload
+    """The payload of an EXPO checkpoint (tensors and plain Python values only), or CheckpointError."""
+    return read_versioned(path, CHECKPOINT_FORMAT, "an EXPO")
 
 
 def load_expo_net(path: str | Path) -> ExpoNet:

@@ -4,7 +4,7 @@ the policy that keeps its GRU state across steps. No torch here.
 The network itself (`activenav.camera.expo.ExpoNet`, torch) is what PPO trains; at inference one
 observation per step goes through it, where torch's per-call overhead is most of the cost and
 importing torch adds ~230 MB to every evaluation process. `ExpoInference` computes the same
-function with numpy from the checkpoint's weights (read by `activenav.tensorfile` without torch):
+function with numpy from the checkpoint's weights (read by `activenav.io.tensorfile` without torch):
 nearest-neighbour resize and cell categories as `ExpoNet.one_hot_cells`, the one-hot input, the three
 convolutions as patch matrices times weight matrices, the FC layer, the embeddings, one GRU-cell
 step (torch's gate order r, z, n: n = tanh(W_in x + b_in + r * (W_hn h + b_hn))), the actor head.
@@ -24,10 +24,10 @@ import numpy as np
 from activenav.camera.base import (LOOKAHEAD_AHEAD_M, LOOKAHEAD_MAX_OFFSET_DEG, CameraObservation,
                                   CameraPolicy, LookaheadCameraPolicy, executed_action)
 from activenav.errors import CheckpointError
+from activenav.io.checkpoint import read_checkpoint
 from activenav.registry import ACTION_FRAMES
 from activenav.sim.actions import CameraAction
 from activenav.sim.config import AgentConfig, CameraConfig
-from activenav.tensorfile import read_torch_file
 from mapping.geometry import DEFAULT_MAP
 
 CHECKPOINT_FORMAT = "activenav-expo-v1"
@@ -222,9 +222,7 @@ def load_expo_inference(path: str | Path) -> ExpoInference:
 
 @lru_cache(maxsize=4)
 def _load_cached(path: str, _size: int, _mtime_ns: int) -> ExpoInference:
-    payload = read_torch_file(path)
-    if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
-        raise CheckpointError(path, f"not an EXPO checkpoint (format is not {CHECKPOINT_FORMAT!r})")
+    payload = read_checkpoint(path, CHECKPOINT_FORMAT, "an EXPO", without_torch=True)
     config = ExpoNetConfig.from_dict(payload.get("net_config"), path)
     model = payload.get("model")
     if not isinstance(model, dict):

@@ -29,8 +29,8 @@ import zlib
 from pathlib import Path
 from typing import Any
 
-from activenav.atomic import replacing
 from activenav.errors import EpisodeFormatError
+from activenav.io.atomic import replacing
 from activenav.sim.config import GOAL_COLOURS
 from activenav.task.episodes import Episode
 

@@ -99,7 +99,7 @@ class EpisodeConfig:
 
 def clear_goal_mask(navgrid: GridLike, goal_margin_m: float) -> np.ndarray:
     """Navigable cells whose centre is at least goal_margin_m from any non-navigable cell."""
-    from scipy import ndimage  # on use: input errors need no scipy (activenav.cli)
+    from scipy import ndimage  # on use: input errors need no scipy (activenav.app.cli)
 
     navigable = np.asarray(navgrid.navigable, dtype=bool)
     # Distance (cells) from each navigable cell to the nearest non-navigable one; the grid border

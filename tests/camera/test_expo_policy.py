@@ -10,7 +10,7 @@ import torch
 from activenav.camera.expo import ExpoNet, ExpoNetConfig, save_expo_checkpoint
 from activenav.camera.expo_policy import ExpoInference, load_expo_inference
 from activenav.errors import CheckpointError
-from activenav.tensorfile import read_torch_file
+from activenav.io.tensorfile import read_torch_file
 
 
 def _net(seed: int, config: ExpoNetConfig = ExpoNetConfig()) -> ExpoNet:

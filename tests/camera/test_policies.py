@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from activenav.camera import MultiFixedCameraPolicy, make_camera_policy
-from activenav.registry import CAMERAS, PLANNERS
 from activenav.camera.base import (
     CameraObservation,
     FixedCameraPolicy,
@@ -15,6 +14,7 @@ from activenav.camera.base import (
     wrap_angle,
 )
 from activenav.errors import InputError
+from activenav.registry import CAMERAS, PLANNERS
 from activenav.sim.actions import CameraAction, NavAction
 
 PAN = math.radians(30)
@@ -137,7 +137,7 @@ def test_factory():
     assert mf.extra_views_rad == (0.0, math.pi / 2, math.pi, -math.pi / 2)
     assert FixedCameraPolicy().extra_views_rad == ()
     assert set(CAMERAS) == {"fixed", "naive", "random", "heuristic", "lookahead", "multi-fixed", "expo", "expo-sample"}
-    from activenav import cli
+    from activenav.app import cli
 
     assert cli.CAMERAS == tuple(CAMERAS) and cli.PLANNERS == tuple(PLANNERS)  # the CLI offers the registry
     with pytest.raises(InputError, match="unknown camera policy 'sideways'"):

@@ -67,8 +67,8 @@ def test_every_reward_term_is_logged_and_labelled():
     from dataclasses import fields
 
     from activenav.camera.reward import RewardTerms
-    from activenav.rl.plot_training import TERM_LABELS
-    from activenav.rl.ppo import TERMS
+    from activenav.app.plot_training import TERM_LABELS
+    from activenav.learn.ppo import TERMS
 
     names = [f.name for f in fields(RewardTerms)]
     assert list(TERMS) == names == list(camera_reward(0.0, 1.0, 0.0, 0.0, False).as_dict())

@@ -33,7 +33,7 @@ TRAIN_ENV_STEPS = 120
 
 def record_episode(planner: str, camera: str, index: int) -> dict:
     from activenav.episode_loop import run_episode
-    from activenav.runner import build_agent
+    from activenav.app.run import build_agent
     from activenav.suite import EpisodeSuite, SuiteSpec
 
     suite = EpisodeSuite(SuiteSpec(num_goals=3, seed=0))
@@ -79,7 +79,7 @@ def record_episode(planner: str, camera: str, index: int) -> dict:
 
 def record_train_env() -> dict:
     """The camera-training env on two procedural houses, actions 0, 1, 2, 2, 1, 0, ... from reset(7)."""
-    from activenav.rl.train_camera import EnvFactory
+    from activenav.learn.train_camera import EnvFactory
 
     env = EnvFactory(("procedural:500000", "procedural:500001"))(0)
     digest = hashlib.sha256()

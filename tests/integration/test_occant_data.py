@@ -1,4 +1,4 @@
-"""activenav.occant_data and activenav.occant_train on the simulator: the label window's geometry
+"""activenav.learn.occant_data and activenav.learn.occant_train on the simulator: the label window's geometry
 agrees with mapping's projection, samples and shards are consistent and deterministic, the splits
 keep LIFULL val/test plans out of training, a tiny training run lowers the loss, resume continues
 from the saved epoch, and the shipped checkpoint loads."""
@@ -14,18 +14,19 @@ from activenav.sim.camera import mapping_sensor
 import pytest
 import torch
 
-import activenav.occant_train as occant_train
 from activenav.errors import CheckpointError
-from activenav.occant_data import (SPLIT_EVAL, SPLIT_TRAIN, SPLIT_VAL, DataConfig, GroundTruth, generate_split,
+from activenav.learn.occant_data import (SPLIT_EVAL, SPLIT_TRAIN, SPLIT_VAL, DataConfig, GroundTruth, generate_split,
                                    lifull_stems, load_split, scene_ids, scene_samples,
                                    window_cell_centres)
-from activenav.occant_train import TrainConfig, evaluate, train
+from activenav.learn.occant_train import TrainConfig, evaluate, train
+from activenav.navigation import load_occant_model
 from activenav.sim.scene import Box, Scene
 from activenav.sim.scenes import generate_house, lifull_split, shared_root
 from activenav.sim.world import World
 from mapping.cells import EXPLORED, OBSTACLE
 from mapping.projection import LocalMapSpec, Projector
-from planners.occant import OccAntModel, load_occant
+from planners.occant import OccAntModel
+import activenav.learn.occant_train as occant_train
 
 REPO = Path(__file__).resolve().parents[2]
 SHIPPED = REPO / "activenav" / "data" / "occant.pt"
@@ -112,7 +113,7 @@ def test_splits_never_meet_what_is_evaluated_or_trained_elsewhere():
     half of its val split (the first val houses are the ones `--scenes house:val` tunes on); no
     house test seed anywhere. Procedural seeds above the default suite (procedural:0, 1, ...) and
     EXPO's training houses (procedural:500000 + i)."""
-    from activenav.rl.train_camera import TRAIN_PROCEDURAL_OFFSET
+    from activenav.learn.train_camera import TRAIN_PROCEDURAL_OFFSET
     from activenav.sim.scenes import house_split
 
     config = DataConfig(house_scenes=150, procedural_scenes=150, lifull_scenes=0)
@@ -142,7 +143,7 @@ def test_tiny_training_lowers_the_loss_and_writes_its_outputs(tmp_path):
     assert result.history[-1]["val_loss"] < before
     lines = [json.loads(s) for s in (tmp_path / "run" / "train_log.jsonl").read_text().splitlines()]
     assert [h["val_loss"] for h in lines] == [h["val_loss"] for h in result.history]
-    assert load_occant(result.model_path).checkpoint_meta["epochs"] == 2
+    assert load_occant_model(result.model_path).checkpoint_meta["epochs"] == 2
 
 
 def test_resume_continues_from_the_saved_epoch(tmp_path, monkeypatch):
@@ -166,7 +167,7 @@ def test_resume_continues_from_the_saved_epoch(tmp_path, monkeypatch):
     resumed = train(tiny_config(tmp_path / "cut", data, resume=True))
     assert [h["epoch"] for h in resumed.history] == [0, 1]
     assert math.isclose(resumed.history[1]["val_loss"], full.history[1]["val_loss"], rel_tol=1e-5)
-    a, b = load_occant(full.model_path).state_dict(), load_occant(resumed.model_path).state_dict()
+    a, b = load_occant_model(full.model_path).state_dict(), load_occant_model(resumed.model_path).state_dict()
     assert all(torch.allclose(a[k], b[k], atol=1e-6) for k in a)
     # resuming the run on other training data is refused (it would mix two data sets)
     with pytest.raises(CheckpointError, match="written for other training data"):
@@ -184,7 +185,7 @@ def test_resume_rejects_a_foreign_checkpoint(tmp_path):
 @pytest.mark.skipif(not SHIPPED.is_file(), reason="no shipped activenav/data/occant.pt")
 def test_shipped_checkpoint_loads_and_has_its_log():
     assert SHIPPED.stat().st_size <= 5 * 1024 * 1024
-    model = load_occant(SHIPPED)
+    model = load_occant_model(SHIPPED)
     assert model.anticipate(np.zeros((2, 61, 61), dtype=np.uint8)).shape == (2, 61, 61)
     log = [json.loads(s) for s in (SHIPPED.parent / "occant_train_log.jsonl").read_text().splitlines()]
     assert log and all(math.isfinite(h["val_loss"]) for h in log)

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from mapping.cells import EMPTY, EXPLORED, MARKED, OBSTACLE
-from planners.occant import OccAntConfig, OccAntModel, inferable_mask, load_occant, save_occant
+from planners.occant import OccAntConfig, OccAntModel, inferable_mask, occant_from_payload, occant_payload
 
 N = 61
 
@@ -93,47 +93,23 @@ def test_anticipate_encodes_confidence_as_uint8():
     assert set(np.unique(out[OBSTACLE][out[OBSTACLE] != MARKED])) <= {EMPTY, expected}
 
 
-def test_checkpoint_round_trip(tmp_path):
+def test_payload_round_trip_and_mismatch():
     torch.manual_seed(3)
     model = OccAntModel(OccAntConfig(widths=(4, 8, 16), occupied_threshold=0.4))
-    path = tmp_path / "m.pt"
-    save_occant(model, path, meta={"epochs": 2})
-    loaded = load_occant(path)
-    assert loaded.config == model.config
+    loaded = occant_from_payload(occant_payload(model, meta={"epochs": 2}))
+    assert loaded.config == model.config and not loaded.training
     assert loaded.checkpoint_meta == {"epochs": 2}
     x = torch.rand(2, 2, N, N).round()
     with torch.no_grad():
         assert torch.equal(loaded(x), model(x))
-    assert not (tmp_path / "m.pt.tmp").exists()
-
-
-def test_load_errors_name_the_file(tmp_path):
-    missing = tmp_path / "none.pt"
-    with pytest.raises(OSError, match="none.pt"):
-        load_occant(missing)
-    corrupt = tmp_path / "corrupt.pt"
-    save_occant(OccAntModel(), corrupt)
-    corrupt.write_bytes(corrupt.read_bytes()[:1000])
-    with pytest.raises(ValueError, match="corrupt.pt: not a readable checkpoint"):
-        load_occant(corrupt)
-    foreign = tmp_path / "foreign.pt"
-    torch.save({"format": "something-else"}, foreign)
-    with pytest.raises(ValueError, match="foreign.pt: not an OccAnt checkpoint"):
-        load_occant(foreign)
-    mismatched = tmp_path / "mismatched.pt"
-    save_occant(OccAntModel(OccAntConfig(widths=(4, 8, 16))), mismatched)
-    payload = torch.load(mismatched, weights_only=True)
-    payload["config"]["widths"] = [8, 16, 32]
-    torch.save(payload, mismatched)
-    with pytest.raises(ValueError, match="mismatched.pt: checkpoint does not match"):
-        load_occant(mismatched)
-    poisoned = tmp_path / "nan.pt"
-    model = OccAntModel(OccAntConfig(widths=(4, 8, 16)))
+    payload = occant_payload(model)
+    payload["config"] = {**payload["config"], "widths": [8, 16, 32]}
+    with pytest.raises(ValueError, match="checkpoint does not match the OccAnt model"):
+        occant_from_payload(payload)
     with torch.no_grad():
         next(model.parameters()).view(-1)[0] = float("nan")
-    save_occant(model, poisoned)
-    with pytest.raises(ValueError, match="nan.pt: checkpoint does not match the OccAnt model: .* NaN or infinite"):
-        load_occant(poisoned)
+    with pytest.raises(ValueError, match="does not match the OccAnt model: .* NaN or infinite"):
+        occant_from_payload(occant_payload(model))
 
 
 def test_few_steps_reduce_masked_bce_on_synthetic_windows():

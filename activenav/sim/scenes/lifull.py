@@ -152,7 +152,7 @@ def _wall_pieces(wall: np.ndarray, cuts, thickness, height) -> list[Box]:
 
 def _exterior(walls: list[Box], doors: list[Box], bounds, res: float) -> tuple[np.ndarray, float, float]:
     """Outside-of-the-building raster with all doors closed; returns (mask, origin_x, origin_y)."""
-    from scipy import ndimage  # on use: input errors need no scipy (activenav.cli)
+    from scipy import ndimage  # on use: input errors need no scipy (activenav.app.cli)
 
     xmin, ymin, xmax, ymax = bounds
     pad = 4 * res + SEAL_M

@@ -143,7 +143,7 @@ def classify(meta: dict, img: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def clean_free(occupied: np.ndarray, free: np.ndarray, res: float, cfg: RosMapConfig) -> np.ndarray:
     """Free mask after hole filling, streak opening and small-component removal (module doc)."""
-    from scipy import ndimage  # on use: input errors need no scipy (activenav.cli)
+    from scipy import ndimage  # on use: input errors need no scipy (activenav.app.cli)
 
     holes = ~free & ~occupied
     labels, n = ndimage.label(holes)
@@ -187,7 +187,7 @@ def merge_runs(cells: np.ndarray) -> list[tuple[int, int, int, int]]:
 def load_rosmap(yaml_path: str | Path, world: WorldConfig = WorldConfig(), cfg: RosMapConfig = RosMapConfig(),
                 scene_id: str | None = None) -> Scene:
     """Load a map_server map as wall boxes around its cleaned free space (see the module doc)."""
-    from scipy import ndimage  # on use: input errors need no scipy (activenav.cli)
+    from scipy import ndimage  # on use: input errors need no scipy (activenav.app.cli)
 
     yaml_path = Path(yaml_path)
     meta = _read_yaml(yaml_path)

@@ -1,5 +1,5 @@
 """What the viewer shows at one step, as plain arrays: `FrameBuilder` turns (task, agent, step)
-into a `Frame` that both the rerun logger and the matplotlib snapshot draw (activenav.viz).
+into a `Frame` that both the rerun logger and the matplotlib snapshot draw (activenav.app.viz).
 
 Map pixel coordinates: the global map is shown as the window of cells [r0, r1) x [c0, c1) around
 the scene's bounds (plus a margin), fixed for the episode, so every overlay can be logged in the
@@ -7,9 +7,8 @@ same 2D frame without transforms. A world point with continuous cell (row, col) 
 is pixel (x = col - c0, y = row - r0); a world heading yaw is the pixel direction
 (cos yaw, -sin yaw), since rows grow southwards.
 
-Planner overlays are read defensively from the navigation policy: `path` ((N, 2) full-map cells;
-the oracle keeps it on `navigator.path`), `frontiers` (planners.frontiers.Frontier list or (K, 2)
-cells) and `target` (FrontierTarget, or a (2,) cell). A policy without them shows none.
+Planner overlays are the navigation policy's `overlay()` (planners.policy.PlanOverlay: the path,
+and for FBE and the OccAnt variants the frontiers and the frontier target).
 """
 
 from __future__ import annotations
@@ -98,13 +97,6 @@ def colourise(maps: np.ndarray) -> np.ndarray:
     return out
 
 
-def _policy_attr(policy, name: str):
-    value = getattr(policy, name, None)
-    if value is None:
-        value = getattr(getattr(policy, "navigator", None), name, None)
-    return value
-
-
 def _finite(value: float) -> float:
     return value if math.isfinite(value) else float("nan")
 
@@ -165,18 +157,12 @@ class FrameBuilder:
                 length = math.hypot(hx - agent_px[0], hy - agent_px[1])
             heuristic_vec = _direction_px(heuristic.world_yaw_rad, length)
             heuristic_label = "heuristic" if heuristic.index >= 0 else "heuristic (fallback)"
-        policy = agent.nav_policy
-        path = _policy_attr(policy, "path")
-        frontiers = _policy_attr(policy, "frontiers")
+        overlay = agent.nav_policy.overlay()
+        path, target_cell = overlay.path, overlay.target_cell
         cells_px = centroids_px = None
-        if frontiers is not None and len(frontiers):
-            if hasattr(frontiers[0], "cells"):
-                cells_px = self._cells_px(np.concatenate([f.cells for f in frontiers]))
-                centroids_px = self._cells_px(np.stack([f.centroid for f in frontiers]))
-            else:
-                cells_px = self._cells_px(frontiers)
-        target = _policy_attr(policy, "target")
-        target_cell = getattr(target, "cell", target)
+        if overlay.frontier_cells:
+            cells_px = self._cells_px(np.concatenate(overlay.frontier_cells))
+            centroids_px = self._cells_px(overlay.frontier_centroids)
         goals = []
         for i, (colour, gx, gy) in enumerate(self.episode.goals):
             found = i < task.goals_found

@@ -1,6 +1,6 @@
 """Evaluation reports: bootstrap confidence intervals, the tables by m-ON and the figures.
 
-Input everywhere is a list of per-episode records as written by `activenav.evaluation` (one JSON
+Input everywhere is a list of per-episode records as written by `activenav.app.evaluation` (one JSON
 object per episode with keys planner, camera, num_goals, success, progress, spl, ppl, max_steps,
 found_steps, explored_curve_m2). Nothing here runs episodes.
 
@@ -16,7 +16,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from activenav.atomic import replacing
+from activenav.io.atomic import replacing
 
 import numpy as np
 

@@ -8,7 +8,7 @@ import torch
 
 from activenav.camera import SHIPPED_EXPO_CHECKPOINT
 from activenav.camera.expo import ExpoNet, load_expo_net
-from activenav.rl.ppo import PPOConfig, Rollout, ppo_update
+from activenav.learn.ppo import PPOConfig, Rollout, ppo_update
 from expo_gru_loop import GRUCellLoopExpoNet
 
 T, N = 128, 4

@@ -1,6 +1,6 @@
 """Live rerun view of an episode (`activenav run --viz` / `--save run.rrd`) and its still picture.
 
-`RerunLogger` is a `StepHook`: after every step it builds a `Frame` (activenav.viz_frame: the
+`RerunLogger` is a `StepHook`: after every step it builds a `Frame` (activenav.app.viz_frame: the
 global map window around the scene, the egocentric crop, RGB, depth, and the overlays in map
 pixel coordinates) and logs it under these entities, with `rr.set_time("step", sequence=t)`:
 
@@ -36,11 +36,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from activenav.atomic import replacing
+from activenav.app.viz_frame import MAP_COLOURS, Frame, FrameBuilder, VizConfig
 from activenav.errors import InputError
+from activenav.io.atomic import replacing
 from activenav.sim.config import GOAL_RGB
 from activenav.task.episodes import Episode
-from activenav.viz_frame import MAP_COLOURS, Frame, FrameBuilder, VizConfig
 
 log = logging.getLogger(__name__)
 

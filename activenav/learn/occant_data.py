@@ -38,8 +38,8 @@ from pathlib import Path
 
 import numpy as np
 
-from activenav.atomic import replacing
 from activenav.errors import SceneFormatError
+from activenav.io.atomic import replacing
 from activenav.sim.camera import mapping_sensor
 from activenav.sim.config import CameraConfig
 from activenav.sim.navgrid import INTERIOR_MASK_KEY, build_navgrid, rasterize_boxes

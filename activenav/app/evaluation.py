@@ -6,8 +6,8 @@ Layout of `--out DIR`:
   rerun with the same settings skips the episode indices already there; a line cut short by a kill
   (no trailing newline) is ignored and cut off before appending. Lines written with other settings
   (source, goals, seed, max_steps, split) or of other model files (SHA-256) make the rerun stop
-  with an error instead of mixing results (activenav.result_log).
-- `summary.md`, `summary.json`: the tables by m-ON (activenav.report), written atomically.
+  with an error instead of mixing results (activenav.app.result_log).
+- `summary.md`, `summary.json`: the tables by m-ON (activenav.app.report), written atomically.
 - `explored_area.png`, `success_vs_budget.png`: the figures.
 
 Episode N of an evaluation is exactly `activenav run --episode N` with the same settings: the same
@@ -26,19 +26,20 @@ import multiprocessing as mp
 import sys
 import time
 from dataclasses import dataclass, field
+from functools import partial
 from itertools import product
 from pathlib import Path
 
 import numpy as np
 
-from activenav import atomic
+from activenav.app.report import BootstrapConfig, method_table, report_markdown, summarise, table_d, write_figures
+from activenav.app.result_log import ResultLog, read_records
+from activenav.app.run import build_agent
 from activenav.episode_loop import EpisodeResult, run_episode
 from activenav.errors import InputError
 from activenav.heap import return_freed_memory
-from activenav.model_files import check_unchanged, digest_and_stamp
-from activenav.result_log import ResultLog, read_records
-from activenav.report import BootstrapConfig, method_table, report_markdown, summarise, table_d, write_figures
-from activenav.runner import build_agent
+from activenav.io import atomic
+from activenav.io.model_files import check_unchanged, digest_and_stamp
 from activenav.suite import EpisodeSuite, SuiteSpec
 
 log = logging.getLogger(__name__)
@@ -72,7 +73,7 @@ class EvalSetup:
     """SHA-256 of that model's bytes (recorded with the occant methods)."""
     model_files: dict = field(default_factory=dict)
     """"expo" / "occant" -> (the file loaded, its stamp when hashed): a worker refuses to go on
-    when a file it loads changed since (activenav.model_files.check_unchanged)."""
+    when a file it loads changed since (activenav.io.model_files.check_unchanged)."""
 
     def check_models_unchanged(self, planner: str, camera: str) -> None:
         for kind in model_kinds(planner, camera):
@@ -182,7 +183,8 @@ def execute(jobs: list[EvalJob], setup: EvalSetup, workers: int | None, on_recor
     if ray_address is not None:
         from activenav.ray_cluster import execute_on_ray
 
-        execute_on_ray(jobs, setup, ray_address, workers, on_record)
+        execute_on_ray(jobs, partial(EpisodeRunner, setup), job_outcome, ray_address, workers,
+                       lambda outcome: on_record(raise_if_failed(outcome)))
         return
     workers = workers or 1
     if workers <= 1 or len(jobs) == 1:
@@ -201,7 +203,7 @@ def report_command(args: argparse.Namespace) -> int:
     """`activenav report RUN_DIR [RUN_DIR ...]`: Table D and the paired-difference tables of the
     eval runs in one or more folders (e.g. one per m-ON). Every run must hold the same settings
     except the number of goals, and no two folders the same method at the same m-ON."""
-    from activenav.paired import paired_table
+    from activenav.app.paired import paired_table
 
     records, runs, owners = [], {}, {}
     for run_dir in args.run_dir:

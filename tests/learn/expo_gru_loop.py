@@ -3,7 +3,7 @@ before the speed work (commit de212a4): the crop's categories one-hot encoded th
 category indices, and one GRU-cell call per step.
 
 Not part of the package: one step of the network must equal this bit for bit and a sequence (the
-PPO update) within float tolerance (tests/rl/test_update_equivalence.py); benchmarks/bench_ppo.py
+PPO update) within float tolerance (tests/learn/test_update_equivalence.py); benchmarks/bench_ppo.py
 times its update as the reference of the new one.
 """
 

@@ -29,12 +29,12 @@ import numpy as np
 import torch
 from torch import nn
 
-from activenav.atomic import open_append, write_text
 from activenav.camera.expo import ExpoNet, ExpoNetConfig, read_checkpoint, save_expo_checkpoint
 from activenav.camera.reward import RewardTerms
 from activenav.errors import CheckpointError
 from activenav.heap import keep_freed_memory_in_the_heap
-from activenav.rl.vec_env import make_vec_env
+from activenav.io.atomic import open_append, write_text
+from activenav.learn.vec_env import make_vec_env
 
 log = logging.getLogger(__name__)
 

@@ -1,6 +1,6 @@
 """The camera-training environment as a Gymnasium env (`activenav/CameraTraining-v0`).
 
-The same environment PPO trains EXPO on (activenav.camera.train_env: full stack, FBE drives, the
+The same environment PPO trains EXPO on (activenav.learn.camera_env: full stack, FBE drives, the
 learner picks the camera action), with Gymnasium's API, so that other learners (SB3, cleanrl, RLlib)
 and Gymnasium's vector envs can use it:
 
@@ -25,7 +25,7 @@ import numpy as np
 from gymnasium import spaces
 
 from activenav.camera.heuristic import NUM_BINS
-from activenav.camera.train_env import CameraTrainingEnv, TrainEnvConfig
+from activenav.learn.camera_env import CameraTrainingEnv, TrainEnvConfig
 from activenav.sim.actions import CameraAction, NavAction
 from activenav.sim.scenes import HouseSceneIds
 from mapping.cells import NUM_CHANNELS

@@ -3,7 +3,7 @@
 Two methods evaluated by `activenav eval` with the same settings ran the same episodes (episode
 N of a source is fixed by the seed and N), so their difference is measured per episode: for a
 metric x, d_i = x_i(method) - x_i(reference) over the episodes both have, and its mean comes with
-a percentile bootstrap interval over episodes (activenav.report.bootstrap_mean on the d_i).
+a percentile bootstrap interval over episodes (activenav.app.report.bootstrap_mean on the d_i).
 Pairing removes the episode-to-episode variance the two methods share, which unpaired intervals
 of each mean would double count.
 
@@ -20,7 +20,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from activenav.report import METRIC_TITLES, BootstrapConfig, bootstrap_mean, method_name
+from activenav.app.report import METRIC_TITLES, BootstrapConfig, bootstrap_mean, method_name
 
 PAIRED_METRICS = ("success", "spl")
 """Metrics whose paired difference is reported."""

@@ -9,19 +9,18 @@ import pytest
 import torch
 
 from activenav.camera.expo import ExpoNet, ExpoNetConfig
-from activenav.camera.train_env import crop_sample_index
-
 from activenav.camera.reward import RewardConfig
-from activenav.camera.train_env import CameraTrainingEnv, TrainEnvConfig
-from activenav.sim.config import GOAL_COLOURS
-from activenav.rl.vec_env import SerialVecEnv, episode_seed
+from activenav.learn.camera_env import CameraTrainingEnv, TrainEnvConfig, crop_sample_index
+from activenav.learn.vec_env import SerialVecEnv, episode_seed
 from activenav.sim.actions import NavAction
+from activenav.sim.config import GOAL_COLOURS
+from activenav.task.multion import MultiONTask, TaskConfig
 from planners.errors import NoPathFound
 from planners.follower import path_neighbourhood
-from activenav.task.multion import MultiONTask, TaskConfig
+from planners.policy import NavigationPolicy
 
 
-class BumpAndTurn:
+class BumpAndTurn(NavigationPolicy):
     """FORWARD until a FORWARD collides, then TURN_LEFT twice (deterministic)."""
 
     path = None  # it plans no path
@@ -187,7 +186,7 @@ def test_navigation_failure_ends_the_episode_or_redraws_it():
 
 
 def test_scenes_that_cannot_host_an_episode_are_skipped(monkeypatch):
-    import activenav.camera.train_env as train_env
+    import activenav.learn.camera_env as train_env
     from activenav.task.episodes import EpisodeGenerationError
 
     real = train_env.generate_episodes

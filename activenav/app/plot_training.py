@@ -1,7 +1,7 @@
 """The training curve of a `train-camera` run: reward terms, explored area per episode and policy
 entropy against env steps, from its metrics.jsonl (one line per PPO update).
 
-Run: python -m activenav.rl.plot_training RUN/metrics.jsonl docs/expo_training.png
+Run: python -m activenav.app.plot_training RUN/metrics.jsonl docs/expo_training.png
 """
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from activenav.atomic import replacing
 from activenav.camera.reward import RewardTerms
 from activenav.errors import InputError
+from activenav.io.atomic import replacing
 
 TERM_LABELS = {"area": "dA (m^2)", "heading": "heading", "turn": "turn penalty", "goal": "goals seen",
                "collision": "collision penalty", "progress": "geodesic progress", "path_area": "dA near the path",
@@ -92,7 +92,7 @@ def plot_training(rows: list[dict], png: str | Path, window: int = 10) -> None:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 2:
-        print("usage: python -m activenav.rl.plot_training METRICS.jsonl OUT.png", file=sys.stderr)
+        print("usage: python -m activenav.app.plot_training METRICS.jsonl OUT.png", file=sys.stderr)
         return 2
     try:
         plot_training(read_metrics(argv[0]), argv[1])

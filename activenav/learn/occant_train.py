@@ -1,13 +1,13 @@
-"""`activenav train-occant`: supervised training of the OccAnt-style anticipation model.
+"""Supervised training (`activenav train-occant`, activenav.app.train) of the OccAnt-style anticipation model.
 
-Data: npz shards of activenav.occant_data (generated into `data_dir` on first use, deterministic).
+Data: npz shards of activenav.learn.occant_data (generated into `data_dir` on first use, deterministic).
 Loss: binary cross-entropy of both logit channels (occupied, explored), averaged over the
 inferable cells of each window (the shards' mask). Augmentation: a left-right mirror of the
 window (the camera sits on its vertical axis of symmetry) with probability 1/2.
 
 Outputs in `out_dir`, after every epoch:
 - `checkpoint.pt`: model, optimizer, scheduler, RNG states, epoch (atomic: temporary file + os.replace);
-- `occant.pt`: the model alone (planners.occant.save_occant), what `load_occant` reads;
+- `occant.pt`: the model alone (activenav.navigation.save_occant_model), what the `occant` planner reads;
 - `train_log.jsonl`: one line per epoch (train loss, validation loss, validation IoU/accuracy).
 `resume=True` continues after the last completed epoch of `checkpoint.pt` with the same batches
 and augmentation draws an uninterrupted run would have had.
@@ -16,7 +16,7 @@ and augmentation draws an uninterrupted run would have had.
 import json
 import logging
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import cv2
@@ -24,12 +24,13 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from activenav.atomic import output_folder, replacing, write_text
 from activenav.errors import CheckpointError, InputError
-from activenav.occant_data import (HOUSE_SEED_BLOCKS, SPLIT_TRAIN, SPLIT_VAL, DataConfig, Dataset, generate_split,
-                                   load_split)
+from activenav.io.atomic import output_folder, write_text
+from activenav.io.checkpoint import read_checkpoint, write_checkpoint
+from activenav.learn.occant_data import SPLIT_TRAIN, SPLIT_VAL, DataConfig, Dataset, generate_split, load_split
+from activenav.navigation import save_occant_model
 from mapping.cells import EXPLORED, OBSTACLE
-from planners.occant import OccAntConfig, OccAntModel, save_occant
+from planners.occant import OccAntConfig, OccAntModel
 
 log = logging.getLogger(__name__)
 
@@ -46,7 +47,7 @@ class TrainConfig:
     data: DataConfig = DataConfig()
     """Training split: scenes, frames per scene, seed."""
     val_data: DataConfig = DataConfig(house_scenes=12, lifull_scenes=40, samples_per_scene=24)
-    """Validation split (held-out scenes, see activenav.occant_data), evaluated after every epoch."""
+    """Validation split (held-out scenes, see activenav.learn.occant_data), evaluated after every epoch."""
     model: OccAntConfig = OccAntConfig()
     """Network and inference thresholds."""
     epochs: int = 5
@@ -166,21 +167,15 @@ def _rng_state(rng: np.random.Generator) -> dict:
 
 
 def _save_trainer(path: Path, model, optimizer, scheduler, epoch: int, rng, cfg: TrainConfig, history) -> None:
-    payload = {"format": TRAINER_FORMAT, "epoch": epoch, "model_config": asdict(cfg.model),
+    payload = {"epoch": epoch, "model_config": asdict(cfg.model),
                "data_config": _data_settings(cfg),
                "model": model.state_dict(), "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
                "rng": _rng_state(rng), "history": history}
-    with replacing(path) as tmp:
-        torch.save(payload, tmp)
+    write_checkpoint(path, TRAINER_FORMAT, payload)
 
 
 def _load_trainer(path: Path, cfg: TrainConfig) -> dict:
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # torch raises many types for truncated or foreign files
-        raise CheckpointError(path, f"not a readable checkpoint ({type(err).__name__})") from None
-    if not isinstance(payload, dict) or payload.get("format") != TRAINER_FORMAT:
-        raise CheckpointError(path, f"not an OccAnt trainer checkpoint (format is not {TRAINER_FORMAT!r})")
+    payload = read_checkpoint(path, TRAINER_FORMAT, "an OccAnt trainer")
     saved = dict(payload.get("model_config", {}))
     if "widths" in saved:
         saved["widths"] = tuple(saved["widths"])
@@ -268,30 +263,8 @@ def train(config: TrainConfig) -> TrainResult:
                  **{f"val/{k}": v for k, v in metrics.items()}}
         history.append(entry)
         _save_trainer(ckpt_path, model, optimizer, scheduler, epoch, rng, cfg, history)
-        save_occant(model, model_path, meta={"epochs": epoch + 1, "train_samples": len(train_data),
+        save_occant_model(model_path, model, meta={"epochs": epoch + 1, "train_samples": len(train_data),
                                              "val_loss": entry["val_loss"], "seed": cfg.seed})
         _write_log(log_path, history)
         log.info("epoch %d: train loss %.4f, val loss %.4f", epoch, entry["train_loss"], entry["val_loss"])
     return TrainResult(model_path, history)
-
-
-def config_from_args(args) -> TrainConfig:
-    """TrainConfig from the `activenav train-occant` options (defined in activenav.cli; InputError
-    for values out of range)."""
-    for name in ("house_scenes", "procedural_scenes", "lifull_scenes"):
-        if getattr(args, name) < 0:
-            raise InputError(f"--{name.replace('_', '-')}", f"must be >= 0, got {getattr(args, name)}")
-    if args.house_scenes > len(HOUSE_SEED_BLOCKS[SPLIT_TRAIN]):
-        raise InputError("--house-scenes", f"at most {len(HOUSE_SEED_BLOCKS[SPLIT_TRAIN])} (the training block of the "
-                                           f"house benchmark's train split), got {args.house_scenes}")
-    for name in ("samples_per_scene", "epochs", "batch_size"):
-        if getattr(args, name) <= 0:
-            raise InputError(f"--{name.replace('_', '-')}", f"must be > 0, got {getattr(args, name)}")
-    if not args.lr > 0:
-        raise InputError("--lr", f"must be > 0, got {args.lr}")
-    d = TrainConfig()
-    data = DataConfig(house_scenes=args.house_scenes, procedural_scenes=args.procedural_scenes, lifull_scenes=args.lifull_scenes,
-                      samples_per_scene=args.samples_per_scene, seed=args.seed)
-    return TrainConfig(out_dir=args.out, data_dir=args.data_dir, data=data, val_data=replace(d.val_data, seed=args.seed),
-                       epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, seed=args.seed,
-                       resume=args.resume, progress=not args.no_progress)

@@ -1,6 +1,6 @@
 """Vectorised camera-training environments: in-process (serial) or spread over worker processes
 or Ray actors (`SlicedVecEnv`: each worker steps its share of the envs per command;
-activenav.ray_cluster.RayVecEnv).
+`RayVecEnv`, on a cluster joined by activenav.ray_cluster).
 
 The env interface the trainer needs (`CameraTrainEnv`): the camera-training env runs the whole
 stack (sim -> mapping -> planner picks the nav action) and takes the camera action from the
@@ -22,7 +22,9 @@ included) without pickling simulator internals.
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 from collections.abc import Callable, Sequence
+from contextlib import ExitStack
 from typing import Any, Protocol
 
 import numpy as np
@@ -240,9 +242,51 @@ def make_vec_env(make_env: Callable[[int], CameraTrainEnv], num_envs: int, base_
     (activenav.ray_cluster); else SerialVecEnv when start_method is None, else SubprocVecEnv over
     num_workers processes."""
     if ray_address is not None:
-        from activenav.ray_cluster import RayVecEnv
-
         return RayVecEnv(ray_address, make_env, num_envs, base_seed, num_workers)
     if start_method is None:
         return SerialVecEnv(make_env, num_envs, base_seed)
     return SubprocVecEnv(make_env, num_envs, base_seed, num_workers, start_method)
+
+
+class _EnvActor:
+    """PPO environments on the cluster: a SerialVecEnv of one consecutive slice of the envs."""
+
+    def __init__(self, make_env: Callable, num_envs: int, base_seed: int, first_index: int, folder: str):
+        if os.path.isdir(folder):
+            os.chdir(folder)
+        self.envs = SerialVecEnv(make_env, num_envs, base_seed, first_index)
+
+    def call(self, cmd: str, data):
+        if cmd == "close":
+            return self.envs.close()
+        return worker_command(self.envs, cmd, data)
+
+
+class RayVecEnv(SlicedVecEnv):
+    """PPO's envs on `num_workers` Ray actors of the cluster at `address` (module docstring),
+    connected (`connected`) from construction to `close`."""
+
+    def __init__(self, address: str, make_env: Callable, num_envs: int, base_seed: int, num_workers: int):
+        from activenav.ray_cluster import actors_for, connected
+
+        self._connection = ExitStack()
+        self._ray = ray = self._connection.enter_context(connected(address))
+        try:  # env i is seeded by i whatever its worker, so fewer workers change no result
+            super().__init__(num_envs, actors_for(ray, num_workers, "env workers"))
+            actor = ray.remote(num_cpus=1)(_EnvActor)
+            self._actors = [actor.remote(make_env, len(s), base_seed, s.start, os.getcwd()) for s in self._slices]
+        except BaseException:
+            self._connection.close()
+            raise
+
+    def _call(self, cmd: str, per_worker: list) -> list:
+        return self._ray.get([a.call.remote(cmd, data) for a, data in zip(self._actors, per_worker)])
+
+    def close(self) -> None:
+        for a in self._actors:
+            try:
+                self._ray.get(a.call.remote("close", None))
+            except Exception:  # an actor already gone (its node lost): nothing left to close
+                pass
+            self._ray.kill(a)
+        self._connection.close()

@@ -1,6 +1,5 @@
 """`activenav` command line: argument parsing and error reporting only; each command's work lives
-in its own module (activenav.runner, activenav.evaluation, activenav.rl.train_camera,
-activenav.occant_train).
+in its own module (activenav.app.run, activenav.app.evaluation, activenav.app.train).
 
 Bad input of any kind (a malformed file, an unknown option, an index out of range) ends in one
 line on stderr naming what is wrong and exit status 2, never a traceback.
@@ -229,7 +228,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _add_train_occant_args(p: argparse.ArgumentParser) -> None:
     """The options of `train-occant`, turned into a TrainConfig by
-    activenav.occant_train.config_from_args. Their defaults are TrainConfig's, written out here
+    activenav.app.train.occant_config_from_args. Their defaults are TrainConfig's, written out here
     so that building the parser does not import torch (tests/test_cli.py checks they agree)."""
     p.add_argument("--out", type=Path, default=Path("runs/occant"), help="folder of checkpoints and the training log")
     p.add_argument("--data-dir", type=Path, default=None, help="folder of the npz shards (default: OUT/data)")
@@ -298,25 +297,26 @@ def main(argv: list[str] | None = None) -> int:
     try:
         check_conflicts(args)
         if args.command == "run":
-            from activenav.runner import run_command
+            from activenav.app.run import run_command
 
             return run_command(args)
         if args.command == "eval":
-            from activenav.evaluation import eval_command
+            from activenav.app.evaluation import eval_command
 
             return eval_command(args)
         if args.command == "report":
-            from activenav.evaluation import report_command
+            from activenav.app.evaluation import report_command
 
             return report_command(args)
         if args.command == "train-camera":
-            from activenav.rl.train_camera import train_camera_command
+            from activenav.app.train import train_camera_command
 
             return train_camera_command(args)
         if args.command == "train-occant":
-            from activenav.occant_train import config_from_args, train
+            from activenav.app.train import occant_config_from_args
+            from activenav.learn.occant_train import train
 
-            result = train(config_from_args(args))
+            result = train(occant_config_from_args(args))
             print(f"wrote {result.model_path}")
             return 0
     except InputError as err:

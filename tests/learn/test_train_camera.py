@@ -7,9 +7,9 @@ from pathlib import Path
 import pytest
 import torch
 
+from activenav.app.cli import main
 from activenav.camera.expo import load_expo_net
-from activenav.cli import main
-from activenav.rl.train_camera import TRAIN_PROCEDURAL_OFFSET, export_policy, minibatches_for, training_scene_ids
+from activenav.learn.train_camera import TRAIN_PROCEDURAL_OFFSET, export_policy, minibatches_for, training_scene_ids
 from activenav.sim.scenes import lifull_split
 
 SHARED = Path(__file__).resolve().parents[2].parent / "shared"

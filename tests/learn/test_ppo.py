@@ -9,8 +9,8 @@ import torch
 
 from activenav.camera.expo import ExpoNetConfig, load_expo_net
 from activenav.errors import CheckpointError
-from activenav.rl.ppo import PPOConfig, compute_gae, train
-from activenav.rl.vec_env import SerialVecEnv, SubprocVecEnv, episode_seed, worker_slices
+from activenav.learn.ppo import PPOConfig, compute_gae, train
+from activenav.learn.vec_env import SerialVecEnv, SubprocVecEnv, episode_seed, worker_slices
 
 CROP = 25
 NET = ExpoNetConfig(crop_size=CROP, resized=16, hidden=32, map_features=32)
@@ -128,7 +128,7 @@ def test_envs_in_workers_match_serial_envs(kind, num_workers):
     serial = SerialVecEnv(ToyEnv, 16, 5)
     if kind == "ray":
         ray = pytest.importorskip("ray", reason="the Ray extra (pip install 'activenav[ray]') is not installed")
-        from activenav.ray_cluster import RayVecEnv
+        from activenav.learn.vec_env import RayVecEnv
 
         ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])  # actors cannot import this module
         vec = RayVecEnv("local", ToyEnv, 16, 5, num_workers)
@@ -241,7 +241,7 @@ def test_resume_errors(tmp_path):
 
 def test_a_checkpoint_that_cannot_resume_fails_before_any_worker_starts(tmp_path, monkeypatch):
     from activenav.camera.expo import ExpoNet, save_expo_checkpoint
-    from activenav.rl import ppo
+    from activenav.learn import ppo
 
     save_expo_checkpoint(tmp_path / "checkpoint.pt", ExpoNet(NET), update=2, env_steps=128)  # an exported policy
     monkeypatch.setattr(ppo, "make_vec_env", lambda *a, **k: pytest.fail("workers started"))

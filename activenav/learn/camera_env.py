@@ -1,6 +1,6 @@
 """The camera-training environment: sim -> mapping -> planner picks the nav action -> camera action.
 
-Implements `activenav.rl.vec_env.CameraTrainEnv` on the full stack by driving the one agent loop of
+Implements `activenav.learn.vec_env.CameraTrainEnv` on the full stack by driving the one agent loop of
 the code base, `activenav.agent.Agent`, with no camera policy: the learner's action takes the
 camera policy's place. One episode: a 3-ON episode drawn (deterministically from the reset seed)
 on one of `scene_ids`, in a World rendered by the raycaster (depth + semantic, no RGB, as

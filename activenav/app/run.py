@@ -74,7 +74,7 @@ def run_command(args: argparse.Namespace) -> int:
     hook = None
     if (args.viz or args.save is not None or args.snapshot is not None or args.connect is not None or args.stdout
             or args.serve):
-        from activenav.viz import RerunLogger  # rerun is imported only when asked for
+        from activenav.app.viz import RerunLogger  # rerun is imported only when asked for
 
         hook = RerunLogger.open(episode, save=args.save, spawn=args.viz, snapshot=args.snapshot,
                                 connect=args.connect, stdout=args.stdout, serve=args.serve)

@@ -1,11 +1,7 @@
-"""`activenav train-camera`: PPO training of the EXPO camera policy on the full stack.
-
-Each of the --workers processes (with --ray, Ray actors: activenav.ray_cluster) steps its share
-of the --num-envs `CameraTrainingEnv`s (raycast
-world -> mapper -> FBE picks the nav action -> the learner's camera action);
-`activenav.rl.ppo.train` does the rest (metrics.jsonl, atomic checkpoint.pt, exact --resume).
-Training scenes: procedural houses plus the LIFULL *train* split; LIFULL plans of the val and
-test splits are never trained on, whatever --scenes names.
+"""The training commands, `activenav train-camera` and `activenav train-occant`: their options
+turned into configs, the run folder's settings checked on --resume, the progress bar and what is
+printed. The training itself is activenav.learn (PPO on the camera-training env; the OccAnt
+trainer).
 """
 
 from __future__ import annotations
@@ -15,64 +11,14 @@ import hashlib
 import json
 import logging
 import sys
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, replace
 from pathlib import Path
 
 from activenav.camera.reward import RewardConfig
 from activenav.errors import InputError
-from activenav.sim.scenes import default_lifull_root, lifull_split, scene_ids_from_path
+from activenav.learn.train_camera import DEFAULT_WORKERS, EnvFactory, minibatches_for, training_scene_ids
 
 log = logging.getLogger(__name__)
-
-TRAIN_PROCEDURAL_OFFSET = 500_000
-"""Procedural training houses are procedural:<offset + i>; the default episode suite of `run` /
-`eval` starts at procedural:0, so the houses used for training are not the ones evaluated on."""
-
-
-def _lifull_stem(scene_id: str) -> str:
-    return Path(scene_id.split(":", 1)[1]).stem
-
-
-def training_scene_ids(scenes: Path | None, num_procedural: int, num_houses: int = 0) -> list[str]:
-    """Scene ids to train on: `num_procedural` procedural houses, the first `num_houses` houses of
-    the house benchmark's train split, plus the LIFULL train-split plans of `scenes` (default: the
-    shared LIFULL folder when there is one). LIFULL plans of the val / test splits are dropped;
-    other ids (ROS maps) are kept."""
-    from activenav.sim.scenes import HouseSceneIds
-
-    ids = [f"procedural:{TRAIN_PROCEDURAL_OFFSET + i}" for i in range(num_procedural)]
-    ids += HouseSceneIds("train")[:num_houses]
-    source = scenes if scenes is not None else default_lifull_root()
-    if source is not None:
-        ids += [i for i in scene_ids_from_path(source)
-                if not i.startswith("lifull:") or lifull_split(_lifull_stem(i)) == "train"]
-    if not ids:
-        raise InputError(scenes if scenes is not None else "--scenes",
-                         "no training scenes (no LIFULL train-split plans, --procedural 0 and --houses 0)")
-    return ids
-
-
-DEFAULT_WORKERS = 2
-"""Worker processes when --workers is not given: one per core of the 2-core machine the trainer
-was measured on (docs/training.md), fewer only when there are fewer envs."""
-
-
-@dataclass(frozen=True)
-class EnvFactory:
-    """Picklable make_env(index) for the worker processes."""
-
-    scene_ids: tuple[str, ...]
-    max_steps: int = 500
-    reward: RewardConfig = RewardConfig()
-    action_frame: str = "world"
-
-    def __call__(self, index: int):
-        from activenav.camera.train_env import CameraTrainingEnv, TrainEnvConfig
-        from activenav.task.multion import TaskConfig
-
-        return CameraTrainingEnv(self.scene_ids, config=TrainEnvConfig(
-            task=TaskConfig(max_steps=self.max_steps), reward=self.reward,
-            action_frame=self.action_frame))
 
 
 def run_settings(args: argparse.Namespace, ids: list[str]) -> dict:
@@ -90,28 +36,11 @@ def reward_from_args(args: argparse.Namespace) -> RewardConfig:
                         progress_weight=args.progress_weight, path_area_weight=args.path_area_weight)
 
 
-def minibatches_for(num_envs: int, wanted: int = 4) -> int:
-    """The largest divisor of num_envs not above `wanted` (PPO splits whole env sequences)."""
-    return max(d for d in range(1, min(wanted, num_envs) + 1) if num_envs % d == 0)
-
-
-def export_policy(run_checkpoint: str | Path, dest: str | Path) -> dict:
-    """Write the network of a training checkpoint without the optimizer / RNG / env state (the
-    file shipped as activenav/data/expo_fbe.pt); returns the metadata kept beside the weights."""
-    from activenav.camera.expo import load_expo_net, read_checkpoint, save_expo_checkpoint
-
-    payload = read_checkpoint(run_checkpoint)
-    meta = {"update": int(payload["update"]), "env_steps": int(payload["env_steps"]),
-            "ppo_config": payload.get("ppo_config", {})}
-    save_expo_checkpoint(dest, load_expo_net(run_checkpoint), **meta)
-    return meta
-
-
 def train_camera_command(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from activenav.camera.expo_policy import ExpoNetConfig
-    from activenav.rl.ppo import PPOConfig, train
+    from activenav.learn.ppo import PPOConfig, train
 
     out = Path(args.out)
     if out.exists() and not out.is_dir():
@@ -155,7 +84,7 @@ def train_camera_command(args: argparse.Namespace) -> int:
         raise InputError("--total-steps", f"{args.total_steps} is less than one rollout "
                          f"({cfg.num_steps} steps x {cfg.num_envs} envs)")
     if not args.resume or not settings_path.is_file():  # a new run (a stale file of a killed one is replaced)
-        from activenav.atomic import output_folder, write_text
+        from activenav.io.atomic import output_folder, write_text
 
         output_folder(out)
         write_text(settings_path, json.dumps(settings, indent=1) + "\n")
@@ -181,3 +110,28 @@ def train_camera_command(args: argparse.Namespace) -> int:
         bar.close()
     print(f"checkpoint: {ckpt}\nmetrics: {out / 'metrics.jsonl'}")
     return 0
+
+
+def occant_config_from_args(args: argparse.Namespace):
+    """TrainConfig from the `activenav train-occant` options (defined in activenav.app.cli; InputError
+    for values out of range)."""
+    from activenav.learn.occant_data import HOUSE_SEED_BLOCKS, SPLIT_TRAIN, DataConfig
+    from activenav.learn.occant_train import TrainConfig
+
+    for name in ("house_scenes", "procedural_scenes", "lifull_scenes"):
+        if getattr(args, name) < 0:
+            raise InputError(f"--{name.replace('_', '-')}", f"must be >= 0, got {getattr(args, name)}")
+    if args.house_scenes > len(HOUSE_SEED_BLOCKS[SPLIT_TRAIN]):
+        raise InputError("--house-scenes", f"at most {len(HOUSE_SEED_BLOCKS[SPLIT_TRAIN])} (the training block of the "
+                                           f"house benchmark's train split), got {args.house_scenes}")
+    for name in ("samples_per_scene", "epochs", "batch_size"):
+        if getattr(args, name) <= 0:
+            raise InputError(f"--{name.replace('_', '-')}", f"must be > 0, got {getattr(args, name)}")
+    if not args.lr > 0:
+        raise InputError("--lr", f"must be > 0, got {args.lr}")
+    d = TrainConfig()
+    data = DataConfig(house_scenes=args.house_scenes, procedural_scenes=args.procedural_scenes, lifull_scenes=args.lifull_scenes,
+                      samples_per_scene=args.samples_per_scene, seed=args.seed)
+    return TrainConfig(out_dir=args.out, data_dir=args.data_dir, data=data, val_data=replace(d.val_data, seed=args.seed),
+                       epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, seed=args.seed,
+                       resume=args.resume, progress=not args.no_progress)

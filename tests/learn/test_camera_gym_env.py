@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import activenav  # noqa: F401  (registers the env ids)
-from activenav.camera.gym_env import ENV_ID, CameraTrainingGymEnv
 from activenav.camera.reward import RewardConfig
-from activenav.camera.train_env import CameraTrainingEnv, TrainEnvConfig
+from activenav.learn.camera_env import CameraTrainingEnv, TrainEnvConfig
+from activenav.learn.camera_gym_env import ENV_ID, CameraTrainingGymEnv
 from activenav.task.multion import TaskConfig
+import activenav  # noqa: F401  (registers the env ids)
 
 SCENES = ("procedural:1", "procedural:2")
 CONFIG = TrainEnvConfig(task=TaskConfig(max_steps=30), reward=RewardConfig(goal_weight=5.0, collision_weight=1.0))

@@ -9,8 +9,8 @@ import logging
 import os
 from pathlib import Path
 
-from activenav import atomic
 from activenav.errors import InputError
+from activenav.io import atomic
 
 log = logging.getLogger(__name__)
 

@@ -1,1 +1,0 @@
-"""Reinforcement learning for the camera policy: vectorised envs and recurrent PPO."""
