@@ -146,8 +146,8 @@ class Counters:
                 c["reward_area"] += terms.area
                 c["reward_heading"] += terms.heading
                 c["reward_turn"] += terms.turn
-            target = getattr(agent.nav_policy, "target", None)
-            cell = None if target is None else tuple(int(v) for v in target.cell)
+            target = agent.nav_policy.overlay().target_cell
+            cell = None if target is None else tuple(int(v) for v in target)
             if cell is not None and self._target is not None and cell != self._target:
                 c["frontier_switches"] += 1
             if cell is not None:
