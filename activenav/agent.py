@@ -4,7 +4,7 @@ nav action, compute the heuristic direction, let the camera policy choose the ca
 Used by `activenav run`, `activenav eval` and the camera-training env (which replaces the camera
 policy by the learner). Step order (DESIGN.md section 1):
 
-    obs = task.reset(episode); agent.reset(obs, rng, episode_context(task), views)   # episode_loop
+    obs = task.reset(episode); agent.reset(obs, rng, episode_context(task, agent.robot), views)   # episode_loop
     while not task.done:
         nav, cam = agent.act()                # = agent.prepare() + camera policy
         agent.observe(task.step(nav, cam))
@@ -39,11 +39,9 @@ from activenav.camera.heuristic import (
 )
 from activenav.camera.reward import RewardConfig, RewardTerms, camera_moved_relative_to_body, camera_reward
 from activenav.sim.actions import CameraAction, NavAction
-from activenav.sim.camera import mapping_sensor
-from activenav.sim.config import AgentConfig, CameraConfig
+from activenav.robot import RobotConfig
 from activenav.task.multion import TaskStep
 from mapping.grid import GridSpec, wrap_angle
-from mapping.mapper import Mapper
 from planners.astar import AStarPlanner
 from planners.follower import bearing_rad, lookahead_point
 from planners.policy import NavigationPolicy
@@ -64,7 +62,7 @@ class EpisodeTruth:
     """The true scene of an episode: for ground-truth policies (oracle, OccAnt-GT) only."""
 
     navgrid: NavGrid
-    """Navigable floor for the context's body (obstacles inflated by `EpisodeContext.body.radius_m`)."""
+    """Navigable floor for the context's body (obstacles inflated by its radius)."""
     goals: tuple[tuple[int, float, float], ...]
     """(category index, x_m, y_m) of every goal of the episode, in order."""
 
@@ -75,11 +73,10 @@ class EpisodeContext:
 
     goal_categories: tuple[int, ...]
     """Category index (GOAL_COLOURS order) of every goal still to find, in order."""
-    camera: CameraConfig = field(default_factory=CameraConfig)
-    """The robot's camera (a policy with a model of its own depth frames needs the intrinsics)."""
-    body: AgentConfig = field(default_factory=AgentConfig)
-    """The robot's body: radius and motion of one action, which the planners' costmaps and path
-    follower must assume (activenav.navigation.with_body)."""
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    """The robot the episode runs (body, camera, maps): the planners' costmaps and path follower
+    assume its body, a policy with a model of its own depth frames its camera (activenav.robot).
+    It must be the agent's."""
     truth: EpisodeTruth | None = None
     """The true map and goals (None on a robot, and for policies that must not see them)."""
 
@@ -95,8 +92,6 @@ class StackConfig:
     """Forced body-left + camera-left steps at the start of an episode (official code: 3)."""
     heuristic: HeuristicConfig = field(default_factory=HeuristicConfig)
     """Heuristic-direction candidates and validity rule."""
-    body: AgentConfig = field(default_factory=AgentConfig)
-    """Body kinematics (turn angle for the heuristic fallback)."""
     guard: GuardConfig | None = None
     """The look-ahead guard (`camera.guard`): a blind FORWARD step turns the camera back toward
     the body heading, whatever the camera policy chose. None: the camera policy's action stands."""
@@ -126,11 +121,12 @@ class Agent:
     body's pose comes from the observations the agent is given, not from the simulator."""
 
     def __init__(self, make_nav_policy: NavPolicyFactory, camera_policy: CameraPolicy | None,
-                 config: StackConfig = StackConfig(), mapper: Mapper | None = None, always_heuristic: bool = False):
+                 config: StackConfig = StackConfig(), robot: RobotConfig = RobotConfig(), always_heuristic: bool = False):
         self.make_nav_policy = make_nav_policy
         self.camera_policy = camera_policy
         self.config = config
-        self.mapper = mapper if mapper is not None else Mapper(sensor=mapping_sensor(CameraConfig()))
+        self.robot = robot
+        self.mapper = robot.mapper()
         if camera_policy is not None:
             camera_policy.check_map(self.mapper.projector.local.resolution_m, self.mapper.crop_cells)
         res_m = self.mapper.projector.local.resolution_m  # the global grid's (Mapper checks they agree)
@@ -139,7 +135,7 @@ class Agent:
         self.always_heuristic = always_heuristic
         self._extra_views_rad = () if camera_policy is None else camera_policy.extra_views_rad
         self._guard = None if config.guard is None else LookAheadGuard(
-            config.guard, CameraConfig().pan_deg, config.body.turn_deg)
+            config.guard, robot.camera.pan_deg, robot.body.turn_deg)
         self.nav_policy: NavigationPolicy | None = None
         self.decision: Decision | None = None
         self._steps = 0
@@ -160,6 +156,8 @@ class Agent:
         multi-camera policy asks for (required then)."""
         if views is None and any(abs(o) > 1e-9 for o in self._extra_views_rad):
             raise ValueError("this camera policy takes extra views: pass a ViewSource to Agent.reset")
+        if context.robot != self.robot:
+            raise ValueError(f"the episode's robot {context.robot} is not the one this agent was built for ({self.robot})")
         self._views = views
         self._context = context
         self._goal = 0
@@ -265,7 +263,7 @@ class Agent:
 
     def _heuristic(self, pose, nav: NavAction) -> HeuristicDirection:
         grid = self.mapper.grid
-        body_after = pose.yaw_rad + nav_turn_rad(nav, self.config.body.turn_deg)
+        body_after = pose.yaw_rad + nav_turn_rad(nav, self.robot.body.turn_deg)
         start = tuple(int(v) for v in grid.world_to_cell(pose.x_m, pose.y_m))
         path = self._window_path_length(self.mapper.obstacle, start)
         return heuristic_direction(self.mapper.explored, grid, (pose.x_m, pose.y_m), pose.camera_yaw_rad,

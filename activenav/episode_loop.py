@@ -14,6 +14,7 @@ from typing import Protocol
 import numpy as np
 
 from activenav.agent import Agent, EpisodeContext, EpisodeTruth
+from activenav.robot import RobotConfig
 from activenav.sim.config import GOAL_COLOURS, CameraConfig
 from activenav.sim.world import World
 from activenav.suite import EpisodeSuite
@@ -26,13 +27,17 @@ RENDERER = "raycast"
 TinyRenderer, see benchmarks/bench_sim.py); RGB still comes from pybullet when asked for."""
 
 
-def episode_context(task: MultiONTask) -> EpisodeContext:
-    """The context the agent is given for the episode `task` was just reset to: the goals still to
-    find, the world's camera and the ground truth (for the oracle and OccAnt-GT)."""
+def episode_context(task: MultiONTask, robot: RobotConfig) -> EpisodeContext:
+    """The context the agent of `robot` is given for the episode `task` was just reset to: the goals
+    still to find, the robot and the ground truth (for the oracle and OccAnt-GT). ValueError when
+    the world simulates another body or camera than `robot`'s."""
     episode, world = task.episode, task.world
+    if (world.agent_cfg, world.camera_cfg) != (robot.body, robot.camera):
+        raise ValueError(f"the world simulates {world.agent_cfg} with {world.camera_cfg}, the agent is "
+                         f"{robot.body} with {robot.camera}")
     goals = tuple((GOAL_COLOURS.index(c), x, y) for c, x, y in episode.goals)
     truth = EpisodeTruth(task.navgrid, goals)
-    return EpisodeContext(tuple(g[0] for g in goals[task.goals_found:]), world.camera_cfg, world.agent_cfg, truth)
+    return EpisodeContext(tuple(g[0] for g in goals[task.goals_found:]), robot, truth)
 
 
 def world_views(world: World):
@@ -93,7 +98,7 @@ def run_episode(suite: EpisodeSuite, episode: Episode, agent: Agent, rng: np.ran
     world.render_rgb = want_rgb
     task = MultiONTask(world, suite.navgrid(episode.scene_id), TaskConfig(max_steps=max_steps))
     observation = task.reset(episode)
-    agent.reset(observation, rng, episode_context(task), world_views(world))
+    agent.reset(observation, rng, episode_context(task, agent.robot), world_views(world))
     curve = [agent.mapper.explored_area_m2]
     found_steps: list[int] = []
     collisions = 0

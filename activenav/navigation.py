@@ -10,27 +10,8 @@ from pathlib import Path
 from activenav.agent import EpisodeContext, EpisodeTruth, NavPolicyFactory
 from activenav.errors import CheckpointError, InputError
 from activenav.ground_truth import occupancy_on_grid
-from activenav.sim.camera import mapping_sensor
-from activenav.sim.config import AgentConfig
-from planners.fbe import ExplorerConfig, FrontierExplorer
-from planners.navigator import NavigatorConfig
+from planners.fbe import FrontierExplorer
 from planners.oracle import OracleAgent, OracleConfig
-
-
-def with_body(navigator: NavigatorConfig, body: AgentConfig) -> NavigatorConfig:
-    """The planner settings a body implies, in one place: the costmap's inscribed radius and the
-    follower's radius, step and turn are the body's (the defaults of both are the default body)."""
-    return replace(navigator, costmap=replace(navigator.costmap, robot_radius_m=body.radius_m),
-                   follower=replace(navigator.follower, robot_radius_m=body.radius_m, step_m=body.step_m,
-                                    turn_deg=body.turn_deg))
-
-
-def explorer_config(body: AgentConfig, unknown_weight: float = 1.0) -> ExplorerConfig:
-    """FBE's settings (also the OccAnt explorers') for this body; `unknown_weight` is the costmap's
-    weight of unexplored cells (planners.costmap.CostmapConfig; 1, the default, treats them as free)."""
-    config = ExplorerConfig()
-    navigator = with_body(config.navigator, body)
-    return replace(config, navigator=replace(navigator, costmap=replace(navigator.costmap, unknown_weight=unknown_weight)))
 
 
 def _truth_of(context: EpisodeContext, planner: str) -> EpisodeTruth:
@@ -44,9 +25,9 @@ def oracle_factory() -> NavPolicyFactory:
 
     def make(context, grid, rng):
         truth = _truth_of(context, "oracle")
-        occupancy = occupancy_on_grid(truth.navgrid, grid, context.body.radius_m)
+        occupancy = occupancy_on_grid(truth.navgrid, grid, context.robot.body.radius_m)
         config = OracleConfig()
-        config = replace(config, navigator=with_body(config.navigator, context.body))
+        config = replace(config, navigator=context.robot.navigator(config.navigator))
         return OracleAgent(occupancy, grid, {category: (x, y) for category, x, y in truth.goals}, rng, config)
 
     return make
@@ -54,10 +35,10 @@ def oracle_factory() -> NavPolicyFactory:
 
 def fbe_factory(unknown_weight: float = 1.0) -> NavPolicyFactory:
     """Mapping + frontier-based exploration on the mapper's maps (official target rule);
-    `unknown_weight` as in `explorer_config`."""
+    `unknown_weight` as in `activenav.robot.RobotConfig.explorer`."""
 
     def make(context, grid, rng):
-        return FrontierExplorer(rng, explorer_config(context.body, unknown_weight), grid)
+        return FrontierExplorer(rng, context.robot.explorer(unknown_weight), grid)
 
     return make
 
@@ -116,7 +97,7 @@ def occant_factory(checkpoint: Path | None = None) -> NavPolicyFactory:
 
     def make(context, grid, rng):
         try:
-            return OccAntExplorer(model, rng, grid, mapping_sensor(context.camera), explorer_config(context.body))
+            return OccAntExplorer(model, rng, grid, context.robot.sensor(), context.robot.explorer())
         except ValueError as err:  # a model made for another map geometry
             raise CheckpointError(path, str(err)) from None
 
@@ -130,8 +111,8 @@ def occant_gt_factory() -> NavPolicyFactory:
 
     def make(context, grid, rng):
         truth = _truth_of(context, "occant-gt")
-        return OccAntGTExplorer(occupancy_on_grid(truth.navgrid, grid, context.body.radius_m), rng, grid,
-                                explorer_config(context.body))
+        return OccAntGTExplorer(occupancy_on_grid(truth.navgrid, grid, context.robot.body.radius_m), rng, grid,
+                                context.robot.explorer())
 
     return make
 

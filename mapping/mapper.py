@@ -7,6 +7,7 @@ import numpy as np
 
 from mapping.cells import CHANNEL_REDUCE, EXPLORED, GOAL, NUM_CHANNELS, OBSTACLE, goal_cells
 from mapping.crop import CROP_CELLS, egocentric_crop
+from mapping.geometry import DEFAULT_MAP
 from mapping.grid import GridSpec
 from mapping.projection import LocalMapSpec, Projector, SensorSpec
 from mapping.registration import RegistrationPlan, apply_registration, combine, plan_registration
@@ -17,16 +18,19 @@ log = logging.getLogger(__name__)
 class Mapper:
     """Global obstacle / explored / goal maps (mapping.cells) for one episode.
 
-    grid: the global map geometry; None = the default 3000 x 3000 at 0.08 m centred on the first
-    pose given to `update` (or `register_local`). Maps are one uint8 array (NUM_CHANNELS, rows, cols),
+    grid: the global map geometry; None = `global_cells` x `global_cells` at the local map's
+    resolution (default 3000 x 3000 at 0.08 m) centred on the first pose given to `update` (or
+    `register_local`). Maps are one uint8 array (NUM_CHANNELS, rows, cols),
     27 MB at the default size. Poses are (x_m, y_m, camera_yaw_rad) of the camera in the world frame.
     """
 
     def __init__(self, grid: GridSpec | None = None, sensor: SensorSpec = SensorSpec(),
-                 local: LocalMapSpec = LocalMapSpec(), crop_cells: int = CROP_CELLS):
+                 local: LocalMapSpec = LocalMapSpec(), crop_cells: int = CROP_CELLS,
+                 global_cells: int = DEFAULT_MAP.global_cells):
         self._fixed_grid = grid
         self._grid = grid
-        shape = (grid or GridSpec()).shape
+        self._global_cells = global_cells
+        shape = grid.shape if grid is not None else (global_cells, global_cells)
         if grid is not None and abs(grid.resolution_m - local.resolution_m) > 1e-12:
             raise ValueError(f"grid resolution {grid.resolution_m} != local map resolution {local.resolution_m}")
         self.projector = Projector(sensor, local)
@@ -57,8 +61,8 @@ class Mapper:
 
     def _grid_for(self, pose: Sequence[float]) -> GridSpec:
         if self._grid is None:
-            self._grid = GridSpec(resolution_m=self.projector.local.resolution_m, centre_x_m=float(pose[0]),
-                                  centre_y_m=float(pose[1]))
+            self._grid = GridSpec(resolution_m=self.projector.local.resolution_m, rows=self._global_cells,
+                                  cols=self._global_cells, centre_x_m=float(pose[0]), centre_y_m=float(pose[1]))
             log.debug("global map centred on (%.3f, %.3f)", pose[0], pose[1])
         return self._grid
 

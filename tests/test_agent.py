@@ -1,11 +1,13 @@
 """The agent loop: initial sweep, heuristic only when needed, extra fixed views, run == eval."""
 
 import numpy as np
+import pytest
 
-from activenav.agent import Agent
+from activenav.agent import Agent, StackConfig
 from activenav.camera import make_camera_policy
 from activenav.episode_loop import WorldCache, episode_context, run_episode, world_views
 from activenav.navigation import nav_policy_factory
+from activenav.robot import RobotConfig
 from activenav.sim.actions import CameraAction, NavAction
 from activenav.suite import EpisodeSuite, SuiteSpec
 from activenav.task.multion import MultiONTask
@@ -22,7 +24,7 @@ def test_initial_sweep_then_policy_and_heuristic_only_when_needed():
     for camera, wants in (("fixed", False), ("heuristic", True)):
         agent = Agent(nav_policy_factory("fbe"), make_camera_policy(camera))
         task = _task(suite, episode, worlds)
-        agent.reset(task.reset(episode), np.random.default_rng(0), episode_context(task), world_views(task.world))
+        agent.reset(task.reset(episode), np.random.default_rng(0), episode_context(task, agent.robot), world_views(task.world))
         actions = []
         for _ in range(5):
             nav, cam = agent.act()
@@ -41,7 +43,7 @@ def test_multi_fixed_maps_four_views_at_once():
     for camera in ("fixed", "multi-fixed"):
         agent = Agent(nav_policy_factory("fbe"), make_camera_policy(camera))
         task = _task(suite, episode, worlds)
-        agent.reset(task.reset(episode), np.random.default_rng(0), episode_context(task), world_views(task.world))
+        agent.reset(task.reset(episode), np.random.default_rng(0), episode_context(task, agent.robot), world_views(task.world))
         areas[camera] = agent.mapper.explored_area_m2
     # four 79-degree views cover far more of the surroundings than one
     assert areas["multi-fixed"] > 1.5 * areas["fixed"] > 0
@@ -73,13 +75,11 @@ def test_ground_truth_planners_need_the_truth_and_others_do_not():
     (as on a robot); the oracle refuses a context without it instead of reading the simulator."""
     import dataclasses
 
-    import pytest
-
     suite, worlds = EpisodeSuite(SuiteSpec(num_goals=1)), WorldCache()
     episode = suite.episode(0)
     task = _task(suite, episode, worlds)
     first = task.reset(episode)
-    blind = dataclasses.replace(episode_context(task), truth=None)
+    blind = dataclasses.replace(episode_context(task, RobotConfig()), truth=None)
     agent = Agent(nav_policy_factory("fbe"), make_camera_policy("fixed"))
     agent.reset(first, np.random.default_rng(0), blind)
     for _ in range(10):
@@ -93,18 +93,58 @@ def test_ground_truth_planners_need_the_truth_and_others_do_not():
 
 
 def test_the_planners_assume_the_robots_body():
-    """One adapter (activenav.navigation.with_body) gives the costmap and the follower the body's
-    radius, step and turn; for the default body it changes nothing."""
-    from activenav.navigation import explorer_config, with_body
+    """One adapter (activenav.robot.RobotConfig.navigator) gives the costmap and the follower the
+    body's radius, step and turn; for the default body it changes nothing."""
     from activenav.sim.config import AgentConfig
     from planners.fbe import ExplorerConfig
     from planners.navigator import NavigatorConfig
 
-    assert explorer_config(AgentConfig()) == ExplorerConfig()
-    wide = with_body(NavigatorConfig(), AgentConfig(radius_m=0.25, step_m=0.1, turn_deg=15.0))
+    assert RobotConfig().explorer() == ExplorerConfig()
+    wide = RobotConfig(body=AgentConfig(radius_m=0.25, step_m=0.1, turn_deg=15.0)).navigator(NavigatorConfig())
     assert wide.costmap.robot_radius_m == wide.follower.robot_radius_m == 0.25
     assert (wide.follower.step_m, wide.follower.turn_deg) == (0.1, 15.0)
     assert wide.astar == NavigatorConfig().astar  # the rest is untouched
+
+
+def test_one_robot_config_reaches_every_part():
+    """A robot other than the default (wider body turning 15 deg, a 90 deg camera panning 45 deg,
+    0.1 m cells) reaches the mapper, the guard, the camera policies, the planners and the
+    episode's world; an episode whose world simulates another robot is refused."""
+    import math
+
+    from activenav.app.run import build_agent
+    from activenav.camera.guard import GuardConfig
+    from activenav.sim.config import AgentConfig, CameraConfig
+    from mapping.geometry import MapGeometry
+
+    robot = RobotConfig(body=AgentConfig(radius_m=0.15, turn_deg=15.0), camera=CameraConfig(hfov_deg=90.0, pan_deg=45.0),
+                        map=MapGeometry(resolution_m=0.1, global_extent_m=100.0, local_extent_m=5.1, crop_extent_m=8.1))
+    agent = build_agent("fbe", "naive", None, np.random.default_rng(0), robot=robot)
+    mapper = agent.mapper
+    assert mapper.projector.sensor.hfov_deg == 90.0 and mapper.projector.local.size_cells == 51
+    assert mapper.projector.local.resolution_m == 0.1 and mapper.crop_cells == 81 and mapper.maps.shape[1:] == (1000, 1000)
+    assert agent.camera_policy._pan_rad == math.radians(45.0) and agent.camera_policy._turn_rad == math.radians(15.0)
+    guarded = Agent(nav_policy_factory("fbe"), make_camera_policy("fixed"), StackConfig(guard=GuardConfig()), robot=robot)
+    assert (guarded._guard._pan_rad, guarded._guard._turn_rad) == (math.radians(45.0), math.radians(15.0))
+
+    suite = EpisodeSuite(SuiteSpec(num_goals=1), agent=robot.body)
+    worlds = WorldCache(camera=robot.camera)
+    episode = suite.episode(0)
+    task = _task(suite, episode, worlds)
+    first = task.reset(episode)
+    context = episode_context(task, robot)
+    assert context.robot is robot
+    agent.reset(first, np.random.default_rng(0), context, world_views(task.world))
+    follower = agent.nav_policy.config.navigator.follower
+    assert (follower.robot_radius_m, follower.turn_deg) == (0.15, 15.0)
+    assert agent.mapper.grid.resolution_m == 0.1 and agent.mapper.grid.rows == 1000
+    for _ in range(5):
+        agent.observe(task.step(*agent.act()))
+    with pytest.raises(ValueError, match="the world simulates"):
+        episode_context(task, RobotConfig())
+    with pytest.raises(ValueError, match="is not the one this agent was built for"):
+        build_agent("fbe", "fixed", None, np.random.default_rng(0)).reset(first, np.random.default_rng(0), context)
+    worlds.close()
 
 
 def test_the_lookahead_camera_gets_the_bearing_of_the_path_ahead():
@@ -115,7 +155,7 @@ def test_the_lookahead_camera_gets_the_bearing_of_the_path_ahead():
     camera = make_camera_policy("lookahead", ahead_m=2.0)
     agent = Agent(nav_policy_factory("fbe"), camera)
     task = _task(suite, episode, worlds)
-    agent.reset(task.reset(episode), np.random.default_rng(0), episode_context(task), world_views(task.world))
+    agent.reset(task.reset(episode), np.random.default_rng(0), episode_context(task, agent.robot), world_views(task.world))
     checked, off_body = 0, 0
     for _ in range(60):
         nav, cam = agent.act()

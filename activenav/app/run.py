@@ -15,6 +15,7 @@ from activenav.suite import EpisodeSuite, SuiteSpec
 
 if TYPE_CHECKING:
     from activenav.agent import Agent
+    from activenav.robot import RobotConfig
 
 # The agent's modules (numba, cv2, the planners) are imported by the functions that build and run
 # it, after the episode source and index are checked: `activenav run` answers bad input at once.
@@ -27,14 +28,10 @@ def suite_from_args(args: argparse.Namespace) -> EpisodeSuite:
                                   split=getattr(args, "split", None)))
 
 
-def camera_policy_from_args(args: argparse.Namespace, rng: np.random.Generator):
-    from activenav.camera import make_camera_policy
-
-    return make_camera_policy(args.camera, rng=rng, checkpoint=args.checkpoint)
-
-
-def build_agent(planner: str, camera: str, checkpoint, rng: np.random.Generator, occant_checkpoint=None) -> Agent:
-    """The agent of one episode (`run` and `eval` build it the same way, so their results agree).
+def build_agent(planner: str, camera: str, checkpoint, rng: np.random.Generator, occant_checkpoint=None,
+                robot: RobotConfig | None = None) -> Agent:
+    """The agent of one episode of `robot` (None: the default robot, the one the worlds of `run`
+    and `eval` simulate; both build the agent this way, so their results agree).
 
     The per-step networks (EXPO in numpy, OccAnt in torch) see one frame at a time: one BLAS /
     torch thread each is faster than several (measured 10 ms -> 2.5 ms per OccAnt window, 15 ms
@@ -43,15 +40,18 @@ def build_agent(planner: str, camera: str, checkpoint, rng: np.random.Generator,
     from threadpoolctl import threadpool_limits
 
     from activenav.agent import Agent
+    from activenav.camera import make_camera_policy
     from activenav.navigation import nav_policy_factory
+    from activenav.robot import RobotConfig
 
     threadpool_limits(1)
     if planner == "occant":
         import torch
 
         torch.set_num_threads(1)
-    camera_args = argparse.Namespace(camera=camera, checkpoint=checkpoint)
-    return Agent(nav_policy_factory(planner, occant_checkpoint), camera_policy_from_args(camera_args, rng))
+    robot = RobotConfig() if robot is None else robot
+    return Agent(nav_policy_factory(planner, occant_checkpoint),
+                 make_camera_policy(camera, rng=rng, checkpoint=checkpoint, robot=robot), robot=robot)
 
 
 def run_command(args: argparse.Namespace) -> int:

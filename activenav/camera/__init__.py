@@ -20,6 +20,7 @@ from activenav.camera.base import (
     RandomCameraPolicy,
 )
 from activenav.errors import InputError
+from activenav.robot import RobotConfig
 
 
 class MultiFixedCameraPolicy(FixedCameraPolicy):
@@ -32,26 +33,27 @@ SHIPPED_EXPO_CHECKPOINT = Path(__file__).resolve().parents[1] / "data" / "expo_f
 """The EXPO checkpoint shipped in the package (trained with the FBE navigator, docs/training.md)."""
 
 
-def make_expo(checkpoint=None, rng=None) -> CameraPolicy:
+def make_expo(checkpoint=None, rng=None, robot: RobotConfig = RobotConfig()) -> CameraPolicy:
     """EXPO from `checkpoint`, or from the shipped one when None; the most likely action."""
-    return _expo(checkpoint, greedy=True, rng=rng)
+    return _expo(checkpoint, greedy=True, rng=rng, robot=robot)
 
 
-def make_expo_sampled(checkpoint=None, rng=None) -> CameraPolicy:
+def make_expo_sampled(checkpoint=None, rng=None, robot: RobotConfig = RobotConfig()) -> CameraPolicy:
     """EXPO whose actions are sampled from its distribution with `rng`, as the official code evaluates."""
-    return _expo(checkpoint, greedy=False, rng=rng)
+    return _expo(checkpoint, greedy=False, rng=rng, robot=robot)
 
 
-def _expo(checkpoint, greedy: bool, rng) -> CameraPolicy:
+def _expo(checkpoint, greedy: bool, rng, robot: RobotConfig) -> CameraPolicy:
     from activenav.camera.expo_policy import ExpoCameraPolicy
 
     path = SHIPPED_EXPO_CHECKPOINT if checkpoint is None else checkpoint
-    return ExpoCameraPolicy.from_checkpoint(path, greedy=greedy, rng=rng)
+    return ExpoCameraPolicy.from_checkpoint(path, greedy=greedy, rng=rng, robot=robot)
 
 
-CONTEXT_ARGS = ("rng", "checkpoint")
-"""What a caller may offer every policy (the episode's rng, the EXPO checkpoint); a policy that
-does not take one is built without it, so callers need not know which policy needs what."""
+CONTEXT_ARGS = ("rng", "checkpoint", "robot")
+"""What a caller may offer every policy (the episode's rng, the EXPO checkpoint, the robot); a
+policy that does not take one is built without it, so callers need not know which policy needs
+what."""
 
 
 def make_camera_policy(name: str, **kw) -> CameraPolicy:

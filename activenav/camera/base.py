@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from activenav.registry import ACTION_FRAMES
+from activenav.robot import RobotConfig
 from activenav.sim.actions import CameraAction, NavAction
-from activenav.sim.config import AgentConfig, CameraConfig
 from mapping.grid import wrap_angle
 
 
@@ -150,14 +150,14 @@ class NaiveCameraPolicy(CameraPolicy):
     when a body turn makes the target unreachable in one step the camera lags one step behind.
     """
 
-    def __init__(self, amplitude_steps: int = 2, camera: CameraConfig = CameraConfig(), agent: AgentConfig = AgentConfig()):
+    def __init__(self, amplitude_steps: int = 2, robot: RobotConfig = RobotConfig()):
         if amplitude_steps < 1:
             raise ValueError(f"amplitude_steps must be >= 1, got {amplitude_steps}")
         a = amplitude_steps
         self.schedule = tuple(range(1, a + 1)) + tuple(range(a - 1, -a - 1, -1)) + tuple(range(-a + 1, 1))
         """Target offsets (pan steps) after steps 0, 1, 2, ... of an episode, cyclic."""
-        self._pan_rad = math.radians(camera.pan_deg)
-        self._turn_rad = math.radians(agent.turn_deg)
+        self._pan_rad = math.radians(robot.camera.pan_deg)
+        self._turn_rad = math.radians(robot.body.turn_deg)
         self._step = 0
 
     def reset(self) -> None:
@@ -218,7 +218,7 @@ class LookaheadCameraPolicy(CameraPolicy):
     """
 
     def __init__(self, ahead_m: float = LOOKAHEAD_AHEAD_M, max_offset_deg: float = LOOKAHEAD_MAX_OFFSET_DEG,
-                 camera: CameraConfig = CameraConfig(), agent: AgentConfig = AgentConfig()):
+                 robot: RobotConfig = RobotConfig()):
         if not (math.isfinite(ahead_m) and ahead_m > 0):
             raise ValueError(f"ahead_m must be a finite number > 0, got {ahead_m}")
         if not (0 <= max_offset_deg <= 180):
@@ -226,8 +226,8 @@ class LookaheadCameraPolicy(CameraPolicy):
         self.aim_ahead_m = float(ahead_m)
         self.max_offset_deg = float(max_offset_deg)
         self._max_offset_rad = math.radians(max_offset_deg)
-        self._pan_rad = math.radians(camera.pan_deg)
-        self._turn_rad = math.radians(agent.turn_deg)
+        self._pan_rad = math.radians(robot.camera.pan_deg)
+        self._turn_rad = math.radians(robot.body.turn_deg)
 
     def target_offset_rad(self, obs: CameraObservation) -> float:
         """The camera-to-body offset this policy aims at after the step: the path point's bearing

@@ -26,8 +26,8 @@ from activenav.camera.base import (LOOKAHEAD_AHEAD_M, LOOKAHEAD_MAX_OFFSET_DEG, 
 from activenav.errors import CheckpointError
 from activenav.io.checkpoint import read_checkpoint
 from activenav.registry import ACTION_FRAMES
+from activenav.robot import RobotConfig
 from activenav.sim.actions import CameraAction
-from activenav.sim.config import AgentConfig, CameraConfig
 from mapping.geometry import DEFAULT_MAP
 
 CHECKPOINT_FORMAT = "activenav-expo-v1"
@@ -242,24 +242,25 @@ class ExpoCameraPolicy(CameraPolicy):
     needs_heuristic = True
 
     def __init__(self, model: ExpoInference, greedy: bool = True, rng: np.random.Generator | None = None,
-                 camera: CameraConfig = CameraConfig(), body: AgentConfig = AgentConfig()):
+                 robot: RobotConfig = RobotConfig()):
         if not greedy and rng is None:
             raise ValueError("a sampling ExpoCameraPolicy needs an rng")
         self.model = model
         self.greedy = greedy
         self._rng = rng
         self._hidden = model.initial_state()
-        self._pan_rad = math.radians(camera.pan_deg)
-        self._turn_rad = math.radians(body.turn_deg)
+        self._pan_rad = math.radians(robot.camera.pan_deg)
+        self._turn_rad = math.radians(robot.body.turn_deg)
         c = model.config
         self._rule = None
         if c.action_frame == "lookahead":
-            self._rule = LookaheadCameraPolicy(c.lookahead_ahead_m, c.lookahead_max_offset_deg, camera, body)
+            self._rule = LookaheadCameraPolicy(c.lookahead_ahead_m, c.lookahead_max_offset_deg, robot)
             self.aim_ahead_m = self._rule.aim_ahead_m
 
     @classmethod
-    def from_checkpoint(cls, path: str | Path, greedy: bool = True, rng: np.random.Generator | None = None):
-        return cls(load_expo_inference(path), greedy=greedy, rng=rng)
+    def from_checkpoint(cls, path: str | Path, greedy: bool = True, rng: np.random.Generator | None = None,
+                        robot: RobotConfig = RobotConfig()):
+        return cls(load_expo_inference(path), greedy=greedy, rng=rng, robot=robot)
 
     def reset(self) -> None:
         self._hidden = self.model.initial_state()

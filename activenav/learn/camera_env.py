@@ -46,8 +46,9 @@ from activenav.camera.reward import RewardConfig
 from activenav.episode_loop import WorldCache, episode_context, world_views
 from activenav.navigation import nav_policy_factory
 from activenav.registry import ACTION_FRAMES
+from activenav.robot import RobotConfig
 from activenav.sim.actions import CameraAction
-from activenav.sim.config import GOAL_COLOURS, AgentConfig
+from activenav.sim.config import GOAL_COLOURS
 from activenav.suite import EpisodeSuite, SuiteSpec
 from activenav.task.episodes import Episode, EpisodeConfig, EpisodeGenerationError, generate_episodes
 from activenav.task.multion import MultiONTask, TaskConfig
@@ -70,7 +71,7 @@ class TrainEnvConfig:
     episodes: EpisodeConfig = field(default_factory=EpisodeConfig)
     """Episode-generation constraints."""
     stack: StackConfig = field(default_factory=StackConfig)
-    """The agent loop's initial sweep, heuristic-direction candidates and body kinematics."""
+    """The agent loop's initial sweep, heuristic-direction candidates and look-ahead guard."""
     reward: RewardConfig = field(default_factory=RewardConfig)
     """Reward weights."""
     action_frame: str = "world"
@@ -96,21 +97,20 @@ class CameraTrainingEnv:
     `make_nav_policy` defaults to FBE (`nav_policy_factory("fbe")`)."""
 
     def __init__(self, scene_ids: Sequence[str], make_nav_policy: NavPolicyFactory | None = None,
-                 config: TrainEnvConfig = TrainEnvConfig(), agent: AgentConfig = AgentConfig()):
+                 config: TrainEnvConfig = TrainEnvConfig(), robot: RobotConfig = RobotConfig()):
         if not scene_ids:
             raise ValueError("CameraTrainingEnv needs at least one scene id")
         self.scene_ids = tuple(scene_ids)
         self.config = config
-        self.body = agent
         if config.action_frame not in ACTION_FRAMES:
             raise ValueError(f"action_frame {config.action_frame!r} is not one of {', '.join(ACTION_FRAMES)}")
         nav = make_nav_policy if make_nav_policy is not None else nav_policy_factory("fbe")
         # the agent never runs its camera policy (the learner takes its place); the look-ahead rule
         # is there for the path bearing it asks the agent for and that the lookahead frame reads
-        self._rule = LookaheadCameraPolicy(agent=agent) if config.action_frame == "lookahead" else None
-        self.agent = Agent(nav, camera_policy=self._rule, config=config.stack, always_heuristic=True)
-        self._suite = EpisodeSuite(SuiteSpec(), agent=agent)
-        self._worlds = WorldCache()
+        self._rule = LookaheadCameraPolicy(robot=robot) if config.action_frame == "lookahead" else None
+        self.agent = Agent(nav, camera_policy=self._rule, config=config.stack, robot=robot, always_heuristic=True)
+        self._suite = EpisodeSuite(SuiteSpec(), agent=robot.body)
+        self._worlds = WorldCache(camera=robot.camera)
         self.task: MultiONTask | None = None
         self._task_scene: str | None = None
         self._index: np.ndarray | None = None
@@ -144,7 +144,7 @@ class CameraTrainingEnv:
         for _ in range(MAX_RESET_ATTEMPTS):
             episode = self._draw_episode(rng)
             first = self.task.reset(episode)
-            self.agent.reset(first, rng, episode_context(self.task), world_views(self.task.world))
+            self.agent.reset(first, rng, episode_context(self.task, self.agent.robot), world_views(self.task.world))
             # semantic values (category + 1) of the episode's goals not seen yet; what the first
             # frame and the forced sweep show earns nothing
             self._unseen_goals = {GOAL_COLOURS.index(category) + 1 for category, _, _ in episode.goals}

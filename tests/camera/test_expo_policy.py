@@ -110,15 +110,15 @@ def test_a_policy_trained_on_another_map_is_refused(tmp_path):
     from activenav.agent import Agent
     from activenav.camera.expo_policy import ExpoCameraPolicy
     from activenav.navigation import nav_policy_factory
-    from mapping.mapper import Mapper
-    from mapping.projection import LocalMapSpec
+    from activenav.robot import RobotConfig
+    from mapping.geometry import MapGeometry
 
     path = tmp_path / "coarse.pt"
     save_expo_checkpoint(path, ExpoNet(ExpoNetConfig(map_resolution_m=0.1)))
     policy = ExpoCameraPolicy.from_checkpoint(path)
     with pytest.raises(CheckpointError, match="trained on 125-cell crops of 0.1 m cells, the mapper gives 125 cells of 0.08 m"):
         Agent(nav_policy_factory("fbe"), policy)
-    Agent(nav_policy_factory("fbe"), policy, mapper=Mapper(local=LocalMapSpec(resolution_m=0.1)))  # a matching map
+    Agent(nav_policy_factory("fbe"), policy, robot=RobotConfig(map=MapGeometry(resolution_m=0.1, crop_extent_m=12.5)))  # a matching map
     payload = torch.load(path, weights_only=True)
     del payload["net_config"]["map_resolution_m"]
     torch.save(payload, tmp_path / "old.pt")
