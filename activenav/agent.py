@@ -2,18 +2,20 @@
 nav action, compute the heuristic direction, let the camera policy choose the camera action.
 
 Used by `activenav run`, `activenav eval` and the camera-training env (which replaces the camera
-policy by the learner). Step order (DESIGN.md section 1):
+policy by the learner). Step order (DESIGN.md section 1; activenav.episode_loop builds each
+`Observation` from the simulator):
 
-    obs = task.reset(episode); agent.reset(obs, rng, episode_context(task, agent.robot), views)   # episode_loop
+    agent.reset(rng, context)                        # context: goals, robot, ground truth
+    obs = observation(task.reset(episode))
     while not task.done:
-        nav, cam = agent.act()                # = agent.prepare() + camera policy
-        agent.observe(task.step(nav, cam))
+        nav, cam, info = agent.act(obs)              # = observe(obs) + prepare() + camera policy
+        obs = observation(task.step(nav, cam))       # frame, pose, goal now, collided / moved
 
-The agent never reads the simulator: it sees observations (depth, semantic, pose), the step's
-collision / motion / goal-found signals, and an `EpisodeContext` given at reset (the goals to
-find, the robot's camera, and the ground truth that only ground-truth policies such as the oracle
-may use); extra views come from a `ViewSource`. On a robot, the same calls are made with its own
-frames and signals.
+The agent never reads the simulator: it sees `Observation`s (depth, semantic, body and camera
+pose, the goal to find now, the extra views its camera policy asks for, and what the previous
+action did) and an `EpisodeContext` given at reset (the goals in order, the robot, and the ground
+truth that only ground-truth policies such as the oracle may use). On a robot, the same calls are
+made with its own frames, odometry and detector.
 
 The first `initial_sweep_steps` steps are the official code's forced sweep: body left + camera
 left (a 90 degree look-around before planning starts).
@@ -23,7 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -40,7 +42,6 @@ from activenav.camera.heuristic import (
 from activenav.camera.reward import RewardConfig, RewardTerms, camera_moved_relative_to_body, camera_reward
 from activenav.sim.actions import CameraAction, NavAction
 from activenav.robot import RobotConfig
-from activenav.task.multion import TaskStep
 from mapping.grid import GridSpec, wrap_angle
 from planners.astar import AStarPlanner
 from planners.follower import bearing_rad, lookahead_point
@@ -48,13 +49,40 @@ from planners.policy import NavigationPolicy
 
 if TYPE_CHECKING:
     from activenav.sim.navgrid import NavGrid
-    from activenav.sim.world import Observation
+    from activenav.sim.world import AgentPose
 
-class ViewSource(Protocol):
-    """What a camera at the body's position looking along a world yaw sees: the extra fixed views of
-    the multi-fixed reference. In simulation the world renders them; on a robot, its other cameras."""
+@dataclass(frozen=True)
+class View:
+    """One extra fixed view of the multi-fixed reference (`Agent.extra_views_rad`), taken with the
+    frame it comes with: in simulation the world renders it; on a robot, one of its other cameras."""
 
-    def __call__(self, yaw_rad: float) -> Observation: ...
+    depth: np.ndarray
+    """float32 (H, W) planar depth, metres."""
+    semantic: np.ndarray | None
+    """uint8 (H, W): k + 1 where goal category k is seen, 0 elsewhere (None: no goal detector)."""
+    camera_yaw_rad: float
+    """World heading of the camera that took it."""
+
+
+@dataclass(frozen=True)
+class Observation:
+    """All the agent is given at one step (module docstring): the frame, the pose, the goal to find
+    now and what the previous action did. On a robot: its depth camera, odometry and detector."""
+
+    depth: np.ndarray
+    """float32 (H, W) planar depth of the main camera, metres, clipped to its range."""
+    semantic: np.ndarray | None
+    """uint8 (H, W): k + 1 where goal category k is seen, 0 elsewhere (None: no goal detector)."""
+    pose: AgentPose
+    """Body x_m, y_m, yaw_rad and the camera's world heading camera_yaw_rad, when the frame was taken."""
+    goal: int
+    """Category index (GOAL_COLOURS order) of the goal to find now (the last one once all are found)."""
+    extra_views: tuple[View, ...] = ()
+    """The views at body yaw + each non-zero `Agent.extra_views_rad`, in that order."""
+    collided: bool = False
+    """The previous action's FORWARD hit an obstacle (False at an episode's first observation)."""
+    moved_m: float = 0.0
+    """Distance the body moved in the previous action."""
 
 
 @dataclass(frozen=True)
@@ -115,10 +143,10 @@ class Decision:
 class Agent:
     """Mapper + navigation policy + heuristic direction + camera policy for one episode at a time.
 
-    `extra_views_rad` of the camera policy (multi-fixed) are taken from the `ViewSource` (the
-    world, in simulation) at body yaw + offset after every step and projected into the same map
-    (offset 0 is the main camera, which the multi-fixed policy keeps aligned with the body). The
-    body's pose comes from the observations the agent is given, not from the simulator."""
+    Each step it is given an `Observation` (`observe`, or `act` which observes first); the body's
+    pose comes from it, not from the simulator. The extra views a multi-camera policy asks for
+    (`extra_views_rad`: body-relative yaws, 0 being the main camera, which the multi-fixed policy
+    keeps aligned with the body) come with the observation and are projected into the same map."""
 
     def __init__(self, make_nav_policy: NavPolicyFactory, camera_policy: CameraPolicy | None,
                  config: StackConfig = StackConfig(), robot: RobotConfig = RobotConfig(), always_heuristic: bool = False):
@@ -133,7 +161,10 @@ class Agent:
         self._window_path_length = WindowPathLength(
             AStarPlanner(), res_m, config.heuristic.max_path_factor * config.heuristic.radius_cells * res_m)
         self.always_heuristic = always_heuristic
-        self._extra_views_rad = () if camera_policy is None else camera_policy.extra_views_rad
+        self.extra_views_rad: tuple[float, ...] = tuple(
+            o for o in (() if camera_policy is None else camera_policy.extra_views_rad) if abs(o) > 1e-9)
+        """Body-relative yaws of the extra views each observation must carry (multi-fixed: 3)."""
+        self._observed: Observation | None = None
         self._guard = None if config.guard is None else LookAheadGuard(
             config.guard, robot.camera.pan_deg, robot.body.turn_deg)
         self.nav_policy: NavigationPolicy | None = None
@@ -149,45 +180,54 @@ class Agent:
     def needs_heuristic(self) -> bool:
         return self.always_heuristic or (self.camera_policy is not None and self.camera_policy.needs_heuristic)
 
-    def reset(self, observation, rng: np.random.Generator, context: EpisodeContext,
-              views: ViewSource | None = None) -> None:
-        """A new episode from its first observation and its context. The agent then reads the body's
-        pose from the observations it is given; `views` supplies the extra fixed views a
-        multi-camera policy asks for (required then)."""
-        if views is None and any(abs(o) > 1e-9 for o in self._extra_views_rad):
-            raise ValueError("this camera policy takes extra views: pass a ViewSource to Agent.reset")
+    def reset(self, rng: np.random.Generator, context: EpisodeContext) -> None:
+        """A new episode: its context and rng. Its first observation comes next (`observe` / `act`);
+        the navigation policy is built then, on the global map that frame centres."""
         if context.robot != self.robot:
             raise ValueError(f"the episode's robot {context.robot} is not the one this agent was built for ({self.robot})")
-        self._views = views
         self._context = context
-        self._goal = 0
-        self._pose = observation.pose
+        self._rng = rng
         self.mapper.reset()
         self._window_path_length.reset()
         self._steps = 0
         self.nav_policy = None
-        frames = self._map_frame(observation)
-        self.nav_policy = self.make_nav_policy(context, self.mapper.grid, rng)
-        self.nav_policy.reset()
-        self._show_frames(frames)
+        self._observed = None
         if self.camera_policy is not None:
             self.camera_policy.reset()
         self.decision = None
 
-    def _map_frame(self, observation) -> list[tuple]:
-        """Project and register the frame (and the extra fixed views); the (depth, semantic, camera
-        pose) of each, for a navigation policy that keeps a map of its own (`observe_frame`)."""
-        pose = observation.pose
-        views = [(observation, pose.camera_yaw_rad)]
-        for offset in self._extra_views_rad:
-            if abs(offset) > 1e-9:
-                view = self._views(pose.yaw_rad + offset)
-                views.append((view, view.pose.camera_yaw_rad))
+    def observe(self, obs: Observation) -> None:
+        """Take in one observation (once: the same object again is ignored): what the previous
+        action did goes to the navigation policy, the frame and its extra views to the map."""
+        if obs is self._observed:
+            return
+        if len(obs.extra_views) != len(self.extra_views_rad):
+            raise ValueError(f"this camera policy takes {len(self.extra_views_rad)} extra views "
+                             f"(Agent.extra_views_rad); the observation carries {len(obs.extra_views)}")
+        self._observed = obs
+        self._pose, self._goal_category = obs.pose, obs.goal
+        if self.nav_policy is None:  # the episode's first frame
+            frames = self._map_frame(obs)
+            self.nav_policy = self.make_nav_policy(self._context, self.mapper.grid, self._rng)
+            self.nav_policy.reset()
+            self._show_frames(frames)
+            return
+        if self._steps >= self.config.initial_sweep_steps:
+            self.nav_policy.observe_result(obs.collided, obs.moved_m)
+        self._steps += 1
+        self._map_frame(obs)
+
+    def _map_frame(self, obs: Observation) -> list[tuple]:
+        """Project and register the frame and its extra views; the (depth, semantic, camera pose) of
+        each, for a navigation policy that keeps a map of its own (`observe_frame`)."""
+        pose = obs.pose
+        views = [(obs.depth, obs.semantic, pose.camera_yaw_rad)]
+        views += [(view.depth, view.semantic, view.camera_yaw_rad) for view in obs.extra_views]
         frames = []
-        for view, camera_yaw in views:
+        for depth, semantic, camera_yaw in views:
             camera_pose = (pose.x_m, pose.y_m, camera_yaw)
-            self.mapper.update(view.depth, view.semantic, camera_pose)
-            frames.append((view.depth, view.semantic, camera_pose))
+            self.mapper.update(depth, semantic, camera_pose)
+            frames.append((depth, semantic, camera_pose))
         self._show_frames(frames)
         return frames
 
@@ -203,7 +243,7 @@ class Agent:
             nav = NavAction.TURN_LEFT
         else:
             nav = NavAction(self.nav_policy.act(self.mapper.maps, (pose.x_m, pose.y_m, pose.yaw_rad),
-                                                self._context.goal_categories[self._goal],
+                                                self._goal_category,
                                                 self.mapper.take_changed_window()))
         direction = None
         theta = 0.0
@@ -221,11 +261,14 @@ class Agent:
                                  pose=(pose.x_m, pose.y_m, pose.yaw_rad))
         return self.decision
 
-    def act(self) -> tuple[NavAction, CameraAction]:
+    def act(self, obs: Observation) -> tuple[NavAction, CameraAction, Decision]:
+        """The (nav, camera) actions for `obs` (observed first when it was not) and the decision
+        behind them (heuristic direction, the camera policy's observation, the guard)."""
+        self.observe(obs)
         decision = self.prepare()
         if self._steps < self.config.initial_sweep_steps:
-            return decision.nav, CameraAction.LEFT
-        return decision.nav, self.coordinate(self.camera_policy.act(decision.camera_obs))
+            return decision.nav, CameraAction.LEFT, decision
+        return decision.nav, self.coordinate(self.camera_policy.act(decision.camera_obs)), decision
 
     def coordinate(self, camera: CameraAction) -> CameraAction:
         """The camera action executed for the camera policy's choice `camera` this step: the
@@ -237,17 +280,6 @@ class Agent:
         executed = self._guard.apply(camera, decision.camera_obs, self.mapper.explored, self.mapper.grid, pose)
         decision.guarded = executed != camera
         return executed
-
-    def observe(self, step: TaskStep) -> None:
-        """Feed back what the step did: collision to the nav policy, the new frame to the map, and
-        whether it found the current goal (the next one is looked for from then on)."""
-        if self._steps >= self.config.initial_sweep_steps:
-            self.nav_policy.observe_result(step.collided, step.moved_m)
-        self._steps += 1
-        if step.found_goal and self._goal + 1 < len(self._context.goal_categories):
-            self._goal += 1
-        self._pose = step.observation.pose
-        self._map_frame(step.observation)
 
     def _path_angle_rad(self, pose) -> float | None:
         """Camera-frame bearing of the point the camera policy asks for along the planned path

@@ -13,7 +13,7 @@ from typing import Protocol
 
 import numpy as np
 
-from activenav.agent import Agent, EpisodeContext, EpisodeTruth
+from activenav.agent import Agent, EpisodeContext, EpisodeTruth, Observation, View
 from activenav.robot import RobotConfig
 from activenav.sim.config import GOAL_COLOURS, CameraConfig
 from activenav.sim.world import World
@@ -40,9 +40,18 @@ def episode_context(task: MultiONTask, robot: RobotConfig) -> EpisodeContext:
     return EpisodeContext(tuple(g[0] for g in goals[task.goals_found:]), robot, truth)
 
 
-def world_views(world: World):
-    """The world as the agent's `ViewSource` of extra fixed views (depth + semantic, no RGB)."""
-    return lambda yaw_rad: world.observe_view(yaw_rad, rgb=False)
+def agent_observation(task: MultiONTask, agent: Agent, frame, step: TaskStep | None = None) -> Observation:
+    """The agent's `Observation` of the world's `frame` (sim.world.Observation) in `task`: the goal
+    to find now, the extra views the agent asks for (rendered at body yaw + each offset, depth and
+    semantic only) and, after a `step`, whether it collided and how far it moved."""
+    pose = frame.pose
+    views = tuple(View(v.depth, v.semantic, v.pose.camera_yaw_rad)
+                  for v in (task.world.observe_view(pose.yaw_rad + offset, rgb=False) for offset in agent.extra_views_rad))
+    goals = task.episode.goals
+    goal = GOAL_COLOURS.index(goals[min(task.goals_found, len(goals) - 1)][0])
+    return Observation(frame.depth, frame.semantic, pose, goal, views,
+                       collided=bool(step.collided) if step is not None else False,
+                       moved_m=float(step.moved_m) if step is not None else 0.0)
 
 
 class StepHook(Protocol):
@@ -97,17 +106,20 @@ def run_episode(suite: EpisodeSuite, episode: Episode, agent: Agent, rng: np.ran
     world = worlds.get(suite, episode.scene_id)
     world.render_rgb = want_rgb
     task = MultiONTask(world, suite.navgrid(episode.scene_id), TaskConfig(max_steps=max_steps))
-    observation = task.reset(episode)
-    agent.reset(observation, rng, episode_context(task, agent.robot), world_views(world))
+    frame = task.reset(episode)
+    agent.reset(rng, episode_context(task, agent.robot))
+    obs = agent_observation(task, agent, frame)
+    agent.observe(obs)
     curve = [agent.mapper.explored_area_m2]
     found_steps: list[int] = []
     collisions = 0
     if hook is not None:
         hook(0, task, agent, None)
     while not task.done:
-        nav, cam = agent.act()
+        nav, cam, _ = agent.act(obs)
         step = task.step(nav, cam)
-        agent.observe(step)
+        obs = agent_observation(task, agent, step.observation, step)
+        agent.observe(obs)
         collisions += int(step.collided)
         curve.append(agent.mapper.explored_area_m2)
         if step.found_goal:

@@ -172,12 +172,12 @@ class CountingAgent(Agent):
 
     counters: Counters
 
-    def act(self):
-        nav, cam = super().act()
+    def act(self, obs):
+        nav, cam, decision = super().act(obs)
         if self.steps >= self.config.initial_sweep_steps:
-            offset = self.decision.camera_obs.camera_offset_rad + pan_steps(cam) * math.radians(CameraConfig().pan_deg)
+            offset = decision.camera_obs.camera_offset_rad + pan_steps(cam) * math.radians(self.robot.camera.pan_deg)
             self.counters.before_step(self, wrap_angle(offset))
-        return nav, cam
+        return nav, cam, decision
 
 
 _SUITE: EpisodeSuite | None = None

@@ -5,7 +5,7 @@ import pytest
 
 from activenav.agent import Agent, StackConfig
 from activenav.camera import make_camera_policy
-from activenav.episode_loop import WorldCache, episode_context, run_episode, world_views
+from activenav.episode_loop import WorldCache, agent_observation, episode_context, run_episode
 from activenav.navigation import nav_policy_factory
 from activenav.robot import RobotConfig
 from activenav.sim.actions import CameraAction, NavAction
@@ -18,19 +18,34 @@ def _task(suite, episode, worlds):
     return MultiONTask(world, suite.navgrid(episode.scene_id))
 
 
+def _start(agent, task, episode, context=None):
+    """Reset `task` to `episode` and `agent` to its context; the first observation."""
+    frame = task.reset(episode)
+    agent.reset(np.random.default_rng(0), context if context is not None else episode_context(task, agent.robot))
+    return agent_observation(task, agent, frame)
+
+
+def _step(agent, task, obs):
+    """One step of the loop: the agent acts on `obs`, the task steps; the next observation."""
+    nav, cam, _ = agent.act(obs)
+    step = task.step(nav, cam)
+    return agent_observation(task, agent, step.observation, step)
+
+
 def test_initial_sweep_then_policy_and_heuristic_only_when_needed():
     suite, worlds = EpisodeSuite(SuiteSpec(num_goals=1)), WorldCache()
     episode = suite.episode(2)
     for camera, wants in (("fixed", False), ("heuristic", True)):
         agent = Agent(nav_policy_factory("fbe"), make_camera_policy(camera))
         task = _task(suite, episode, worlds)
-        agent.reset(task.reset(episode), np.random.default_rng(0), episode_context(task, agent.robot), world_views(task.world))
+        obs = _start(agent, task, episode)
         actions = []
         for _ in range(5):
-            nav, cam = agent.act()
+            nav, cam, decision = agent.act(obs)
             actions.append((nav, cam))
-            assert (agent.decision.heuristic is not None) == wants
-            agent.observe(task.step(nav, cam))
+            assert decision is agent.decision and (decision.heuristic is not None) == wants
+            step = task.step(nav, cam)
+            obs = agent_observation(task, agent, step.observation, step)
         # official start: three body-left + camera-left steps (a 90 degree sweep)
         assert actions[:3] == [(NavAction.TURN_LEFT, CameraAction.LEFT)] * 3
     worlds.close()
@@ -43,7 +58,9 @@ def test_multi_fixed_maps_four_views_at_once():
     for camera in ("fixed", "multi-fixed"):
         agent = Agent(nav_policy_factory("fbe"), make_camera_policy(camera))
         task = _task(suite, episode, worlds)
-        agent.reset(task.reset(episode), np.random.default_rng(0), episode_context(task, agent.robot), world_views(task.world))
+        obs = _start(agent, task, episode)
+        assert len(obs.extra_views) == (3 if camera == "multi-fixed" else 0)
+        agent.observe(obs)
         areas[camera] = agent.mapper.explored_area_m2
     # four 79-degree views cover far more of the surroundings than one
     assert areas["multi-fixed"] > 1.5 * areas["fixed"] > 0
@@ -81,14 +98,18 @@ def test_ground_truth_planners_need_the_truth_and_others_do_not():
     first = task.reset(episode)
     blind = dataclasses.replace(episode_context(task, RobotConfig()), truth=None)
     agent = Agent(nav_policy_factory("fbe"), make_camera_policy("fixed"))
-    agent.reset(first, np.random.default_rng(0), blind)
+    obs = _start(agent, task, episode, blind)
     for _ in range(10):
-        agent.observe(task.step(*agent.act()))
+        obs = _step(agent, task, obs)
+    first = task.reset(episode)
     oracle = Agent(nav_policy_factory("oracle"), make_camera_policy("fixed"))
+    oracle.reset(np.random.default_rng(0), blind)
     with pytest.raises(ValueError, match="oracle planner plans on the ground truth"):
-        oracle.reset(first, np.random.default_rng(0), blind)
-    with pytest.raises(ValueError, match="pass a ViewSource"):
-        Agent(nav_policy_factory("fbe"), make_camera_policy("multi-fixed")).reset(first, np.random.default_rng(0), blind)
+        oracle.observe(agent_observation(task, oracle, first))
+    multi = Agent(nav_policy_factory("fbe"), make_camera_policy("multi-fixed"))
+    multi.reset(np.random.default_rng(0), blind)
+    with pytest.raises(ValueError, match="takes 3 extra views"):  # an observation without them
+        multi.observe(agent_observation(task, agent, first))
     worlds.close()
 
 
@@ -131,19 +152,20 @@ def test_one_robot_config_reaches_every_part():
     worlds = WorldCache(camera=robot.camera)
     episode = suite.episode(0)
     task = _task(suite, episode, worlds)
-    first = task.reset(episode)
+    task.reset(episode)
     context = episode_context(task, robot)
     assert context.robot is robot
-    agent.reset(first, np.random.default_rng(0), context, world_views(task.world))
+    obs = _start(agent, task, episode, context)
+    agent.observe(obs)
     follower = agent.nav_policy.config.navigator.follower
     assert (follower.robot_radius_m, follower.turn_deg) == (0.15, 15.0)
     assert agent.mapper.grid.resolution_m == 0.1 and agent.mapper.grid.rows == 1000
     for _ in range(5):
-        agent.observe(task.step(*agent.act()))
+        obs = _step(agent, task, obs)
     with pytest.raises(ValueError, match="the world simulates"):
         episode_context(task, RobotConfig())
     with pytest.raises(ValueError, match="is not the one this agent was built for"):
-        build_agent("fbe", "fixed", None, np.random.default_rng(0)).reset(first, np.random.default_rng(0), context)
+        build_agent("fbe", "fixed", None, np.random.default_rng(0)).reset(np.random.default_rng(0), context)
     worlds.close()
 
 
@@ -155,10 +177,10 @@ def test_the_lookahead_camera_gets_the_bearing_of_the_path_ahead():
     camera = make_camera_policy("lookahead", ahead_m=2.0)
     agent = Agent(nav_policy_factory("fbe"), camera)
     task = _task(suite, episode, worlds)
-    agent.reset(task.reset(episode), np.random.default_rng(0), episode_context(task, agent.robot), world_views(task.world))
+    step_obs = _start(agent, task, episode)
     checked, off_body = 0, 0
     for _ in range(60):
-        nav, cam = agent.act()
+        nav, cam, _ = agent.act(step_obs)
         obs, path = agent.decision.camera_obs, agent.nav_policy.path
         if agent.steps >= agent.config.initial_sweep_steps:
             assert (obs.path_angle_rad is None) == (path is None or not len(path))
@@ -178,6 +200,7 @@ def test_the_lookahead_camera_gets_the_bearing_of_the_path_ahead():
             off_body += abs(obs.camera_offset_rad) > 0.1  # camera yaw, not body yaw, is the reference
         if task.done:
             break
-        agent.observe(task.step(nav, cam))
+        step = task.step(nav, cam)
+        step_obs = agent_observation(task, agent, step.observation, step)
     assert checked > 20 and off_body > 0
     worlds.close()

@@ -43,7 +43,7 @@ import numpy as np
 from activenav.agent import Agent, NavPolicyFactory, StackConfig, step_reward
 from activenav.camera.base import LookaheadCameraPolicy, executed_action
 from activenav.camera.reward import RewardConfig
-from activenav.episode_loop import WorldCache, episode_context, world_views
+from activenav.episode_loop import WorldCache, agent_observation, episode_context
 from activenav.navigation import nav_policy_factory
 from activenav.registry import ACTION_FRAMES
 from activenav.robot import RobotConfig
@@ -144,7 +144,9 @@ class CameraTrainingEnv:
         for _ in range(MAX_RESET_ATTEMPTS):
             episode = self._draw_episode(rng)
             first = self.task.reset(episode)
-            self.agent.reset(first, rng, episode_context(self.task, self.agent.robot), world_views(self.task.world))
+            self.agent.reset(rng, episode_context(self.task, self.agent.robot))
+            obs = agent_observation(self.task, self.agent, first)
+            self.agent.observe(obs)
             # semantic values (category + 1) of the episode's goals not seen yet; what the first
             # frame and the forced sweep show earns nothing
             self._unseen_goals = {GOAL_COLOURS.index(category) + 1 for category, _, _ in episode.goals}
@@ -152,9 +154,10 @@ class CameraTrainingEnv:
             for _ in range(self.config.stack.initial_sweep_steps):
                 if self.task.done:
                     break
-                nav, cam = self.agent.act()  # the forced sweep (camera LEFT)
+                nav, cam, _ = self.agent.act(obs)  # the forced sweep (camera LEFT)
                 step = self.task.step(nav, cam)
-                self.agent.observe(step)
+                obs = agent_observation(self.task, self.agent, step.observation, step)
+                self.agent.observe(obs)
                 self._new_goals_seen(step.observation.semantic)
             try:
                 self._last_obs = self._prepare()
@@ -188,7 +191,7 @@ class CameraTrainingEnv:
         camera = executed_action(choice, self.config.action_frame, decision.camera_obs,
                                  math.radians(world.camera_cfg.pan_deg), math.radians(world.agent_cfg.turn_deg), self._rule)
         result = self.task.step(decision.nav, self.agent.coordinate(camera))
-        self.agent.observe(result)
+        self.agent.observe(agent_observation(self.task, self.agent, result.observation, result))
         progress_m = 0.0
         if left_before_m is not None:  # the goal it found has 0 left; otherwise the same goal's distance now
             progress_m = left_before_m - (0.0 if result.found_goal else self._goal_distance_m())

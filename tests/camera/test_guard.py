@@ -79,11 +79,11 @@ def test_the_guard_inside_an_episode_overrides_only_blind_forward_steps():
     seen = []
     real_act = Agent.act
 
-    def act():
-        nav, cam = real_act(agent)
-        want = agent.camera_policy.act(agent.decision.camera_obs)  # what the policy asked for (stateless)
-        seen.append((agent.decision.guarded, nav, cam, want))
-        return nav, cam
+    def act(obs):
+        nav, cam, decision = real_act(agent, obs)
+        want = agent.camera_policy.act(decision.camera_obs)  # what the policy asked for (stateless)
+        seen.append((decision.guarded, nav, cam, want))
+        return nav, cam, decision
 
     agent.act = act
     suite = EpisodeSuite(SuiteSpec(num_goals=1))

@@ -58,16 +58,10 @@ def record_episode(planner: str, camera: str, index: int) -> dict:
         def __getattr__(self, name):
             return getattr(self.inner, name)
 
-        def act(self):
-            nav, cam = self.inner.act()
+        def act(self, obs):
+            nav, cam, decision = self.inner.act(obs)
             actions.append(f"{int(nav)}{int(cam)}")
-            return nav, cam
-
-        def observe(self, step):
-            self.inner.observe(step)
-
-        def reset(self, observation, rng_, context, views=None):
-            self.inner.reset(observation, rng_, context, views)
+            return nav, cam, decision
 
     result = run_episode(suite, episode, Recorder(agent), rng, max_steps=500, hook=hook)
     m = result.metrics
