@@ -1,4 +1,5 @@
-"""The one list of each kind of named choice: navigation planners, camera policies, action frames.
+"""The one list of each kind of named choice: navigation planners, camera policies, scene-id
+schemes, action frames.
 
 Each entry names the object that builds it ("module:attribute", imported only when asked for, so
 the CLI can offer the choices and their help without importing torch, numba or pybullet) and says
@@ -49,6 +50,14 @@ CAMERAS: dict[str, Entry] = {
                          "four fixed cameras (front, left, back, right) mapped at once: the reference"),
 }
 """Camera name -> policy constructor (activenav.camera.make_camera_policy passes what each takes)."""
+
+SCENE_SCHEMES: dict[str, Entry] = {
+    "procedural": Entry("activenav.sim.scenes:procedural_scene", "procedural:<seed>[:<size_m>], an embedded generated house"),
+    "house": Entry("activenav.sim.scenes:house_scene", "house:<seed>, a house of the multi-room benchmark"),
+    "lifull": Entry("activenav.sim.scenes:lifull_scene", "lifull:<stem> or lifull:<plan.txt>, a LIFULL floor plan"),
+    "rosmap": Entry("activenav.sim.scenes:rosmap_scene", "rosmap:<map.yaml>, a ROS map_server map"),
+}
+"""Scene-id scheme -> the loader `activenav.sim.scenes.load_scene` builds a "<scheme>:..." id with."""
 
 ACTION_FRAMES: dict[str, str] = {
     "world": "pans of the camera's world heading, as the paper's (NONE keeps the heading while the body turns)",

@@ -32,6 +32,21 @@ def test_bad_ids(bad):
     assert str(info.value).startswith(bad)
 
 
+def test_every_registered_scheme_loads_its_ids(tmp_path):
+    """The registry's schemes are what load_scene reads: each one's loader builds a scene with the
+    id it was given, and a scheme outside it is refused with the list."""
+    from activenav.registry import SCENE_SCHEMES
+
+    make_data(tmp_path)
+    ids = {"procedural": "procedural:5", "house": "house:3", "lifull": f"lifull:{tmp_path / 'abc.txt'}",
+           "rosmap": f"rosmap:{tmp_path / 'm.yaml'}"}
+    assert set(SCENE_SCHEMES) == set(ids)
+    for scheme, scene_id in ids.items():
+        assert load_scene(scene_id).scene_id == scene_id, scheme
+    with pytest.raises(SceneFormatError, match=r"unknown scene scheme 'foo' \(procedural, house, lifull, rosmap\)"):
+        load_scene("foo:bar")
+
+
 def test_lifull_and_rosmap_ids(tmp_path):
     make_data(tmp_path)
     scene = load_scene("lifull:abc", scenes_root=tmp_path)

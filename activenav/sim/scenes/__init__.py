@@ -68,7 +68,8 @@ def lifull_split(stem: str) -> str:
     return "train" if bucket < 8 else ("val" if bucket == 8 else "test")
 
 
-def _procedural(scene_id: str, rest: str) -> Scene:
+def procedural_scene(scene_id: str, rest: str, scenes_root: Path | None = None) -> Scene:
+    """'procedural:<seed>[:<size_m>]' (module docstring)."""
     parts = rest.split(":")
     try:
         seed = int(parts[0])
@@ -83,7 +84,8 @@ def _procedural(scene_id: str, rest: str) -> Scene:
         raise SceneFormatError(scene_id, str(err)) from None
 
 
-def _house(scene_id: str, rest: str) -> Scene:
+def house_scene(scene_id: str, rest: str, scenes_root: Path | None = None) -> Scene:
+    """'house:<seed>' (module docstring)."""
     try:
         seed = int(rest)
         house_split(seed)
@@ -92,7 +94,8 @@ def _house(scene_id: str, rest: str) -> Scene:
     return generate_multiroom_house(seed)
 
 
-def _lifull(scene_id: str, rest: str, scenes_root: Path | None) -> Scene:
+def lifull_scene(scene_id: str, rest: str, scenes_root: Path | None = None) -> Scene:
+    """'lifull:<stem>' in `scenes_root` (default: the shared LIFULL folder) or 'lifull:<path>'."""
     if "/" in rest or rest.endswith(".txt"):
         path = Path(rest)
     else:
@@ -105,7 +108,8 @@ def _lifull(scene_id: str, rest: str, scenes_root: Path | None) -> Scene:
     return load_lifull(path, scene_id=scene_id)
 
 
-def _rosmap(scene_id: str, rest: str) -> Scene:
+def rosmap_scene(scene_id: str, rest: str, scenes_root: Path | None = None) -> Scene:
+    """'rosmap:<yaml>', relative paths also tried from the shared folder."""
     path = Path(rest)
     root = shared_root()
     if not path.is_file() and not path.is_absolute() and root is not None and (root / path).is_file():
@@ -118,18 +122,14 @@ def _rosmap(scene_id: str, rest: str) -> Scene:
 def load_scene(scene_id: str, scenes_root: Path | None = None) -> Scene:
     """Build the Scene a scene id names (schemes in the module docstring). scenes_root: the folder
     of LIFULL plans for 'lifull:<stem>' ids."""
+    from activenav.registry import SCENE_SCHEMES
+
     scheme, sep, rest = scene_id.partition(":")
     if not sep or not rest:
-        raise SceneFormatError(scene_id, "scene id must be procedural:<seed>, house:<seed>, lifull:<stem> or rosmap:<yaml>")
-    if scheme == "procedural":
-        return _procedural(scene_id, rest)
-    if scheme == "house":
-        return _house(scene_id, rest)
-    if scheme == "lifull":
-        return _lifull(scene_id, rest, scenes_root)
-    if scheme == "rosmap":
-        return _rosmap(scene_id, rest)
-    raise SceneFormatError(scene_id, f"unknown scene scheme '{scheme}' (procedural, house, lifull, rosmap)")
+        raise SceneFormatError(scene_id, f"scene id must be <scheme>:<...>, scheme one of {', '.join(SCENE_SCHEMES)}")
+    if scheme not in SCENE_SCHEMES:
+        raise SceneFormatError(scene_id, f"unknown scene scheme '{scheme}' ({', '.join(SCENE_SCHEMES)})")
+    return SCENE_SCHEMES[scheme].load()(scene_id, rest, scenes_root)
 
 
 def _lifull_id(path: Path) -> str:
