@@ -103,8 +103,10 @@ def train_camera_command(args: argparse.Namespace) -> int:
                          "entropy": f"{m['entropy']:.3f}"}, refresh=False)
 
     try:
-        train(cfg, EnvFactory(tuple(ids), args.max_steps, reward_from_args(args), args.action_frame), out,
-              net_config=ExpoNetConfig(action_frame=args.action_frame), resume=args.resume,
+        net_config = ExpoNetConfig(action_frame=args.action_frame)  # the rule's settings: the network's, in both
+        rule = (net_config.lookahead_ahead_m, net_config.lookahead_max_offset_deg)
+        train(cfg, EnvFactory(tuple(ids), args.max_steps, reward_from_args(args), args.action_frame, rule), out,
+              net_config=net_config, resume=args.resume,
               on_update=on_update, ray_address=args.ray)
     finally:
         bar.close()

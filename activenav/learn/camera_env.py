@@ -41,7 +41,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from activenav.agent import Agent, NavPolicyFactory, StackConfig, step_reward
-from activenav.camera.base import LookaheadCameraPolicy, executed_action
+from activenav.camera.base import (LOOKAHEAD_AHEAD_M, LOOKAHEAD_MAX_OFFSET_DEG, LookaheadCameraPolicy,
+                                   executed_action)
 from activenav.camera.reward import RewardConfig
 from activenav.episode_loop import WorldCache, agent_observation, episode_context
 from activenav.navigation import nav_policy_factory
@@ -77,10 +78,14 @@ class TrainEnvConfig:
     action_frame: str = "world"
     """What the learner's actions are relative to (`activenav.registry.ACTION_FRAMES`, executed by
     `camera.base.executed_action`; `ExpoNetConfig.action_frame`): "world" pans as the paper's,
-    "body" (NONE is the fixed camera) or "lookahead" (NONE is `LookaheadCameraPolicy()`; the turn
+    "body" (NONE is the fixed camera) or "lookahead" (NONE is the look-ahead rule with `lookahead`; the turn
     penalty is then paid for a choice other than NONE, asking to depart from the rule, even where
     one pan step executes it as the rule's own move, instead of for a change of the
     camera-to-body offset)."""
+    lookahead: tuple[float, float] = (LOOKAHEAD_AHEAD_M, LOOKAHEAD_MAX_OFFSET_DEG)
+    """(ahead_m, max_offset_deg) of the look-ahead rule the "lookahead" frame acts relative to: the
+    network's `ExpoNetConfig.lookahead_ahead_m` / `lookahead_max_offset_deg`, which the policy
+    reads back in episodes (`activenav.app.train` passes the same pair to both)."""
     crop_size: int | None = 50
     """Side of the crop returned in observations: the full crop sampled by nearest neighbour at
     `crop_sample_index(full, crop_size)` (the cells ExpoNet's own resize would pick, so the
@@ -107,7 +112,8 @@ class CameraTrainingEnv:
         nav = make_nav_policy if make_nav_policy is not None else nav_policy_factory("fbe")
         # the agent never runs its camera policy (the learner takes its place); the look-ahead rule
         # is there for the path bearing it asks the agent for and that the lookahead frame reads
-        self._rule = LookaheadCameraPolicy(robot=robot) if config.action_frame == "lookahead" else None
+        self._rule = (LookaheadCameraPolicy(*config.lookahead, robot=robot)
+                      if config.action_frame == "lookahead" else None)
         self.agent = Agent(nav, camera_policy=self._rule, config=config.stack, robot=robot, always_heuristic=True)
         self._suite = EpisodeSuite(SuiteSpec(), agent=robot.body)
         self._worlds = WorldCache(camera=robot.camera)

@@ -15,6 +15,7 @@ import logging
 from dataclasses import dataclass
 from pathlib import Path
 
+from activenav.camera.base import LOOKAHEAD_AHEAD_M, LOOKAHEAD_MAX_OFFSET_DEG
 from activenav.camera.reward import RewardConfig
 from activenav.errors import InputError
 from activenav.sim.scenes import default_lifull_root, lifull_split, scene_ids_from_path
@@ -62,6 +63,8 @@ class EnvFactory:
     max_steps: int = 500
     reward: RewardConfig = RewardConfig()
     action_frame: str = "world"
+    lookahead: tuple[float, float] = (LOOKAHEAD_AHEAD_M, LOOKAHEAD_MAX_OFFSET_DEG)
+    """The look-ahead rule's (ahead_m, max_offset_deg), `TrainEnvConfig.lookahead`."""
 
     def __call__(self, index: int):
         from activenav.learn.camera_env import CameraTrainingEnv, TrainEnvConfig
@@ -69,7 +72,7 @@ class EnvFactory:
 
         return CameraTrainingEnv(self.scene_ids, config=TrainEnvConfig(
             task=TaskConfig(max_steps=self.max_steps), reward=self.reward,
-            action_frame=self.action_frame))
+            action_frame=self.action_frame, lookahead=self.lookahead))
 
 
 def minibatches_for(num_envs: int, wanted: int = 4) -> int:

@@ -401,3 +401,16 @@ def test_lookahead_relative_actions_make_action_0_the_lookahead_rule():
                 assert turns == [-0.5] * steps
         finally:
             env.close()
+
+
+def test_the_lookahead_frame_acts_relative_to_the_rule_it_is_given():
+    """The rule of the lookahead frame is the one the env is configured with (the trainer passes the
+    network's settings, which the policy reads back in episodes), not a default of its own."""
+    from activenav.learn.train_camera import EnvFactory
+
+    env = CameraTrainingEnv(["procedural:1"], config=TrainEnvConfig(action_frame="lookahead", lookahead=(2.0, 45.0)))
+    assert (env._rule.aim_ahead_m, env._rule.max_offset_deg) == (2.0, 45.0)
+    assert env.agent.camera_policy is env._rule  # the agent asks for the path bearing at 2 m
+    made = EnvFactory(("procedural:1",), action_frame="lookahead", lookahead=(1.5, 20.0))(0)
+    assert (made._rule.aim_ahead_m, made._rule.max_offset_deg) == (1.5, 20.0)
+    assert CameraTrainingEnv(["procedural:1"])._rule is None  # the world frame has no rule
