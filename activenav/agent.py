@@ -5,7 +5,7 @@ Used by `activenav run`, `activenav eval` and the camera-training env (which rep
 policy by the learner). Step order (DESIGN.md section 1; activenav.episode_loop builds each
 `Observation` from the simulator):
 
-    agent.reset(rng, context)                        # context: goals, robot, ground truth
+    agent.reset(rng, context)                        # context: the robot (+ ground truth for the oracle)
     obs = observation(task.reset(episode))
     while not task.done:
         nav, cam, info = agent.act(obs)              # = observe(obs) + prepare() + camera policy
@@ -13,7 +13,7 @@ policy by the learner). Step order (DESIGN.md section 1; activenav.episode_loop 
 
 The agent never reads the simulator: it sees `Observation`s (depth, semantic, body and camera
 pose, the goal to find now, the extra views its camera policy asks for, and what the previous
-action did) and an `EpisodeContext` given at reset (the goals in order, the robot, and the ground
+action did) and an `EpisodeContext` given at reset (the robot, and the ground
 truth that only ground-truth policies such as the oracle may use). On a robot, the same calls are
 made with its own frames, odometry and detector.
 
@@ -99,8 +99,6 @@ class EpisodeTruth:
 class EpisodeContext:
     """What the agent is told when an episode starts (module docstring)."""
 
-    goal_categories: tuple[int, ...]
-    """Category index (GOAL_COLOURS order) of every goal still to find, in order."""
     robot: RobotConfig = field(default_factory=RobotConfig)
     """The robot the episode runs (body, camera, maps): the planners' costmaps and path follower
     assume its body, a policy with a model of its own depth frames its camera (activenav.robot).

@@ -28,8 +28,8 @@ TinyRenderer, see benchmarks/bench_sim.py); RGB still comes from pybullet when a
 
 
 def episode_context(task: MultiONTask, robot: RobotConfig) -> EpisodeContext:
-    """The context the agent of `robot` is given for the episode `task` was just reset to: the goals
-    still to find, the robot and the ground truth (for the oracle and OccAnt-GT). ValueError when
+    """The context the agent of `robot` is given for the episode `task` was just reset to: the robot
+    and the ground truth (for the oracle and OccAnt-GT). ValueError when
     the world simulates another body or camera than `robot`'s."""
     episode, world = task.episode, task.world
     if (world.agent_cfg, world.camera_cfg) != (robot.body, robot.camera):
@@ -37,7 +37,7 @@ def episode_context(task: MultiONTask, robot: RobotConfig) -> EpisodeContext:
                          f"{robot.body} with {robot.camera}")
     goals = tuple((GOAL_COLOURS.index(c), x, y) for c, x, y in episode.goals)
     truth = EpisodeTruth(task.navgrid, goals)
-    return EpisodeContext(tuple(g[0] for g in goals[task.goals_found:]), robot, truth)
+    return EpisodeContext(robot, truth)
 
 
 def agent_observation(task: MultiONTask, agent: Agent, frame, step: TaskStep | None = None) -> Observation:

@@ -97,7 +97,8 @@ def occant_factory(checkpoint: Path | None = None) -> NavPolicyFactory:
 
     def make(context, grid, rng):
         try:
-            return OccAntExplorer(model, rng, grid, context.robot.sensor(), context.robot.explorer())
+            return OccAntExplorer(model, rng, grid, context.robot.sensor(), context.robot.explorer(),
+                                  local=context.robot.local_map())
         except ValueError as err:  # a model made for another map geometry
             raise CheckpointError(path, str(err)) from None
 

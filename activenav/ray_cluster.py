@@ -96,7 +96,7 @@ class _JobActor:
 
 
 def execute_on_ray(jobs: list, make_runner: Callable, run_job: Callable, address: str, actors: int | None,
-                   on_outcome: Callable) -> None:
+                   on_outcome: Callable, what: str = "job actors") -> None:
     """Run `jobs` on a Ray cluster: `actors` actors (default and at most one per CPU of the
     cluster, `actors_for`) each build a runner with make_runner() and turn a job into an outcome
     with run_job(runner, job); on_outcome(outcome) is called here as each finishes (in any order).
@@ -104,7 +104,7 @@ def execute_on_ray(jobs: list, make_runner: Callable, run_job: Callable, address
     with connected(address) as ray:
         from ray.util import ActorPool
 
-        count = min(actors_for(ray, actors, "eval actors"), len(jobs))
+        count = min(actors_for(ray, actors, what), len(jobs))
         actor = ray.remote(num_cpus=1)(_JobActor)
         pool = ActorPool([actor.remote(make_runner, run_job, logging.getLogger().level, os.getcwd())
                           for _ in range(count)])

@@ -34,12 +34,12 @@ def action_shares(checkpoint: str, suite: EpisodeSuite, episodes: int, camera: s
         agent = build_agent("fbe", camera, checkpoint, rng)
         act = agent.act
 
-        def counted_act(act=act, agent=agent):
-            nav, cam = act()
+        def counted_act(obs, act=act, agent=agent):
+            nav, cam, decision = act(obs)
             if agent.steps >= agent.config.initial_sweep_steps:
                 counts[(None, CameraAction(cam))] += 1
                 counts[(NavAction(nav), CameraAction(cam))] += 1
-            return nav, cam
+            return nav, cam, decision
 
         agent.act = counted_act
         run_episode(suite, suite.episode(index), agent, rng)

@@ -52,8 +52,8 @@ from activenav.episode_loop import run_episode
 from activenav.io.atomic import open_append, write_text
 from activenav.io.model_files import file_digest
 from activenav.navigation import fbe_factory
+from activenav.robot import RobotConfig
 from activenav.sim.actions import NavAction
-from activenav.sim.config import AgentConfig, CameraConfig
 from activenav.suite import EpisodeSuite, SuiteSpec
 from mapping.grid import wrap_angle
 
@@ -120,9 +120,9 @@ def parse_variant(name: str, checkpoints: dict[str, str]) -> Variant:
 class Counters:
     """The StepHook that counts what the module docstring lists."""
 
-    def __init__(self):
-        self.probe = LookAheadGuard(GuardConfig(), CameraConfig().pan_deg, AgentConfig().turn_deg)
-        body = AgentConfig()
+    def __init__(self, robot: RobotConfig):
+        self.probe = LookAheadGuard(GuardConfig(), robot.camera.pan_deg, robot.body.turn_deg)
+        body = robot.body
         self.swept = GuardConfig(look_ahead_m=body.step_m + body.radius_m, half_width_m=body.radius_m)
         self.max_offset_rad = math.radians(GuardConfig().max_offset_deg)
         self.counts = dict.fromkeys(COUNTS, 0.0)
@@ -196,7 +196,7 @@ def run_one(job: tuple) -> dict:
     policy = make_camera_policy(variant.camera, rng=rng, checkpoint=variant.checkpoint, **dict(variant.camera_kwargs))
     agent = CountingAgent(fbe_factory(variant.unknown_weight), policy, StackConfig(guard=variant.guard),
                           always_heuristic=True)
-    agent.counters = Counters()
+    agent.counters = Counters(agent.robot)
     result = run_episode(_SUITE, _SUITE.episode(index), agent, rng, max_steps=max_steps, hook=agent.counters)
     record = {"episode_index": index, "success": float(result.metrics.success), "spl": float(result.metrics.spl),
               "collisions": float(result.collisions), "walked_m": result.walked_m, "steps": result.steps,

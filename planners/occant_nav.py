@@ -18,7 +18,7 @@ import numpy as np
 from mapping.cells import EXPLORED, OBSTACLE
 from mapping.grid import GridSpec
 from mapping.mapper import Mapper
-from mapping.projection import SensorSpec
+from mapping.projection import LocalMapSpec, SensorSpec
 from planners.fbe import ExplorerConfig, FrontierExplorer, InnerExplorerPolicy
 from planners.occant import OccAntModel
 from planners.policy import PathPlanner
@@ -43,10 +43,10 @@ class OccAntExplorer(InnerExplorerPolicy):
 
     def __init__(self, model: OccAntModel, rng: np.random.Generator, grid: GridSpec, sensor: SensorSpec = SensorSpec(),
                  config: ExplorerConfig = ExplorerConfig(), occupied_threshold: float = PLANNING_OCCUPIED_THRESHOLD,
-                 planner: PathPlanner | None = None):
+                 planner: PathPlanner | None = None, local: LocalMapSpec = LocalMapSpec()):
         self.model = model
         self.occupied_threshold = occupied_threshold
-        self.mapper = Mapper(grid, sensor)
+        self.mapper = Mapper(grid, sensor, local)
         local, cfg = self.mapper.projector.local, model.config
         if (local.size_cells, local.resolution_m) != (cfg.size_cells, cfg.resolution_m):
             raise ValueError(f"the anticipation model works on {cfg.size_cells}-cell windows of {cfg.resolution_m} m "

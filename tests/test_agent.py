@@ -6,6 +6,7 @@ import pytest
 from activenav.agent import Agent, StackConfig
 from activenav.camera import make_camera_policy
 from activenav.episode_loop import WorldCache, agent_observation, episode_context, run_episode
+from activenav.errors import CheckpointError
 from activenav.navigation import nav_policy_factory
 from activenav.robot import RobotConfig
 from activenav.sim.actions import CameraAction, NavAction
@@ -162,6 +163,14 @@ def test_one_robot_config_reaches_every_part():
     assert agent.mapper.grid.resolution_m == 0.1 and agent.mapper.grid.rows == 1000
     for _ in range(5):
         obs = _step(agent, task, obs)
+    for planner in ("oracle", "occant-gt"):  # the ground-truth planners plan for the robot's body too
+        gt = build_agent(planner, "fixed", None, np.random.default_rng(0), robot=robot)
+        gt.observe(_start(gt, task, episode, context))
+        navigator = gt.nav_policy.config.navigator if planner == "oracle" else gt.nav_policy.explorer.config.navigator
+        assert (navigator.follower.robot_radius_m, navigator.costmap.robot_radius_m) == (0.15, 0.15)
+    occant = build_agent("occant", "fixed", None, np.random.default_rng(0), robot=robot)
+    with pytest.raises(CheckpointError, match="occant.pt: the anticipation model works on 61-cell windows of 0.08 m"):
+        occant.observe(_start(occant, task, episode, context))  # the shipped model was made for 0.08 m cells
     with pytest.raises(ValueError, match="the world simulates"):
         episode_context(task, RobotConfig())
     with pytest.raises(ValueError, match="is not the one this agent was built for"):

@@ -11,7 +11,7 @@ Layout of `--out DIR`:
 - `explored_area.png`, `success_vs_budget.png`: the figures.
 
 Episode N of an evaluation is exactly `activenav run --episode N` with the same settings: the same
-suite, the same rng seeded with (seed, N), an agent built the same way (runner.build_agent).
+suite, the same rng seeded with (seed, N), an agent built the same way (activenav.app.run.build_agent).
 With `--workers N > 1` episodes run in N 'spawn' processes, each with its own suite, world cache
 and agents (with `--ray`, on N Ray actors: activenav.ray_cluster); results come back per episode
 to the parent, the only writer of the files.
@@ -184,7 +184,7 @@ def execute(jobs: list[EvalJob], setup: EvalSetup, workers: int | None, on_recor
         from activenav.ray_cluster import execute_on_ray
 
         execute_on_ray(jobs, partial(EpisodeRunner, setup), job_outcome, ray_address, workers,
-                       lambda outcome: on_record(raise_if_failed(outcome)))
+                       lambda outcome: on_record(raise_if_failed(outcome)), "eval actors")
         return
     workers = workers or 1
     if workers <= 1 or len(jobs) == 1:

@@ -40,8 +40,7 @@ import numpy as np
 
 from activenav.errors import SceneFormatError
 from activenav.io.atomic import replacing
-from activenav.sim.camera import mapping_sensor
-from activenav.sim.config import CameraConfig
+from activenav.robot import RobotConfig
 from activenav.sim.navgrid import INTERIOR_MASK_KEY, build_navgrid, rasterize_boxes
 from activenav.sim.scene import Box, Scene
 from activenav.sim.scenes import lifull_split, load_scene, shared_root
@@ -185,7 +184,7 @@ def scene_ids(split: str, config: DataConfig) -> list[str]:
 
 
 def scene_samples(scene: Scene, count: int, rng: np.random.Generator, config: DataConfig,
-                  projector: Projector, camera: CameraConfig = CameraConfig()) -> dict[str, np.ndarray]:
+                  projector: Projector, robot: RobotConfig = RobotConfig()) -> dict[str, np.ndarray]:
     """`count` samples of one scene: bool inputs (k, 2, n, n), labels (k, 2, n, n), mask (k, n, n);
     k < count only when free poses are too rare (MAX_POSE_TRIES draws per sample)."""
     n = projector.local.size_cells
@@ -200,7 +199,7 @@ def scene_samples(scene: Scene, count: int, rng: np.random.Generator, config: Da
         return {"inputs": inputs[:0], "labels": labels[:0], "mask": mask[:0]}
     local = np.zeros(projector.shape, dtype=np.uint8)
     i, tries = 0, 0
-    with World(scene, camera=camera, renderer=config.renderer) as world:
+    with World(scene, agent=robot.body, camera=robot.camera, renderer=config.renderer) as world:
         while i < count and tries < MAX_POSE_TRIES * count:
             tries += 1
             pick, yaw = int(rng.integers(0, rows.size)), float(rng.uniform(-math.pi, math.pi))
@@ -230,7 +229,7 @@ def _write_shard(path: Path, parts: list[dict], ids: list[str]) -> None:
 
 
 def generate_split(split: str, out_dir: str | Path, config: DataConfig = DataConfig(),
-                   camera: CameraConfig = CameraConfig(), progress: bool = False) -> list[Path]:
+                   robot: RobotConfig = RobotConfig(), progress: bool = False) -> list[Path]:
     """Render every scene of a split and write npz shards `<split>-NNN.npz` into out_dir (created).
 
     Deterministic for a given config. Plans that fail to load are skipped with a warning.
@@ -239,7 +238,7 @@ def generate_split(split: str, out_dir: str | Path, config: DataConfig = DataCon
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    projector = Projector(mapping_sensor(camera), LocalMapSpec())
+    projector = Projector(robot.sensor(), robot.local_map())
     rng = np.random.default_rng([config.seed, SPLITS.index(split), 1])
     written, parts, ids, held = [], [], [], 0
     for sid in tqdm(scene_ids(split, config), desc=f"occant data {split}", disable=not progress, unit="scene"):
@@ -248,7 +247,7 @@ def generate_split(split: str, out_dir: str | Path, config: DataConfig = DataCon
         except SceneFormatError as err:
             log.warning("skipping %s: %s", sid, err)
             continue
-        part = scene_samples(scene, config.samples_per_scene, rng, config, projector, camera)
+        part = scene_samples(scene, config.samples_per_scene, rng, config, projector, robot)
         parts.append(part)
         ids += [sid] * len(part["mask"])
         held += len(part["mask"])
