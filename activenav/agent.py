@@ -157,7 +157,7 @@ class Agent:
             camera_policy.check_map(self.mapper.projector.local.resolution_m, self.mapper.crop_cells)
         res_m = self.mapper.projector.local.resolution_m  # the global grid's (Mapper checks they agree)
         self._window_path_length = WindowPathLength(
-            AStarPlanner(), res_m, config.heuristic.max_path_factor * config.heuristic.radius_cells * res_m)
+            AStarPlanner(), res_m, config.heuristic.max_path_factor * config.heuristic.radius_m)
         self.always_heuristic = always_heuristic
         self.extra_views_rad: tuple[float, ...] = tuple(
             o for o in (() if camera_policy is None else camera_policy.extra_views_rad) if abs(o) > 1e-9)

@@ -45,5 +45,11 @@ class MapGeometry:
         return self.cells(self.crop_extent_m)
 
 
+def cells_of(length_m: float, resolution_m: float) -> int:
+    """Whole cells nearest to `length_m` at `resolution_m`: how every setting given in metres
+    (costmap margin, frontier size, update radius, ...) becomes a cell count at the map's resolution."""
+    return int(round(length_m / resolution_m))
+
+
 DEFAULT_MAP = MapGeometry()
 """The project's map (DESIGN.md); 3000 / 61 / 125 cells."""

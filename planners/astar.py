@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mapping.geometry import cells_of
 from planners.costmap import INSCRIBED, Costmap
 from planners.errors import GoalOccupied, NoPathFound, StartOccupied
 
@@ -95,10 +96,10 @@ except ImportError:  # the interpreted routine gives the same paths, slower
 
 @dataclass(frozen=True)
 class AStarConfig:
-    escape_radius_cells: int = 3
+    escape_radius_m: float = 0.24
     """When the start lies in an INSCRIBED cell (body brushing a wall, a noisy map), INSCRIBED
-    cells within this many cells of it become passable at `escape_weight`, so the agent can
-    plan its way out; 0 raises StartOccupied instead. A LETHAL start always raises."""
+    cells within this distance of it (in whole cells) become passable at `escape_weight`, so the
+    agent can plan its way out; 0 raises StartOccupied instead. A LETHAL start always raises."""
     escape_weight: float = 10.0
     """Step weight of those escape cells (discourages lingering near the wall)."""
 
@@ -201,7 +202,7 @@ class AStarPlanner:
         r, c = costmap.to_local(start)
         weights = costmap.weights
         if not np.isfinite(weights[r, c]):
-            rad = self.config.escape_radius_cells
+            rad = cells_of(self.config.escape_radius_m, costmap.resolution_m)
             if costmap.cost[r, c] != INSCRIBED or rad <= 0:
                 raise StartOccupied(f"start cell {tuple(start)} is occupied (cost {costmap.cost[r, c]})")
             weights = weights.copy()

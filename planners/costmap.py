@@ -18,6 +18,8 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
+from mapping.geometry import cells_of
+
 FREE_SPACE = 0
 """Traversable, farther than the inflation radius from any obstacle."""
 MAX_NON_OBSTACLE = 252
@@ -51,8 +53,8 @@ class CostmapConfig:
     heuristic stays admissible). Path costs are then no longer lengths in cells: a caller that
     thresholds a cost as a distance (a recovery radius, FBE's utility radius) reaches less far
     through unseen space."""
-    margin_cells: int = 20
-    """Cells added around the known bounding box so paths may skirt its edge and enter unknown space."""
+    margin_m: float = 1.6
+    """Margin added around the known bounding box so paths may skirt its edge and enter unknown space."""
 
     def __post_init__(self):
         if not (np.isfinite(self.unknown_weight) and self.unknown_weight >= 1.0):
@@ -70,6 +72,8 @@ class Costmap:
     """(row, col) of crop cell (0, 0) in the full map."""
     full_shape: tuple[int, int]
     unknown_is_free: bool
+    resolution_m: float
+    """Side of one cell (settings in metres become cells with it: `mapping.geometry.cells_of`)."""
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -161,7 +165,7 @@ def build_costmap(
         box = None if box is None else (box[0] + a0, box[1] + b0, box[2] + a0, box[3] + b0)
     if box is None:
         box = (full_shape[0] // 2, full_shape[1] // 2) * 2
-    m = config.margin_cells
+    m = cells_of(config.margin_m, resolution_m)
     r0, c0 = max(box[0] - m, a0), max(box[1] - m, b0)
     r1, c1 = min(box[2] + m + 1, a1), min(box[3] + m + 1, b1)
     occ = obstacle[r0:r1, c0:c1].astype(bool)
@@ -169,7 +173,7 @@ def build_costmap(
         occ = occ | collision[r0:r1, c0:c1]
     unknown = None if explored is None else ~(explored[r0:r1, c0:c1] | occ)
     cost, weights = cost_layers(occ, unknown, resolution_m, config)
-    return Costmap(cost, weights, (r0, c0), full_shape, config.unknown_is_free)
+    return Costmap(cost, weights, (r0, c0), full_shape, config.unknown_is_free, resolution_m)
 
 
 def cost_layers(occ: np.ndarray, unknown: np.ndarray | None, resolution_m: float,
@@ -253,7 +257,8 @@ def passability_costmap(occ: np.ndarray, resolution_m: float, config: CostmapCon
     blocked = cv2.dilate(occ.view(np.uint8), _inscribed_element(inscribed)) != 0
     cost[blocked & ~occ] = INSCRIBED
     weights = np.where(blocked, np.float32(np.inf), np.float32(1.0))
-    return Costmap(cost, weights, tuple(offset), tuple(full_shape) if full_shape is not None else occ.shape, True)
+    return Costmap(cost, weights, tuple(offset), tuple(full_shape) if full_shape is not None else occ.shape, True,
+                   resolution_m)
 
 
 def _inscribed_element(inscribed_cells: float) -> np.ndarray:

@@ -31,6 +31,7 @@ import cv2
 import numpy as np
 
 from mapping.cells import EXPLORED, GOAL, OBSTACLE
+from mapping.geometry import cells_of
 from mapping.grid import GridSpec
 from planners.astar import AStarPlanner
 from planners.costmap import Costmap, known_bbox
@@ -68,8 +69,8 @@ class Selection(Enum):
 class ExplorerConfig:
     selection: Selection = Selection.OFFICIAL
     """Frontier target rule (see the module docstring for why OFFICIAL is the default)."""
-    min_frontier_cells: int = 5
-    """Frontier components smaller than this are ignored (map noise)."""
+    min_frontier_m: float = 0.4
+    """Frontier components of fewer cells than this length covers are ignored (map noise; 5 cells)."""
     reselect_every_steps: int = 20
     """Frontiers are detected and a target chosen again at least this often."""
     utility_radius_m: float = 6.0
@@ -88,9 +89,9 @@ class ExplorerConfig:
     min_progress_m: float = 0.5
     """A target followed for reselect_every_steps steps without the agent getting this much
     closer to it (Euclidean) is black-listed (a route the map shows but the body cannot take)."""
-    update_radius_cells: int = 70
-    """Without an explicit window, the maps are taken to have changed within this many cells of
-    the body (a 61-cell local map anchored at the camera reaches 68 cells at any camera yaw)."""
+    update_radius_m: float = 5.6
+    """Without an explicit window, the maps are taken to have changed within this distance of the
+    body (a 4.88 m local map anchored at the camera reaches 5.44 m from it at any camera yaw)."""
     max_selection_attempts: int = 3
     """Targets tried in one step before giving up for that step (a turn)."""
     navigator: NavigatorConfig = field(default_factory=lambda: NavigatorConfig(replan_every_steps=10))
@@ -200,7 +201,7 @@ class FrontierExplorer(NavigationPolicy):
                            target_cell=None if self.target is None else self.target.cell)
 
     def _changed_box(self, maps: np.ndarray, cell: np.ndarray, window) -> Box:
-        r = self.config.update_radius_cells
+        r = cells_of(self.config.update_radius_m, self.grid.resolution_m)
         pose_box = (int(cell[0]) - r, int(cell[1]) - r, int(cell[0]) + r + 1, int(cell[1]) + r + 1)
         previous, self._pose_box = self._pose_box, pose_box
         if not self._scanned:
@@ -285,7 +286,7 @@ class FrontierExplorer(NavigationPolicy):
     def _select(self, cell: np.ndarray, explored: np.ndarray) -> FrontierTarget:
         cm = self.layers.costmap(cell[None])
         free = np.isfinite(cm.weights) & (cm.crop(explored) != 0)
-        frontiers = self._usable(self.layers.frontiers(self.config.min_frontier_cells), cm)
+        frontiers = self._usable(self.layers.frontiers(cells_of(self.config.min_frontier_m, self.grid.resolution_m)), cm)
         self.frontiers = frontiers
         if self.config.selection is Selection.UTILITY:
             try:

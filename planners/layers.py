@@ -33,6 +33,7 @@ A cell outside it reads as unexplored and far from any obstacle, which is what i
 import numpy as np
 
 from mapping.cells import NUM_GOAL_CATEGORIES
+from mapping.geometry import cells_of
 from planners.costmap import (FREE_SPACE, NO_INFORMATION, Costmap, CostmapConfig, inflation_pad_cells, known_bbox,
                               mark_unknown, obstacle_costs)
 from planners.frontiers import Frontier, frontier_components, frontier_mask
@@ -73,7 +74,8 @@ class MapLayers:
         self.resolution_m = resolution_m
         self.config = config
         self.pad = inflation_pad_cells(resolution_m, config)
-        self._reach = max(config.margin_cells, 2 * self.pad)
+        self.margin_cells = cells_of(config.margin_m, resolution_m)
+        self._reach = max(self.margin_cells, 2 * self.pad)
         """The window holds the known box grown by this: every crop's margin, every distance source."""
         self._store = GrowingWindow(self.shape, {
             "obstacle": (bool, False), "explored": (bool, False), "collision": (bool, False),
@@ -130,7 +132,7 @@ class MapLayers:
         the margin (collisions happen where the agent is)."""
         if self.known is None:
             return
-        region = grow(self.known, self.config.margin_cells, self.shape)
+        region = grow(self.known, self.margin_cells, self.shape)
         rows, cols = _slices(region)
         changed = _bbox(collision[rows, cols] != self._view("collision", region), region[:2])
         if changed is None:
@@ -196,14 +198,14 @@ class MapLayers:
         if box is None:
             r, c = self.shape[0] // 2, self.shape[1] // 2
             box = (r, c, r + 1, c + 1)
-        return grow(box, self.config.margin_cells, self.shape)
+        return grow(box, self.margin_cells, self.shape)
 
     def costmap(self, include=None) -> Costmap:
         """The costmap of the known region (views of the layers)."""
         box = self.crop_box(include)
         self._store.ensure(box)
         return Costmap(self._view("cost", box), self._view("weights", box), (box[0], box[1]), self.shape,
-                       self.config.unknown_is_free)
+                       self.config.unknown_is_free, self.resolution_m)
 
     def is_frontier(self, cell) -> bool:
         """Whether full-map `cell` (row, col) is a frontier cell."""

@@ -161,6 +161,7 @@ def test_one_robot_config_reaches_every_part():
     follower = agent.nav_policy.config.navigator.follower
     assert (follower.robot_radius_m, follower.turn_deg) == (0.15, 15.0)
     assert agent.mapper.grid.resolution_m == 0.1 and agent.mapper.grid.rows == 1000
+    assert agent.nav_policy.layers.margin_cells == 16  # the costmap's 1.6 m margin, in 0.1 m cells
     for _ in range(5):
         obs = _step(agent, task, obs)
     for planner in ("oracle", "occant-gt"):  # the ground-truth planners plan for the robot's body too

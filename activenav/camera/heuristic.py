@@ -1,6 +1,6 @@
 """The heuristic direction (DESIGN.md section 4, after the EXPO paper and its official code).
 
-Candidates: `num_points` (8) points 45 deg apart on a circle of `radius_cells` (30 cells, 2.4 m)
+Candidates: `num_points` (8) points 45 deg apart on a circle of `radius_m` (2.4 m, 30 cells)
 around the agent; candidate k lies at world heading camera_yaw + k * 45 deg (index 0 straight
 ahead of the camera, indices growing counter-clockwise). Each candidate's world point is turned
 into a cell with the map's GridSpec (the one world <-> cell conversion).
@@ -56,8 +56,8 @@ NUM_BINS = 36
 class HeuristicConfig:
     num_points: int = 8
     """Candidate points on the circle, evenly spaced, index 0 at the camera heading."""
-    radius_cells: int = 30
-    """Circle radius in cells (2.4 m at 0.08 m cells)."""
+    radius_m: float = 2.4
+    """Circle radius (30 cells at 0.08 m)."""
     max_path_factor: float = 1.2
     """A candidate is reachable when its A* path is shorter than this times the radius."""
 
@@ -100,7 +100,7 @@ def candidate_cells(
     spec: GridSpec, agent_xy_m: tuple[float, float], camera_yaw_rad: float, config: HeuristicConfig = HeuristicConfig()
 ) -> np.ndarray:
     """(num_points, 2) cells of the candidates, in index order (may lie outside the map)."""
-    radius_m = config.radius_cells * spec.resolution_m
+    radius_m = config.radius_m
     headings = camera_yaw_rad + np.arange(config.num_points) * (2.0 * math.pi / config.num_points)
     rows, cols = spec.world_to_cell(agent_xy_m[0] + radius_m * np.cos(headings), agent_xy_m[1] + radius_m * np.sin(headings))
     return np.stack([rows, cols], axis=1)
@@ -198,7 +198,7 @@ def heuristic_direction(
     `path_length_m` answers reachability (module docstring).
     """
     start = tuple(int(v) for v in spec.world_to_cell(*agent_xy_m))
-    max_path_m = config.max_path_factor * config.radius_cells * spec.resolution_m
+    max_path_m = config.max_path_factor * config.radius_m
     step_rad = 2.0 * math.pi / config.num_points
     cells = candidate_cells(spec, agent_xy_m, camera_yaw_rad, config)
     for k in preference_order(config.num_points):

@@ -147,7 +147,7 @@ def test_angle_after_move():
 
 
 def test_config_radius():
-    cfg = HeuristicConfig(radius_cells=10)
+    cfg = HeuristicConfig(radius_m=0.8)  # 10 cells of 0.08 m
     seen = []
     heuristic_direction(explored_with(), SPEC, AGENT, 0.0, 0.0, lambda s, g: seen.append(g) or 0.0, cfg)
     assert seen == [(50, 60)]

@@ -10,7 +10,7 @@ from planners.astar import AStarConfig, AStarPlanner, path_cost
 from planners.costmap import CostmapConfig, build_costmap
 from planners.errors import GoalOccupied, NoPathFound, StartOccupied
 
-PLAIN = CostmapConfig(robot_radius_m=0.0, inflation_radius_m=0.0, proximity_weight=0.0, margin_cells=0)
+PLAIN = CostmapConfig(robot_radius_m=0.0, inflation_radius_m=0.0, proximity_weight=0.0, margin_m=0.0)
 
 
 def reference_dijkstra(passable: np.ndarray, weights: np.ndarray, start) -> np.ndarray:
@@ -52,10 +52,10 @@ def check_path(path, passable):
 def test_astar_matches_dijkstra_on_random_maps(seed, compiled):
     rng = np.random.default_rng(seed)
     occ = rng.random((40, 50)) < (0.3 if seed % 2 == 0 else 0.03)
-    config = PLAIN if seed % 2 == 0 else CostmapConfig(margin_cells=0)  # odd seeds: inflated, weighted
+    config = PLAIN if seed % 2 == 0 else CostmapConfig(margin_m=0.0)  # odd seeds: inflated, weighted
     cm = build_costmap(occ, None, 0.08, config)
     passable = np.isfinite(cm.weights)
-    planner = AStarPlanner(AStarConfig(escape_radius_cells=0), compiled=compiled)
+    planner = AStarPlanner(AStarConfig(escape_radius_m=0.0), compiled=compiled)
     free = np.argwhere(passable)
     checked = 0
     for _ in range(8):
@@ -109,7 +109,7 @@ def test_unknown_free_or_blocked():
     explored = np.zeros((12, 12), dtype=bool)
     explored[:, :4] = True
     explored[:, 8:] = True
-    base = dict(robot_radius_m=0.0, inflation_radius_m=0.0, proximity_weight=0.0, margin_cells=0)
+    base = dict(robot_radius_m=0.0, inflation_radius_m=0.0, proximity_weight=0.0, margin_m=0.0)
     planner = AStarPlanner()
     optimistic = build_costmap(obstacle, explored, 0.08, CostmapConfig(unknown_is_free=True, **base))
     assert len(planner.plan((5, 0), (5, 11), optimistic)) == 12
@@ -132,10 +132,10 @@ def test_plan_to_any_reaches_nearest_goal():
 def test_escape_from_inscribed_start():
     occ = np.zeros((15, 15), dtype=bool)
     occ[:, 7] = True
-    cm = build_costmap(occ, None, 0.08, CostmapConfig(proximity_weight=0.0, margin_cells=0))
+    cm = build_costmap(occ, None, 0.08, CostmapConfig(proximity_weight=0.0, margin_m=0.0))
     start = (7, 6)  # next to the wall: inscribed
     assert cm.cost[start] == 253
     path = AStarPlanner().plan(start, (7, 0), cm)
     assert tuple(path[-1]) == (7, 0)
     with pytest.raises(StartOccupied):
-        AStarPlanner(AStarConfig(escape_radius_cells=0)).plan(start, (7, 0), cm)
+        AStarPlanner(AStarConfig(escape_radius_m=0.0)).plan(start, (7, 0), cm)

@@ -9,7 +9,7 @@ from planners.costmap import INSCRIBED, LETHAL, NO_INFORMATION, CostmapConfig, b
 def test_inflation_and_graded_cost():
     occ = np.zeros((21, 21), dtype=bool)
     occ[10, 10] = True
-    cm = build_costmap(occ, None, 0.08, CostmapConfig(margin_cells=0))
+    cm = build_costmap(occ, None, 0.08, CostmapConfig(margin_m=0.0))
     assert cm.cost[10, 10] == LETHAL
     # inscribed radius 0.1 + 0.04 m = 1.75 cells: 4- and diagonal neighbours, not distance 2
     assert (cm.cost[9:12, 9:12] >= INSCRIBED).all()
@@ -26,7 +26,7 @@ def test_crop_to_known_region_with_margin():
     explored = np.zeros((300, 300), dtype=bool)
     explored[100:120, 140:150] = True
     obstacle[110, 145] = True
-    cm = build_costmap(obstacle, explored, 0.08, CostmapConfig(margin_cells=5), include=[(200, 145)])
+    cm = build_costmap(obstacle, explored, 0.08, CostmapConfig(margin_m=0.4), include=[(200, 145)])
     assert cm.offset == (95, 135)
     assert cm.shape == (200 + 5 + 1 - 95, 150 + 5 - 135)
     assert cm.cost[tuple(np.array([110, 145]) - cm.offset)] == LETHAL
@@ -38,7 +38,7 @@ def test_collision_cells_are_obstacles():
     occ = np.zeros((10, 10), dtype=bool)
     collision = np.zeros((10, 10), dtype=bool)
     collision[3, 3] = True
-    cm = build_costmap(occ, None, 0.08, CostmapConfig(margin_cells=0), collision=collision)
+    cm = build_costmap(occ, None, 0.08, CostmapConfig(margin_m=0.0), collision=collision)
     assert cm.cost[3, 3] == LETHAL
 
 
@@ -49,8 +49,8 @@ def test_unknown_weight_scales_only_unexplored_passable_cells():
     obstacle[5, 5] = True
     explored = np.zeros((11, 11), dtype=bool)
     explored[:, :5] = True
-    plain = build_costmap(obstacle, explored, 0.08, CostmapConfig(margin_cells=5))
-    cm = build_costmap(obstacle, explored, 0.08, CostmapConfig(margin_cells=5, unknown_weight=3.0))
+    plain = build_costmap(obstacle, explored, 0.08, CostmapConfig(margin_m=0.4))
+    cm = build_costmap(obstacle, explored, 0.08, CostmapConfig(margin_m=0.4, unknown_weight=3.0))
     assert np.array_equal(cm.cost, plain.cost)
     assert cm.weights[0, 0] == 1.0 and cm.weights[0, 10] == 3.0
     near_known, near_unknown = (5, 3), (5, 7)  # two cells from the obstacle, either side
@@ -78,7 +78,7 @@ def test_a_path_takes_a_seen_detour_when_unseen_cells_cost_more():
     obstacle = np.zeros_like(explored)
     start, goal = np.array([10, 0]), np.array([10, 20])
     for weight, through_row_2 in ((1.0, False), (3.0, True)):
-        cm = build_costmap(obstacle, explored, 0.08, CostmapConfig(margin_cells=10, unknown_weight=weight),
+        cm = build_costmap(obstacle, explored, 0.08, CostmapConfig(margin_m=0.8, unknown_weight=weight),
                            include=[start, goal])
         path = AStarPlanner().plan_to_cells(start, goal[None], cm)
         assert tuple(path[0]) == tuple(start) and tuple(path[-1]) == tuple(goal)

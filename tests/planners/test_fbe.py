@@ -118,7 +118,7 @@ def test_layers_match_from_scratch_builds():
     detect_frontiers on the whole maps, cell for cell."""
     spec, occ = two_rooms()
     sim = RevealSim(occ, spec, (30, 12), 0.0)
-    config = CostmapConfig(margin_cells=10)
+    config = CostmapConfig(margin_m=0.8)
     layers = MapLayers(spec.shape, RES, config)
     rng = np.random.default_rng(3)
     collision = np.zeros(spec.shape, bool)

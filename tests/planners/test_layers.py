@@ -28,7 +28,7 @@ def random_edit(rng, obstacle, explored, centre):
     return box
 
 
-@pytest.mark.parametrize("seed,config", [(0, CostmapConfig(margin_cells=10)), (1, CostmapConfig()),
+@pytest.mark.parametrize("seed,config", [(0, CostmapConfig(margin_m=0.8)), (1, CostmapConfig()),
                                          (2, CostmapConfig(unknown_is_free=False, inflation_radius_m=0.45)),
                                          (3, CostmapConfig(unknown_weight=2.5))])
 def test_layers_equal_from_scratch_builds_under_random_edits(seed, config):
@@ -44,7 +44,7 @@ def test_layers_equal_from_scratch_builds_under_random_edits(seed, config):
         box = random_edit(rng, obstacle, explored, centre)
         layers.update(obstacle, explored, None, box)
         if step % 5 == 4 and layers.known is not None:  # collisions where the agent is: in the known box
-            r0, c0, r1, c1 = grow(layers.known, config.margin_cells, shape)
+            r0, c0, r1, c1 = grow(layers.known, layers.margin_cells, shape)
             r, c = rng.integers(r0, r1 - 3), rng.integers(c0, c1 - 3)
             collision[r : r + 3, c : c + 3] = rng.random() < 0.7
             layers.update_collision(collision)
