@@ -99,10 +99,16 @@ class CameraPolicy:
 
 
 class FixedCameraPolicy(CameraPolicy):
-    """The camera turns with the body: LEFT on TURN_LEFT, RIGHT on TURN_RIGHT, else NONE."""
+    """The camera turns with the body: the pan that keeps the camera-to-body offset as it is (LEFT
+    on TURN_LEFT, RIGHT on TURN_RIGHT, else NONE when one pan step is one body turn, as on the
+    default robot; the nearest pan otherwise)."""
+
+    def __init__(self, robot: RobotConfig = RobotConfig()):
+        self._pan_rad = math.radians(robot.camera.pan_deg)
+        self._turn_rad = math.radians(robot.body.turn_deg)
 
     def act(self, obs: CameraObservation) -> CameraAction:
-        return action_from_steps(body_turn_steps(obs.nav_action))
+        return offset_tracking_action(obs, obs.camera_offset_rad, self._pan_rad, self._turn_rad)
 
 
 def offset_tracking_action(obs: CameraObservation, target_offset_rad: float, pan_rad: float, turn_rad: float) -> CameraAction:

@@ -38,6 +38,14 @@ def test_fixed_turns_with_body():
     assert p.act(obs(NavAction.TURN_RIGHT)) == CameraAction.RIGHT
     assert p.act(obs(NavAction.FORWARD)) == CameraAction.NONE
     assert p.act(obs(NavAction.FOUND)) == CameraAction.NONE
+    # a robot whose pan step is not its body turn: the pan that keeps the offset nearest
+    from activenav.robot import RobotConfig
+    from activenav.sim.config import AgentConfig, CameraConfig
+
+    coarse = FixedCameraPolicy(RobotConfig(body=AgentConfig(turn_deg=15.0), camera=CameraConfig(pan_deg=45.0)))
+    assert coarse.act(obs(NavAction.TURN_LEFT)) == CameraAction.NONE  # 15 deg behind beats 30 deg ahead
+    fine = FixedCameraPolicy(RobotConfig(body=AgentConfig(turn_deg=60.0)))
+    assert fine.act(obs(NavAction.TURN_RIGHT)) == CameraAction.RIGHT
 
 
 def run_naive(navs, policy=None):
