@@ -1,7 +1,7 @@
 """The house's layering (README "How the parts fit"), read from every import in the source,
 those inside functions included: the pure libraries import nothing of activenav, the simulator
 and task know no agent, the agent loop knows neither learning nor the app, learning not the app,
-and only app/ prints or talks to rerun."""
+and only app/ prints, draws progress bars (tqdm) or talks to rerun."""
 
 import ast
 from pathlib import Path
@@ -59,7 +59,7 @@ def _violations(module: str, source: str) -> list[str]:
     rules = [b for prefix, banned in FORBIDDEN.items() if _within(module, prefix) for b in banned]
     bad = [f"imports {name}" for name in sorted(imported) if any(_within(name, b) for b in rules)]
     if not _within(module, "activenav.app"):
-        bad += [f"imports {name}" for name in sorted(imported) if _within(name, "rerun")]
+        bad += [f"imports {name}" for name in sorted(imported) if _within(name, "rerun") or _within(name, "tqdm")]
         bad += [f"prints at line {node.lineno}" for node in ast.walk(tree) if isinstance(node, ast.Call)
                 and isinstance(node.func, ast.Name) and node.func.id == "print"]
     return bad
@@ -73,6 +73,7 @@ def test_the_checker_catches_an_upward_import_a_print_and_rerun():
     assert _violations("activenav.sim.world", "import activenav.agent\nprint(1)\n") == [
         "imports activenav.agent", "prints at line 2"]
     assert _violations("activenav.camera.base", "import rerun as rr\n") == ["imports rerun"]
+    assert _violations("activenav.learn.occant_train", "from tqdm import tqdm\n") == ["imports tqdm", "imports tqdm.tqdm"]
 
 
 @pytest.mark.parametrize("module", sorted(MODULES))

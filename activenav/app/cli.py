@@ -313,10 +313,11 @@ def main(argv: list[str] | None = None) -> int:
 
             return train_camera_command(args)
         if args.command == "train-occant":
-            from activenav.app.train import occant_config_from_args
+            from activenav.app.train import occant_config_from_args, progress_bar
+            from activenav.learn.occant_data import untracked
             from activenav.learn.occant_train import train
 
-            result = train(occant_config_from_args(args))
+            result = train(occant_config_from_args(args), untracked if args.no_progress else progress_bar)
             print(f"wrote {result.model_path}")
             return 0
     except InputError as err:

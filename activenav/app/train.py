@@ -136,4 +136,11 @@ def occant_config_from_args(args: argparse.Namespace):
                       samples_per_scene=args.samples_per_scene, seed=args.seed)
     return TrainConfig(out_dir=args.out, data_dir=args.data_dir, data=data, val_data=replace(d.val_data, seed=args.seed),
                        epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, seed=args.seed,
-                       resume=args.resume, progress=not args.no_progress)
+                       resume=args.resume)
+
+
+def progress_bar(items, description: str):
+    """`items` behind a tqdm bar on stderr (the OccAnt trainer's `track`)."""
+    from tqdm import tqdm
+
+    return tqdm(items, desc=description, file=sys.stderr, dynamic_ncols=True)

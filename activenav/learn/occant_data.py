@@ -33,6 +33,7 @@ Shards: npz files with bit-packed bool arrays `inputs` (N, 2, n, n), `labels` (N
 import hashlib
 import logging
 import math
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -66,6 +67,16 @@ VAL_SALT = "occant-val"
 """Hash salt picking the LIFULL train plans held out for the trainer's validation."""
 MAX_POSE_TRIES = 4
 """Pose draws allowed per sample before a scene gives up (reset_agent rejects a few raster cells)."""
+
+
+Track = Callable[[Iterable, str], Iterable]
+"""Wraps a long loop, given a description (`activenav.app.train.progress_bar` draws a bar; the
+library itself shows none)."""
+
+
+def untracked(items: Iterable, description: str) -> Iterable:
+    """The loop as it is (no progress shown)."""
+    return items
 
 
 @dataclass(frozen=True)
@@ -229,19 +240,18 @@ def _write_shard(path: Path, parts: list[dict], ids: list[str]) -> None:
 
 
 def generate_split(split: str, out_dir: str | Path, config: DataConfig = DataConfig(),
-                   robot: RobotConfig = RobotConfig(), progress: bool = False) -> list[Path]:
+                   robot: RobotConfig = RobotConfig(), track: Track = untracked) -> list[Path]:
     """Render every scene of a split and write npz shards `<split>-NNN.npz` into out_dir (created).
 
-    Deterministic for a given config. Plans that fail to load are skipped with a warning.
+    Deterministic for a given config. Plans that fail to load are skipped with a warning. `track`
+    wraps the loop over scenes (the CLI passes a progress bar).
     """
-    from tqdm import tqdm
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     projector = Projector(robot.sensor(), robot.local_map())
     rng = np.random.default_rng([config.seed, SPLITS.index(split), 1])
     written, parts, ids, held = [], [], [], 0
-    for sid in tqdm(scene_ids(split, config), desc=f"occant data {split}", disable=not progress, unit="scene"):
+    for sid in track(scene_ids(split, config), f"occant data {split}"):
         try:
             scene = load_scene(sid)
         except SceneFormatError as err:

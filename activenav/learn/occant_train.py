@@ -27,7 +27,8 @@ import torch.nn.functional as F
 from activenav.errors import CheckpointError, InputError
 from activenav.io.atomic import output_folder, write_text
 from activenav.io.checkpoint import read_checkpoint, write_checkpoint
-from activenav.learn.occant_data import SPLIT_TRAIN, SPLIT_VAL, DataConfig, Dataset, generate_split, load_split
+from activenav.learn.occant_data import (SPLIT_TRAIN, SPLIT_VAL, DataConfig, Dataset, Track, generate_split, load_split,
+                                         untracked)
 from activenav.navigation import save_occant_model
 from mapping.cells import EXPLORED, OBSTACLE
 from planners.occant import OccAntConfig, OccAntModel
@@ -68,8 +69,6 @@ class TrainConfig:
     """Stop each epoch after this many optimizer steps (tiny smoke runs); None = the whole epoch."""
     resume: bool = False
     """Continue from out_dir/checkpoint.pt (a finished run returns at once)."""
-    progress: bool = True
-    """Show tqdm progress bars."""
 
 
 @dataclass
@@ -144,7 +143,7 @@ def evaluate(model: OccAntModel, data: Dataset, batch_size: int = 256) -> dict:
     return out
 
 
-def _load_or_generate(cfg: TrainConfig) -> tuple[Dataset, Dataset]:
+def _load_or_generate(cfg: TrainConfig, track: Track) -> tuple[Dataset, Dataset]:
     data_dir = Path(cfg.data_dir) if cfg.data_dir is not None else Path(cfg.out_dir) / "data"
     out = []
     for split, data_cfg in ((SPLIT_TRAIN, cfg.data), (SPLIT_VAL, cfg.val_data)):
@@ -153,7 +152,7 @@ def _load_or_generate(cfg: TrainConfig) -> tuple[Dataset, Dataset]:
         if not stamp.is_file() or stamp.read_text() != wanted:
             for old in data_dir.glob(f"{split}-[0-9][0-9][0-9].npz"):
                 old.unlink()
-            generate_split(split, data_dir, data_cfg, progress=cfg.progress)
+            generate_split(split, data_dir, data_cfg, track=track)
             write_text(stamp, wanted)
         try:
             out.append(load_split(data_dir, split))
@@ -198,10 +197,9 @@ def _write_log(path: Path, history: list[dict]) -> None:
     write_text(path, "".join(json.dumps(h, sort_keys=True) + "\n" for h in history))
 
 
-def train(config: TrainConfig) -> TrainResult:
-    """Train (or resume) the anticipation model; returns the model checkpoint path and the log."""
-    from tqdm import tqdm
-
+def train(config: TrainConfig, track: Track = untracked) -> TrainResult:
+    """Train (or resume) the anticipation model; returns the model checkpoint path and the log.
+    `track` wraps the data generation's and each epoch's loops (the CLI passes progress bars)."""
     cfg = config
     for data_cfg in (cfg.data, cfg.val_data):
         if data_cfg.inferable_radius_m != cfg.model.inferable_radius_m:
@@ -211,7 +209,7 @@ def train(config: TrainConfig) -> TrainResult:
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
-    train_data, val_data = _load_or_generate(cfg)
+    train_data, val_data = _load_or_generate(cfg, track)
     model = OccAntModel(cfg.model)
     optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     steps_per_epoch = -(-len(train_data) // cfg.batch_size)
@@ -241,8 +239,7 @@ def train(config: TrainConfig) -> TrainResult:
         order = rng.permutation(len(train_data))
         flips = rng.random(len(train_data)) < 0.5
         total, count = 0.0, 0
-        bar = tqdm(range(steps_per_epoch), desc=f"epoch {epoch + 1}/{cfg.epochs}", disable=not cfg.progress)
-        for step in bar:
+        for step in track(range(steps_per_epoch), f"epoch {epoch + 1}/{cfg.epochs}"):
             idx = order[step * cfg.batch_size:(step + 1) * cfg.batch_size]
             x, y, m = data = train_data.batch(idx)
             flip = flips[step * cfg.batch_size:(step + 1) * cfg.batch_size]
@@ -255,7 +252,6 @@ def train(config: TrainConfig) -> TrainResult:
             scheduler.step()
             value = loss.item()
             total, count = total + value * len(idx), count + len(idx)
-            bar.set_postfix(loss=f"{value:.4f}")
         model.eval()
         metrics = evaluate(model, val_data)
         entry = {"epoch": epoch, "train_loss": total / max(count, 1), "val_loss": metrics.pop("loss"),

@@ -131,7 +131,7 @@ def test_splits_never_meet_what_is_evaluated_or_trained_elsewhere():
 
 def tiny_config(out: Path, data: Path, **kw) -> TrainConfig:
     return TrainConfig(out_dir=out, data_dir=data, data=TINY, val_data=replace(TINY, procedural_scenes=1),
-                       epochs=2, batch_size=8, max_steps=6, lr=3e-3, progress=False, threads=1, **kw)
+                       epochs=2, batch_size=8, max_steps=6, lr=3e-3, threads=1, **kw)
 
 
 def test_tiny_training_lowers_the_loss_and_writes_its_outputs(tmp_path):
