@@ -163,6 +163,7 @@ class Agent:
             o for o in (() if camera_policy is None else camera_policy.extra_views_rad) if abs(o) > 1e-9)
         """Body-relative yaws of the extra views each observation must carry (multi-fixed: 3)."""
         self._observed: Observation | None = None
+        self._context: EpisodeContext | None = None
         self._guard = None if config.guard is None else LookAheadGuard(
             config.guard, robot.camera.pan_deg, robot.body.turn_deg)
         self.nav_policy: NavigationPolicy | None = None
@@ -199,6 +200,8 @@ class Agent:
         action did goes to the navigation policy, the frame and its extra views to the map."""
         if obs is self._observed:
             return
+        if self._context is None:
+            raise RuntimeError("Agent.observe before Agent.reset(rng, context): the episode is not known")
         if len(obs.extra_views) != len(self.extra_views_rad):
             raise ValueError(f"this camera policy takes {len(self.extra_views_rad)} extra views "
                              f"(Agent.extra_views_rad); the observation carries {len(obs.extra_views)}")
