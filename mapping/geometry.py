@@ -30,7 +30,7 @@ class MapGeometry:
 
     def cells(self, extent_m: float) -> int:
         """Cells across `extent_m` (rounded: the extents are whole numbers of cells)."""
-        return int(round(extent_m / self.resolution_m))
+        return cells_of(extent_m, self.resolution_m)
 
     @property
     def global_cells(self) -> int:

@@ -121,7 +121,7 @@ class FrontierExplorer(NavigationPolicy):
     pose (x_m, y_m, yaw_rad) of the body, goal the current goal category; window the (rows,
     cols) slices of the map that changed since the previous call (`Mapper.last_window`, or the
     union of the windows of several registrations); None assumes changes within
-    `update_radius_cells` of the body (of this pose and the previous one). The first call after
+    `update_radius_m` of the body (of this pose and the previous one). The first call after
     a reset scans the whole known region once.
     """
 

@@ -172,6 +172,8 @@ def test_one_robot_config_reaches_every_part():
     occant = build_agent("occant", "fixed", None, np.random.default_rng(0), robot=robot)
     with pytest.raises(CheckpointError, match="occant.pt: the anticipation model works on 61-cell windows of 0.08 m"):
         occant.observe(_start(occant, task, episode, context))  # the shipped model was made for 0.08 m cells
+    with pytest.raises(RuntimeError, match="before Agent.reset"):
+        build_agent("fbe", "fixed", None, np.random.default_rng(0), robot=robot).observe(obs)
     with pytest.raises(ValueError, match="the world simulates"):
         episode_context(task, RobotConfig())
     with pytest.raises(ValueError, match="is not the one this agent was built for"):

@@ -15,7 +15,8 @@ AGENT_LOOP = ("activenav.camera", "activenav.agent", "activenav.episode_loop", "
 FORBIDDEN = {  # module prefix -> project modules it must not import
     "mapping": ("activenav",),
     "planners": ("activenav",),
-    **{base: ("activenav.sim", "activenav.task", *AGENT_LOOP, "activenav.learn", "activenav.app") for base in BASE},
+    **{base: ("mapping", "planners", "activenav.sim", "activenav.task", *AGENT_LOOP, "activenav.learn", "activenav.app")
+       for base in BASE},
     "activenav.sim": (*AGENT_LOOP, "activenav.learn", "activenav.app"),
     "activenav.task": (*AGENT_LOOP, "activenav.learn", "activenav.app"),
     **{loop: ("activenav.learn", "activenav.app") for loop in AGENT_LOOP},

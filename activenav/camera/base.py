@@ -99,16 +99,29 @@ class CameraPolicy:
 
 
 class FixedCameraPolicy(CameraPolicy):
-    """The camera turns with the body: the pan that keeps the camera-to-body offset as it is (LEFT
-    on TURN_LEFT, RIGHT on TURN_RIGHT, else NONE when one pan step is one body turn, as on the
-    default robot; the nearest pan otherwise)."""
+    """The camera turns with the body: the pan that keeps the camera-to-body offset where it was
+    when the policy took over (LEFT on TURN_LEFT, RIGHT on TURN_RIGHT, else NONE when one pan step
+    is one body turn, as on the default robot; on a robot whose steps differ, the pan that keeps
+    the offset within half a pan step of it). An offset other than the one its own actions led to
+    (the look-ahead guard overrode one) becomes the offset it holds from then on."""
 
     def __init__(self, robot: RobotConfig = RobotConfig()):
         self._pan_rad = math.radians(robot.camera.pan_deg)
         self._turn_rad = math.radians(robot.body.turn_deg)
+        self.reset()
+
+    def reset(self) -> None:
+        self._hold_rad: float | None = None
+        self._expected_rad: float | None = None
 
     def act(self, obs: CameraObservation) -> CameraAction:
-        return offset_tracking_action(obs, obs.camera_offset_rad, self._pan_rad, self._turn_rad)
+        offset = obs.camera_offset_rad
+        if self._expected_rad is None or abs(wrap_angle(offset - self._expected_rad)) > 1e-6:
+            self._hold_rad = offset  # the first step, or something else moved the camera
+        action = offset_tracking_action(obs, self._hold_rad, self._pan_rad, self._turn_rad)
+        self._expected_rad = wrap_angle(offset + pan_steps(action) * self._pan_rad
+                                        - body_turn_steps(obs.nav_action) * self._turn_rad)
+        return action
 
 
 def offset_tracking_action(obs: CameraObservation, target_offset_rad: float, pan_rad: float, turn_rad: float) -> CameraAction:

@@ -41,6 +41,9 @@ TRAINER_FORMAT = "activenav-occant-trainer-v1"
 
 @dataclass(frozen=True)
 class TrainConfig:
+    """The trainer's settings. Its data are rendered for the default robot (`RobotConfig()`, which
+    `generate_split` takes): a model for another camera or map needs data generated for it."""
+
     out_dir: Path = Path("runs/occant")
     """Folder of checkpoint.pt, occant.pt and train_log.jsonl."""
     data_dir: Path | None = None

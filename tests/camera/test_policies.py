@@ -11,6 +11,7 @@ from activenav.camera.base import (
     LookaheadCameraPolicy,
     NaiveCameraPolicy,
     RandomCameraPolicy,
+    pan_steps,
     wrap_angle,
 )
 from activenav.errors import InputError
@@ -42,10 +43,18 @@ def test_fixed_turns_with_body():
     from activenav.robot import RobotConfig
     from activenav.sim.config import AgentConfig, CameraConfig
 
+    # a robot whose pan step (45 deg) is not its body turn (15 deg): over twelve left turns the
+    # offset stays within half a pan step of where it started instead of drifting by 15 deg a turn
     coarse = FixedCameraPolicy(RobotConfig(body=AgentConfig(turn_deg=15.0), camera=CameraConfig(pan_deg=45.0)))
-    assert coarse.act(obs(NavAction.TURN_LEFT)) == CameraAction.NONE  # 15 deg behind beats 30 deg ahead
-    fine = FixedCameraPolicy(RobotConfig(body=AgentConfig(turn_deg=60.0)))
-    assert fine.act(obs(NavAction.TURN_RIGHT)) == CameraAction.RIGHT
+    body, cam = 0.0, 0.0
+    for _ in range(12):
+        action = coarse.act(obs(NavAction.TURN_LEFT, body=body, cam=cam))
+        body, cam = body + math.radians(15.0), cam + pan_steps(action) * math.radians(45.0)
+        assert abs(wrap_angle(cam - body)) <= math.radians(22.5) + 1e-9
+    assert abs(cam - body) < 1e-9  # every third turn the camera catches up: 3 x 15 = 45
+    # an offset it did not lead to (the guard turned the camera) is the one it holds from then on
+    # (held at +45 deg, a left turn leaves it at +30: NONE; heading back to 0 would pan RIGHT)
+    assert coarse.act(obs(NavAction.TURN_LEFT, body=body, cam=body + math.pi / 4)) == CameraAction.NONE
 
 
 def run_naive(navs, policy=None):
