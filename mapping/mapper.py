@@ -75,6 +75,22 @@ class Mapper:
         self.projector(depth, semantic, out=self._local, plan=plan)
         self._register(plan, self._local, pose, (OBSTACLE, EXPLORED, GOAL), plan.reads)
 
+    def preview_gain_cells(self, depth: np.ndarray, semantic: np.ndarray | None, pose: Sequence[float]) -> int:
+        """How many cells `update(depth, semantic, pose)` would newly mark explored, changing
+        nothing: the explored gain of a frame not taken (e.g. the view another camera action would
+        have given), measured against the map as it is now. Needs a first update (the grid)."""
+        if self._grid is None:
+            raise ValueError("preview_gain_cells: no map yet (call update first)")
+        plan = plan_registration(pose, self._grid, self.projector.local.size_cells)
+        if plan.empty:
+            return 0
+        local = self.projector(depth, semantic, plan=plan)
+        n = plan.size
+        padded = np.zeros(n * n + 1, dtype=np.uint8)  # index n * n: the blank around the local map
+        padded[:n * n] = local[EXPLORED].reshape(-1)
+        seen = np.take(padded, plan.reads) != 0
+        return int(np.count_nonzero(seen & (self._maps[EXPLORED, plan.rows, plan.cols] == 0)))
+
     def register_local(self, local_maps: np.ndarray, pose: Sequence[float],
                        channels: Sequence[int] = (OBSTACLE, EXPLORED, GOAL)) -> None:
         """Register a heading-up local map (k, n, n) (camera at the middle of its bottom edge) into

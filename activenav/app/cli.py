@@ -208,6 +208,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="reward per metre of geodesic progress to the current goal (not in the paper: 0)")
     tc.add_argument("--path-area-weight", type=_non_negative_float, default=0.0,
                     help="reward per m^2 newly explored within 1 m of the next 3 m of the planned path (not in the paper: 0)")
+    tc.add_argument("--versus-rule", action="store_true",
+                    help="pay the area, heading and goal terms as the difference to the view the look-ahead rule's "
+                         "action would have given this step (needs --action-frame lookahead; not in the paper)")
     tc.add_argument("--action-frame", choices=tuple(registry.ACTION_FRAMES), default="world",
                     help="what the policy's three camera actions are relative to: "
                          + "; ".join(f"{k}: {v}" for k, v in registry.ACTION_FRAMES.items()) + " (default: world)")

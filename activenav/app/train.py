@@ -31,9 +31,15 @@ def run_settings(args: argparse.Namespace, ids: list[str]) -> dict:
 
 
 def reward_from_args(args: argparse.Namespace) -> RewardConfig:
+    if args.versus_rule and args.action_frame != "lookahead":
+        raise InputError("--versus-rule", "pays relative to the look-ahead rule: it needs --action-frame lookahead")
+    if args.versus_rule and args.path_area_weight:
+        raise InputError("--versus-rule", "does not pay the path-area term relative to the rule: "
+                                          "leave --path-area-weight at 0")
     return RewardConfig(heading_weight=args.heading_weight, turn_weight=args.turn_weight,
                         goal_weight=args.goal_weight, collision_weight=args.collision_weight,
-                        progress_weight=args.progress_weight, path_area_weight=args.path_area_weight)
+                        progress_weight=args.progress_weight, path_area_weight=args.path_area_weight,
+                        versus_rule=args.versus_rule)
 
 
 def train_camera_command(args: argparse.Namespace) -> int:

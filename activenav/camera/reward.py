@@ -28,6 +28,16 @@ is maximised by the rule-based heuristic camera, which navigates worse than a fi
   only steps later, this term pays the step that looked (the paper's coordination argument: a
   camera that reveals the route lets the planner re-plan early).
 
+Versus the rule (`versus_rule`, not in the paper; only for a learner acting relative to the
+look-ahead rule, `TrainEnvConfig.action_frame` "lookahead"): the terms a camera action changes at
+once — area, heading and goal — are paid as the difference between the view the executed action
+gave and the view the rule's own action would have given from the same body pose (rendered and
+measured against the map before the step, changing nothing), so that keeping the rule earns 0 on
+them and leaving it earns exactly what leaving it revealed more (or less) this step. A one-step
+counterfactual advantage over the rule: where the rule is best, every departure costs; where it
+is not, the signal is not buried under the area every camera gains by walking. The turn penalty,
+collision and progress terms stay as they are.
+
 The terms are returned separately, each already weighted, so that logs can show them apart; the
 reward is their sum.
 """
@@ -56,12 +66,16 @@ class RewardConfig:
     """Reward per metre of geodesic progress toward the current goal (module docstring); 0 in the paper."""
     path_area_weight: float = 0.0
     """Reward per m^2 newly explored near the path ahead (module docstring); 0 in the paper."""
+    versus_rule: bool = False
+    """Pay area, heading and goal relative to the look-ahead rule's view (module docstring)."""
     path_ahead_m: float = 3.0
     """Length of the path ahead of the body whose neighbourhood the path-area term counts."""
     path_radius_m: float = 1.0
     """Radius of that neighbourhood around the path's cells."""
 
     def __post_init__(self):
+        if self.versus_rule and self.path_area_weight:
+            raise ValueError("versus_rule does not pay the path-area term relative to the rule: set path_area_weight 0")
         for name in ("path_ahead_m", "path_radius_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):

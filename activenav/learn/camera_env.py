@@ -25,7 +25,11 @@ the current goal (the task's ground-truth distance before and after the step) an
 explored near the path the navigation policy follows (its `path`, the cells of the next few
 metres past the body). With a look-ahead guard in
 `config.stack` the executed camera action can differ from the learner's (`Agent.coordinate`): PPO
-then treats the guard as part of the environment (it stores the learner's action). The episode ends when the task ends (all goals found, or the
+then treats the guard as part of the environment (it stores the learner's action). With
+`RewardConfig.versus_rule` (lookahead frame only) the area, heading and goal terms are the
+executed view's minus those of the view the rule's own action would have given from the same
+body pose (`World.observe_view`, measured with `Mapper.preview_gain_cells` before the map takes
+in the executed view): 0 whenever the executed action is the rule's. The episode ends when the task ends (all goals found, or the
 step budget), or early when the navigation policy raises a PlanningError (a typed failure of the
 planners, e.g. a goal it cannot reach); a reset whose episode fails before its first learner step draws another
 episode from the same seeded rng, so the env stays deterministic.
@@ -36,13 +40,13 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from activenav.agent import Agent, NavPolicyFactory, StackConfig, step_reward
 from activenav.camera.base import (LOOKAHEAD_AHEAD_M, LOOKAHEAD_MAX_OFFSET_DEG, LookaheadCameraPolicy,
-                                   executed_action)
+                                   executed_action, pan_steps)
 from activenav.camera.reward import RewardConfig
 from activenav.episode_loop import WorldCache, agent_observation, episode_context
 from activenav.navigation import nav_policy_factory
@@ -109,6 +113,8 @@ class CameraTrainingEnv:
         self.config = config
         if config.action_frame not in ACTION_FRAMES:
             raise ValueError(f"action_frame {config.action_frame!r} is not one of {', '.join(ACTION_FRAMES)}")
+        if config.reward.versus_rule and config.action_frame != "lookahead":
+            raise ValueError("a reward versus the rule needs the lookahead action frame")
         nav = make_nav_policy if make_nav_policy is not None else nav_policy_factory("fbe")
         # the agent never runs its camera policy (the learner takes its place); the look-ahead rule
         # is there for the path bearing it asks the agent for and that the lookahead frame reads
@@ -194,9 +200,16 @@ class CameraTrainingEnv:
         seen_before = None if near is None else self.mapper.explored[near[0]] != 0
         choice = CameraAction(int(action))
         world = self.task.world  # the robot that executes the action
-        camera = executed_action(choice, self.config.action_frame, decision.camera_obs,
-                                 math.radians(world.camera_cfg.pan_deg), math.radians(world.agent_cfg.turn_deg), self._rule)
-        result = self.task.step(decision.nav, self.agent.coordinate(camera))
+        pan_rad, turn_rad = math.radians(world.camera_cfg.pan_deg), math.radians(world.agent_cfg.turn_deg)
+        camera = self.agent.coordinate(executed_action(choice, self.config.action_frame, decision.camera_obs,
+                                                       pan_rad, turn_rad, self._rule))
+        rule_camera = (executed_action(CameraAction.NONE, "lookahead", decision.camera_obs, pan_rad, turn_rad, self._rule)
+                       if self.config.reward.versus_rule else None)
+        camera_yaw_before_rad = world.pose.camera_yaw_rad
+        result = self.task.step(decision.nav, camera)
+        rule_view = None
+        if rule_camera is not None and rule_camera != camera:  # before the map takes in the executed view
+            rule_view = self._rule_view(result.observation.pose, camera_yaw_before_rad + pan_steps(rule_camera) * pan_rad)
         self.agent.observe(agent_observation(self.task, self.agent, result.observation, result))
         progress_m = 0.0
         if left_before_m is not None:  # the goal it found has 0 left; otherwise the same goal's distance now
@@ -211,6 +224,13 @@ class CameraTrainingEnv:
                             self.config.reward, self._new_goals_seen(result.observation.semantic), result.collided,
                             progress_m, path_area_m2,
                             camera_moved=choice != CameraAction.NONE if self._rule is not None else None)
+        if rule_view is not None:
+            pose, gain_m2, goals = rule_view
+            rule = step_reward(decision, 0.0, gain_m2, pose, self.config.reward, goals, camera_moved=False)
+            terms = replace(terms, area=terms.area - rule.area, heading=terms.heading - rule.heading,
+                            goal=terms.goal - rule.goal)
+        elif rule_camera is not None:  # the rule's own view: nothing beyond what the rule gets
+            terms = replace(terms, area=0.0, heading=0.0, goal=0.0)
         done = self.task.done
         failed = False
         if not done:
@@ -227,6 +247,17 @@ class CameraTrainingEnv:
                     "progress": float(m.progress), "spl": float(m.spl), "steps": self.task.steps,
                     "nav_failure": float(failed)}
         return self._last_obs, terms.as_dict(), done, info
+
+    def _rule_view(self, pose, camera_yaw_rad: float):
+        """(pose, explored m^2 gain, goals first seen) of the view the look-ahead rule's camera
+        action would have given from the body's pose after the step, against the map before it."""
+        view = self.task.world.observe_view(camera_yaw_rad, rgb=False)
+        pose = replace(pose, camera_yaw_rad=view.pose.camera_yaw_rad)
+        cells = self.mapper.preview_gain_cells(view.depth, view.semantic, (pose.x_m, pose.y_m, pose.camera_yaw_rad))
+        goals = 0
+        if self.config.reward.goal_weight:
+            goals = len(set(np.unique(view.semantic).tolist()) & self._unseen_goals)
+        return pose, cells * self.mapper.grid.resolution_m ** 2, goals
 
     def _path_neighbourhood(self):
         """(window, mask) of the cells near the path ahead that the path-area term counts

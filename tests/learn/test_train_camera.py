@@ -114,6 +114,12 @@ def test_bad_input_is_one_line(tmp_path, capsys):
     assert main(["train-camera", "--out", str(tmp_path / "x"), "--num-envs", "2", "--workers", "3", "--procedural",
                  "1", *one_plan()]) == 2
     assert "3 workers for 2 envs" in capsys.readouterr().err
+    for extra, message in ((["--versus-rule"], "needs --action-frame lookahead"),
+                           (["--versus-rule", "--action-frame", "lookahead", "--path-area-weight", "1"],
+                            "leave --path-area-weight at 0")):
+        assert main(["train-camera", "--out", str(tmp_path / "x"), "--procedural", "1", *one_plan(), *extra]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and "--versus-rule" in err and message in err
     for bad in ("0", "-1e-3", "nan"):
         with pytest.raises(SystemExit):
             main(["train-camera", "--out", str(tmp_path / "x"), "--learning-rate", bad])

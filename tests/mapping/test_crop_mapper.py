@@ -63,6 +63,27 @@ def test_mapper_explored_area_is_incremental_and_exact():
     assert m.goal_cells(3).any() and not m.goal_cells(2).any()
 
 
+def test_preview_gain_is_the_gain_update_would_have_and_changes_nothing():
+    """A frame not taken (another camera yaw) counts the cells it would add, against the map as
+    it is: equal to last_gain of updating with it, and the map is untouched by the preview."""
+    m = Mapper(global_cells=400)  # centred on the first update's pose
+    walls, goals = room(), [Cylinder(2.0, 1.0, 0.15, 0.8, 3)]
+    with pytest.raises(ValueError, match="no map yet"):
+        m.preview_gain_cells(*render((0.0, 0.0, 0.0), walls, goals), (0.0, 0.0, 0.0))
+    m.update(*render((0.0, 0.0, 0.0), walls, goals), (0.0, 0.0, 0.0))
+    for yaw in (0.0, 0.5, 1.5, -2.0):
+        pose = (0.3, 0.1, yaw)
+        frame = render(pose, walls, goals)
+        before = m.maps.copy()
+        preview = m.preview_gain_cells(*frame, pose)
+        assert np.array_equal(m.maps, before)
+        m.update(*frame, pose)
+        assert preview == round(m.last_gain_m2 / 0.08 ** 2)
+    # the same view again adds nothing; looking back where nothing was seen adds the most
+    assert m.preview_gain_cells(*render((0.3, 0.1, -2.0), walls, goals), (0.3, 0.1, -2.0)) == 0
+    assert m.preview_gain_cells(*render((0.3, 0.1, 3.0), walls, goals), (0.3, 0.1, 3.0)) > 0
+
+
 def test_mapper_obstacles_match_the_room_walls():
     m = Mapper(GridSpec(rows=400, cols=400))
     walls = room()
