@@ -31,8 +31,9 @@ is maximised by the rule-based heuristic camera, which navigates worse than a fi
 Versus the rule (`versus_rule`, not in the paper; only for a learner acting relative to the
 look-ahead rule, `TrainEnvConfig.action_frame` "lookahead"): the terms a camera action changes at
 once — area, heading and goal — are paid as the difference between the view the executed action
-gave and the view the rule's own action would have given from the same body pose (rendered and
-measured against the map before the step, changing nothing), so that keeping the rule earns 0 on
+gave and the view the rule's own action would have given from the same body pose after the step
+(rendered, and measured against the map before the executed view is registered, changing
+nothing; no look-ahead guard), so that keeping the rule earns 0 on
 them and leaving it earns exactly what leaving it revealed more (or less) this step. A one-step
 counterfactual advantage over the rule: where the rule is best, every departure costs; where it
 is not, the signal is not buried under the area every camera gains by walking. The turn penalty,

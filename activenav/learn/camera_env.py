@@ -115,6 +115,8 @@ class CameraTrainingEnv:
             raise ValueError(f"action_frame {config.action_frame!r} is not one of {', '.join(ACTION_FRAMES)}")
         if config.reward.versus_rule and config.action_frame != "lookahead":
             raise ValueError("a reward versus the rule needs the lookahead action frame")
+        if config.reward.versus_rule and config.stack.guard is not None:
+            raise ValueError("a reward versus the rule compares with the rule's unguarded view: no look-ahead guard")
         nav = make_nav_policy if make_nav_policy is not None else nav_policy_factory("fbe")
         # the agent never runs its camera policy (the learner takes its place); the look-ahead rule
         # is there for the path bearing it asks the agent for and that the lookahead frame reads

@@ -79,7 +79,7 @@ def test_preview_gain_is_the_gain_update_would_have_and_changes_nothing():
         assert np.array_equal(m.maps, before)
         m.update(*frame, pose)
         assert preview == round(m.last_gain_m2 / 0.08 ** 2)
-    # the same view again adds nothing; looking back where nothing was seen adds the most
+    # the same view again adds nothing; looking back, where nothing was seen, adds cells
     assert m.preview_gain_cells(*render((0.3, 0.1, -2.0), walls, goals), (0.3, 0.1, -2.0)) == 0
     assert m.preview_gain_cells(*render((0.3, 0.1, 3.0), walls, goals), (0.3, 0.1, 3.0)) > 0
 
