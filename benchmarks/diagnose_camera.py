@@ -8,7 +8,9 @@ Each variant is a camera policy (`activenav eval --camera` names) with optional 
 look-ahead of L metres (e.g. `+guard1.5`; default 0.5), `+unknownW` FBE with its costmap's
 weight of unexplored cells set to W >= 1 (planners.costmap.CostmapConfig.unknown_weight; without
 the modifier 1), `+aheadA` / `+maxD` the look-ahead camera aiming A metres along the path
-/ at most D degrees off the body (defaults: the policy's; the records keep the values used);
+/ at most D degrees off the body (defaults: the policy's; the records keep the values used),
+`+viewsA,B,...` the multi-fixed rig with extra fixed views at A, B, ... degrees from the body
+besides the main camera's (default 90,180,-90: which views carry the rig's gain);
 `expo:NAME` (or `expo-sample:NAME`) loads the EXPO checkpoint given as `--checkpoints NAME=PATH`
 instead of the shipped one. Every variant runs the same episodes as `activenav eval` with the
 same --scenes / --goals / --seed (episode N, agent rng seeded with (seed, N)), FBE planner. Per
@@ -77,6 +79,8 @@ class Variant:
     camera_kwargs: tuple[tuple[str, float], ...] = ()
     """Settings of the look-ahead camera (ahead_m, max_offset_deg), its defaults filled in; empty
     for the other cameras."""
+    views_deg: tuple[float, ...] | None = None
+    """The multi-fixed rig's extra views, degrees from the body (None: the rig's own)."""
 
 
 def _modifier_value(name: str, mod: str, prefix: str, default: float, minimum: float) -> float:
@@ -93,7 +97,7 @@ def _modifier_value(name: str, mod: str, prefix: str, default: float, minimum: f
 def parse_variant(name: str, checkpoints: dict[str, str]) -> Variant:
     """The variant a name describes (module docstring)."""
     policy, *mods = name.split("+")
-    guard, unknown_weight, camera_kwargs = None, 1.0, []
+    guard, unknown_weight, camera_kwargs, views_deg = None, 1.0, [], None
     for mod in mods:
         if mod.startswith("guard"):
             guard = GuardConfig(look_ahead_m=_modifier_value(name, mod, "guard", GuardConfig().look_ahead_m, 0.01))
@@ -102,9 +106,17 @@ def parse_variant(name: str, checkpoints: dict[str, str]) -> Variant:
         elif mod.startswith(("ahead", "max")) and policy == "lookahead":
             key, prefix = ("ahead_m", "ahead") if mod.startswith("ahead") else ("max_offset_deg", "max")
             camera_kwargs.append((key, _modifier_value(name, mod, prefix, math.nan, 0.01 if key == "ahead_m" else 0.0)))
+        elif mod.startswith("views") and policy == "multi-fixed":
+            try:
+                views_deg = tuple(float(v) for v in mod.removeprefix("views").split(","))
+            except ValueError:
+                views_deg = (math.nan,)
+            if not all(math.isfinite(v) and 0 < abs(v) <= 180 for v in views_deg):
+                raise SystemExit(f"variant {name!r}: {mod!r} needs degrees in [-180, 180] other than 0, "
+                                 "comma-separated")
         else:
             raise SystemExit(f"variant {name!r}: unknown modifier {mod!r}; known: guard, guardL, unknownW, "
-                             "and for lookahead aheadA, maxD")
+                             "for lookahead aheadA, maxD, for multi-fixed viewsA,B,...")
     camera, _, tag = policy.partition(":")
     if tag and tag not in checkpoints:
         raise SystemExit(f"variant {name!r}: no --checkpoints {tag}=PATH given")
@@ -114,7 +126,8 @@ def parse_variant(name: str, checkpoints: dict[str, str]) -> Variant:
         except ValueError as err:
             raise SystemExit(f"variant {name!r}: {err}") from None
         camera_kwargs = [("ahead_m", look.aim_ahead_m), ("max_offset_deg", look.max_offset_deg)]
-    return Variant(camera, checkpoints.get(tag) if tag else None, guard, unknown_weight, tuple(camera_kwargs))
+    return Variant(camera, checkpoints.get(tag) if tag else None, guard, unknown_weight, tuple(camera_kwargs),
+                   views_deg)
 
 
 class Counters:
@@ -194,6 +207,8 @@ def run_one(job: tuple) -> dict:
     variant = parse_variant(name, checkpoints)
     rng = np.random.default_rng([seed, index])
     policy = make_camera_policy(variant.camera, rng=rng, checkpoint=variant.checkpoint, **dict(variant.camera_kwargs))
+    if variant.views_deg is not None:  # the rig's views chosen by the variant: the main camera and these
+        policy.extra_views_rad = (0.0, *(math.radians(v) for v in variant.views_deg))
     agent = CountingAgent(fbe_factory(variant.unknown_weight), policy, StackConfig(guard=variant.guard),
                           always_heuristic=True)
     agent.counters = Counters(agent.robot)
@@ -252,6 +267,8 @@ def main(argv=None) -> int:
                    "checkpoint_sha256": file_digest(variant.checkpoint or SHIPPED_EXPO_CHECKPOINT)}
         if variant.camera_kwargs:
             runs[v]["camera"] = dict(variant.camera_kwargs)
+        if variant.views_deg is not None:
+            runs[v]["views_deg"] = list(variant.views_deg)
         done[v] = read_records(args.out / f"{v}.jsonl", runs[v])
         jobs += [(spec, args.seed, v, checkpoints, i, args.max_steps) for i in range(args.episodes) if i not in done[v]]
     with ProcessPoolExecutor(args.workers) as pool:
