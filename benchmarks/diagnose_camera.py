@@ -11,7 +11,11 @@ the modifier 1), `+aheadA` / `+maxD` the look-ahead camera aiming A metres along
 / at most D degrees off the body (defaults: the policy's; the records keep the values used),
 `+viewsA,B,...` the multi-fixed rig with extra fixed views at A, B, ... degrees from the body
 besides the main camera's (default 90,180,-90: which views carry the rig's gain);
-`expo:NAME` (or `expo-sample:NAME`) loads the EXPO checkpoint given as `--checkpoints NAME=PATH`
+`greedy-view` is a privileged diagnostic camera, not a policy a robot could run: each step it
+renders the three views its actions would give (from the body's position before the step) and
+takes the one that would add the most explored cells to the map (`Mapper.preview_gain_cells`),
+any view showing the current goal before the map holds it first, ties to the look-ahead rule's
+action: what choosing each step's most informative view is worth; `expo:NAME` (or `expo-sample:NAME`) loads the EXPO checkpoint given as `--checkpoints NAME=PATH`
 instead of the shipped one. Every variant runs the same episodes as `activenav eval` with the
 same --scenes / --goals / --seed (episode N, agent rng seeded with (seed, N)), FBE planner. Per
 episode it counts, besides the eval metrics:
@@ -55,7 +59,8 @@ from activenav.io.atomic import open_append, write_text
 from activenav.io.model_files import file_digest
 from activenav.navigation import fbe_factory
 from activenav.robot import RobotConfig
-from activenav.sim.actions import NavAction
+from activenav.sim.actions import CameraAction, NavAction
+from activenav.sim.config import GOAL_COLOURS
 from activenav.suite import EpisodeSuite, SuiteSpec
 from mapping.grid import wrap_angle
 
@@ -193,6 +198,48 @@ class CountingAgent(Agent):
         return nav, cam, decision
 
 
+class GreedyViewCamera(LookaheadCameraPolicy):
+    """The `greedy-view` camera (module docstring); `watch` hands it the episode's task and agent."""
+
+    def __init__(self, robot: RobotConfig):
+        super().__init__(robot=robot)
+        self._pan_rad = math.radians(robot.camera.pan_deg)
+        self._task = self._agent = None
+
+    def watch(self, task, agent) -> None:
+        self._task, self._agent = task, agent
+
+    def act(self, obs):
+        rule = super().act(obs)
+        goals = self._task.episode.goals
+        mapper, goal = self._agent.mapper, GOAL_COLOURS.index(goals[min(self._task.goals_found, len(goals) - 1)][0])
+        goal_unmapped = not mapper.goal_cells(goal).any()
+        x_m, y_m = self._task.world.pose.x_m, self._task.world.pose.y_m
+        best, best_score = rule, -1
+        for action in (rule, *(a for a in CameraAction if a != rule)):
+            yaw = wrap_angle(obs.camera_yaw_rad + pan_steps(action) * self._pan_rad)
+            view = self._task.world.observe_view(yaw, rgb=False)
+            score = mapper.preview_gain_cells(view.depth, view.semantic, (x_m, y_m, yaw))
+            if goal_unmapped and np.any(view.semantic == goal + 1):
+                score += 1 << 30
+            if score > best_score:
+                best, best_score = action, score
+        return best
+
+
+class WatchingCounters(Counters):
+    """Counters that also hand the greedy-view camera its task and agent before the first step."""
+
+    def __init__(self, robot: RobotConfig, camera: GreedyViewCamera):
+        super().__init__(robot)
+        self.camera = camera
+
+    def __call__(self, step_index, task, agent, step) -> None:
+        if step is None:
+            self.camera.watch(task, agent)
+        super().__call__(step_index, task, agent, step)
+
+
 _SUITE: EpisodeSuite | None = None
 
 
@@ -206,12 +253,17 @@ def run_one(job: tuple) -> dict:
         _SUITE = EpisodeSuite(spec)
     variant = parse_variant(name, checkpoints)
     rng = np.random.default_rng([seed, index])
-    policy = make_camera_policy(variant.camera, rng=rng, checkpoint=variant.checkpoint, **dict(variant.camera_kwargs))
+    if variant.camera == "greedy-view":
+        policy = GreedyViewCamera(RobotConfig())
+    else:
+        policy = make_camera_policy(variant.camera, rng=rng, checkpoint=variant.checkpoint,
+                                    **dict(variant.camera_kwargs))
     if variant.views_deg is not None:  # the rig's views chosen by the variant: the main camera and these
         policy.extra_views_rad = (0.0, *(math.radians(v) for v in variant.views_deg))
     agent = CountingAgent(fbe_factory(variant.unknown_weight), policy, StackConfig(guard=variant.guard),
                           always_heuristic=True)
-    agent.counters = Counters(agent.robot)
+    agent.counters = (WatchingCounters(agent.robot, policy) if isinstance(policy, GreedyViewCamera)
+                      else Counters(agent.robot))
     result = run_episode(_SUITE, _SUITE.episode(index), agent, rng, max_steps=max_steps, hook=agent.counters)
     record = {"episode_index": index, "success": float(result.metrics.success), "spl": float(result.metrics.spl),
               "collisions": float(result.collisions), "walked_m": result.walked_m, "steps": result.steps,
