@@ -81,6 +81,19 @@ def test_other_settings_or_garbage_are_refused(tmp_path):
         ResultLog(path).open(RUN)
 
 
+def test_a_source_named_by_another_path_to_the_same_folder_resumes(tmp_path, monkeypatch):
+    """A plan folder given as a relative path once and as its resolved path the next time is the
+    same source; another folder is not."""
+    (tmp_path / "plans").mkdir()
+    (tmp_path / "other").mkdir()
+    monkeypatch.chdir(tmp_path / "other")
+    path = tmp_path / "m.jsonl"
+    path.write_text(json.dumps(record(0, run={**RUN, "source": "../plans"})) + "\n")
+    assert list(ResultLog(path).open({**RUN, "source": str(tmp_path / "plans")})) == [0]
+    with pytest.raises(InputError, match="other settings"):
+        ResultLog(path).open({**RUN, "source": str(tmp_path / "other")})
+
+
 def test_records_older_than_models_must_name_the_checkpoint(tmp_path):
     """Records written before eval kept model files by content carry --checkpoint in their
     settings: they resume only a run of that checkpoint. Newer records are told apart by their
