@@ -116,9 +116,10 @@ def parse_variant(name: str, checkpoints: dict[str, str]) -> Variant:
                 views_deg = tuple(float(v) for v in mod.removeprefix("views").split(","))
             except ValueError:
                 views_deg = (math.nan,)
-            if not all(math.isfinite(v) and 0 < abs(v) <= 180 for v in views_deg):
-                raise SystemExit(f"variant {name!r}: {mod!r} needs degrees in [-180, 180] other than 0, "
-                                 "comma-separated")
+            if len(set(views_deg)) < len(views_deg) or not all(math.isfinite(v) and 0 < abs(v) <= 180
+                                                                  for v in views_deg):
+                raise SystemExit(f"variant {name!r}: {mod!r} needs distinct degrees in [-180, 180] other "
+                                 "than 0, comma-separated")
         else:
             raise SystemExit(f"variant {name!r}: unknown modifier {mod!r}; known: guard, guardL, unknownW, "
                              "for lookahead aheadA, maxD, for multi-fixed viewsA,B,...")
@@ -203,7 +204,6 @@ class GreedyViewCamera(LookaheadCameraPolicy):
 
     def __init__(self, robot: RobotConfig):
         super().__init__(robot=robot)
-        self._pan_rad = math.radians(robot.camera.pan_deg)
         self._task = self._agent = None
 
     def watch(self, task, agent) -> None:

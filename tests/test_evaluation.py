@@ -89,9 +89,14 @@ def test_a_source_named_by_another_path_to_the_same_folder_resumes(tmp_path, mon
     monkeypatch.chdir(tmp_path / "other")
     path = tmp_path / "m.jsonl"
     path.write_text(json.dumps(record(0, run={**RUN, "source": "../plans"})) + "\n")
-    assert list(ResultLog(path).open({**RUN, "source": str(tmp_path / "plans")})) == [0]
+    log = ResultLog(path)
+    assert list(log.open({**RUN, "source": str(tmp_path / "plans")})) == [0]
+    log.append(record(1, run={**RUN, "source": str(tmp_path / "plans")}))
+    log.close()
     with pytest.raises(InputError, match="other settings"):
         ResultLog(path).open({**RUN, "source": str(tmp_path / "other")})
+    with pytest.raises(InputError, match="other settings"):
+        ResultLog(path).open({**RUN, "source": "../plans", "seed": 1})
 
 
 def test_records_older_than_models_must_name_the_checkpoint(tmp_path):

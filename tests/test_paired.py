@@ -101,3 +101,23 @@ def test_report_merges_folders_of_several_m_on_into_table_d(tmp_path, capsys):
     (one / "fbe-expo.jsonl").write_text(json.dumps(rec(0, "fbe", "expo", 0.5)) + "\n")
     with pytest.raises(InputError, match="holds fbe\\+expo 3-ON results too"):
         report_command(_args([three, one], out=out))
+
+
+def test_report_pairs_a_source_spelt_two_ways(tmp_path, capsys, monkeypatch):
+    """Records of one plan folder named ../plans and by its resolved path pair (eval resumes
+    across the two spellings); another folder does not."""
+    (tmp_path / "plans").mkdir()
+    (tmp_path / "other").mkdir()
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    monkeypatch.chdir(tmp_path / "other")
+    relative, resolved = dict(RUN, source="../plans"), dict(RUN, source=str(tmp_path / "plans"))
+    (runs / "fbe-fixed.jsonl").write_text(json.dumps(rec(0, "fbe", "fixed", 0.5, run=relative)) + "\n"
+                                          + json.dumps(rec(1, "fbe", "fixed", 0.5, run=resolved)) + "\n")
+    (runs / "fbe-expo.jsonl").write_text(json.dumps(rec(0, "fbe", "expo", 0.7, run=resolved)) + "\n")
+    assert report_command(_args(runs)) == 0
+    assert "+20.0 [+20.0, +20.0] (n=1)" in (runs / "paired_camera.md").read_text()
+    (runs / "fbe-naive.jsonl").write_text(json.dumps(rec(0, "fbe", "naive", 0.7,
+                                                         run=dict(RUN, source=str(tmp_path / "other")))) + "\n")
+    with pytest.raises(InputError, match="other settings"):
+        report_command(_args(runs))

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from activenav.app.report import BootstrapConfig, method_table, report_markdown, summarise, table_d, write_figures
-from activenav.app.result_log import ResultLog, read_records
+from activenav.app.result_log import ResultLog, read_records, source_key
 from activenav.app.run import build_agent
 from activenav.episode_loop import EpisodeResult, run_episode
 from activenav.errors import InputError
@@ -218,6 +218,7 @@ def report_command(args: argparse.Namespace) -> int:
                 run = dict(record.get("run") or {})
                 goals = run.pop("goals", None)
                 run.pop("checkpoint", None)  # kept by records older than "models": the methods still pair
+                run["source"] = source_key(run.get("source"))
                 runs.setdefault(json.dumps(run, sort_keys=True), path)
                 key = (record["planner"], record["camera"], goals if goals is not None else record["num_goals"])
                 if owners.setdefault(key, path) != path:

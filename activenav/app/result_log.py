@@ -20,20 +20,25 @@ def same_run(record: dict, run_config: dict, checkpoint: str | None = None) -> b
     before models were kept by content names the --checkpoint it ran with in its settings)."""
     run = dict(record.get("run") or {})
     legacy = run.pop("checkpoint", None)
-    if _same_path(run.get("source"), run_config.get("source")):
-        run["source"] = run_config.get("source")
-    if run != run_config:
+    if source_key(run.get("source")) != source_key(run_config.get("source")):
+        return False
+    run.pop("source", None)
+    if run != {k: v for k, v in run_config.items() if k != "source"}:
         return False
     return "models" in record or legacy == checkpoint
 
 
-def _same_path(a, b) -> bool:
-    """Whether two scene sources name the same existing file or folder (a plan folder given as
-    ../shared/... once and by its resolved path another time is one source)."""
-    if not (isinstance(a, str) and isinstance(b, str)) or a == b:
-        return False
-    pa, pb = Path(a), Path(b)
-    return pa.exists() and pb.exists() and pa.resolve() == pb.resolve()
+def source_key(source):
+    """The scene source of a run's settings as compared: an existing file or folder by its resolved
+    path (../shared/... and /work/shared/... are one source; a relative path resolves against the
+    current folder), anything else (house:test, procedural) as written."""
+    if not isinstance(source, str) or not source:
+        return source
+    path = Path(source)
+    try:
+        return str(path.resolve()) if path.exists() else source
+    except OSError:
+        return source
 
 
 class ResultLog:
