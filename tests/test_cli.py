@@ -407,6 +407,29 @@ def test_serve_on_a_port_in_use_is_one_line(capsys):
     assert f"--serve: port {GRPC_PORT} is not free" in line
 
 
+def test_serve_ports_are_the_ones_asked_for(capsys):
+    """--serve-ports moves both servers: a port in use among them is named, while a listener on
+    the default gRPC port does not matter; the option without --serve, twice the same port, or
+    a number that is no port are one-line errors."""
+    import socket
+
+    from activenav.app.viz import GRPC_PORT
+
+    run = ["run", "--episode", "0", "--max-steps", "2"]
+    with socket.socket() as taken, socket.socket() as default:
+        taken.bind(("0.0.0.0", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        default.bind(("0.0.0.0", GRPC_PORT))
+        default.listen()
+        other = port - 1 if port == 65535 else port + 1
+        line = one_line_error(capsys, [*run, "--serve", "--serve-ports", str(other), str(port)])
+    assert f"--serve: port {port} is not free" in line
+    assert "--serve-ports: are the ports of --serve" in one_line_error(capsys, [*run, "--serve-ports", "7000", "7001"])
+    assert "must differ, got 7000 twice" in one_line_error(capsys, [*run, "--serve", "--serve-ports", "7000", "7000"])
+    assert "--serve-ports" in one_line_error(capsys, [*run, "--serve", "--serve-ports", "7000", "70000"])
+
+
 def test_input_errors_cross_process_boundaries():
     """A worker process's InputError (e.g. a model rewritten mid-run) is pickled back to the
     parent, which prints it as one line: every kind must unpickle to the same message."""

@@ -47,6 +47,13 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _port(text: str) -> int:
+    value = int(text)
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"must be a port number in 1..65535, got {value}")
+    return value
+
+
 def _non_negative_float(text: str) -> float:
     value = float(text)
     if not math.isfinite(value) or value < 0:
@@ -144,7 +151,11 @@ def build_parser() -> argparse.ArgumentParser:
                           ".rrd file); the episode's text goes to stderr")
     run.add_argument("--serve", action="store_true",
                      help="host the recording and rerun's web viewer in this process (rerun's --serve; ports 9876 "
-                          "and 9090), print the viewer's URL and keep serving after the episode until Ctrl-C")
+                          "and 9090, or --serve-ports), print the viewer's URL and keep serving after the episode "
+                          "until Ctrl-C")
+    run.add_argument("--serve-ports", type=_port, nargs=2, metavar=("GRPC", "WEB"), default=None,
+                     help="the gRPC and web viewer ports --serve hosts on (default 9876 9090, rerun's), e.g. to "
+                          "serve two episodes at once")
     run.add_argument("--save", type=_output_file, default=None, help="write the rerun recording to this .rrd file")
     run.add_argument("--snapshot", type=_output_file, default=None,
                      help="draw the last step's view (map, crop, RGB, depth) with matplotlib to this PNG")
@@ -263,6 +274,11 @@ def check_conflicts(args: argparse.Namespace) -> None:
                                                  or args.stdout):
         raise InputError("--serve", "keeps the recording for its web viewer: give it without --viz, --save, "
                                     "--connect or --stdout")
+    if args.command == "run" and args.serve_ports is not None:
+        if not args.serve:
+            raise InputError("--serve-ports", "are the ports of --serve: give it with --serve")
+        if args.serve_ports[0] == args.serve_ports[1]:
+            raise InputError("--serve-ports", f"the gRPC and web viewer ports must differ, got {args.serve_ports[0]} twice")
     if args.command == "eval" and args.ray is None and args.workers is not None:
         cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
         if args.workers > cores:

@@ -74,10 +74,11 @@ def run_command(args: argparse.Namespace) -> int:
     hook = None
     if (args.viz or args.save is not None or args.snapshot is not None or args.connect is not None or args.stdout
             or args.serve):
-        from activenav.app.viz import RerunLogger  # rerun is imported only when asked for
+        from activenav.app.viz import GRPC_PORT, WEB_VIEWER_PORT, RerunLogger  # rerun only when asked for
 
         hook = RerunLogger.open(episode, save=args.save, spawn=args.viz, snapshot=args.snapshot,
-                                connect=args.connect, stdout=args.stdout, serve=args.serve)
+                                connect=args.connect, stdout=args.stdout, serve=args.serve,
+                                serve_ports=tuple(args.serve_ports or (GRPC_PORT, WEB_VIEWER_PORT)))
         agent.always_heuristic = True  # shown in the view whatever the camera policy
         if hook.viewer_url is not None:
             print(f"viewer: {hook.viewer_url}", file=text, flush=True)

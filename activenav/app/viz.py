@@ -82,12 +82,14 @@ def blueprint():
     )
 
 
-def serve_recording(rec) -> str:
+def serve_recording(rec, ports: tuple[int, int] = (GRPC_PORT, WEB_VIEWER_PORT)) -> str:
     """Host `rec` in this process (rerun's `--serve`): a gRPC server keeping the whole recording
-    for viewers that connect later, and rerun's web viewer pointed at it; the URL to open."""
+    for viewers that connect later, and rerun's web viewer pointed at it, on `ports` (gRPC, web);
+    the URL to open."""
     import rerun as rr
 
-    for port in (GRPC_PORT, WEB_VIEWER_PORT):  # rerun's server only logs a port in use, from its thread
+    grpc_port, web_port = ports
+    for port in ports:  # rerun's server only logs a port in use, from its thread
         with socket.socket() as probe:
             probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # a listener fails it, TIME_WAIT does not
             try:
@@ -96,12 +98,12 @@ def serve_recording(rec) -> str:
                 raise InputError("--serve", f"port {port} is not free ({err.strerror}): stop what serves "
                                             "there (another --serve, a rerun viewer)") from None
     try:
-        grpc_url = rec.serve_grpc(grpc_port=GRPC_PORT, default_blueprint=blueprint())
-        rr.serve_web_viewer(web_port=WEB_VIEWER_PORT, open_browser=False, connect_to=grpc_url)
+        grpc_url = rec.serve_grpc(grpc_port=grpc_port, default_blueprint=blueprint())
+        rr.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=grpc_url)
     except Exception as err:  # rerun raises its own (Rust) error types, e.g. for a port in use
-        raise InputError("--serve", f"cannot serve on ports {GRPC_PORT} / {WEB_VIEWER_PORT}: "
+        raise InputError("--serve", f"cannot serve on ports {grpc_port} / {web_port}: "
                                     f"{str(err).splitlines()[0]}") from None
-    return f"http://localhost:{WEB_VIEWER_PORT}/?url={urllib.parse.quote(grpc_url, safe='')}"
+    return f"http://localhost:{web_port}/?url={urllib.parse.quote(grpc_url, safe='')}"
 
 
 def open_recording(save: Path | None, spawn: bool, connect: str | None = None, stdout: bool = False,
@@ -154,9 +156,9 @@ class RerunLogger:
     """How long `close` waits for the viewer to take the queued data."""
 
     def __init__(self, recording, episode: Episode, snapshot: Path | None = None, config: VizConfig = VizConfig(),
-                 serve: bool = False):
+                 serve: bool = False, serve_ports: tuple[int, int] = (GRPC_PORT, WEB_VIEWER_PORT)):
         self.rec = recording
-        self.viewer_url = serve_recording(recording) if serve else None
+        self.viewer_url = serve_recording(recording, serve_ports) if serve else None
         """The web viewer's URL when the recording is served (`serve_recording`), else None."""
         self._served = None
         """The served recording after `close`: its server lives as long as the stream."""
@@ -167,8 +169,10 @@ class RerunLogger:
 
     @classmethod
     def open(cls, episode: Episode, save: Path | None = None, spawn: bool = False, snapshot: Path | None = None,
-             connect: str | None = None, stdout: bool = False, serve: bool = False) -> "RerunLogger":
-        return cls(open_recording(save, spawn, connect, stdout, serve), episode, snapshot, serve=serve)
+             connect: str | None = None, stdout: bool = False, serve: bool = False,
+             serve_ports: tuple[int, int] = (GRPC_PORT, WEB_VIEWER_PORT)) -> "RerunLogger":
+        return cls(open_recording(save, spawn, connect, stdout, serve), episode, snapshot, serve=serve,
+                   serve_ports=serve_ports)
 
     def __call__(self, step_index, task, agent, step) -> None:
         if step_index == 0:
