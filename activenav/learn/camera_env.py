@@ -256,10 +256,7 @@ class CameraTrainingEnv:
         view = self.task.world.observe_view(camera_yaw_rad, rgb=False)
         pose = replace(pose, camera_yaw_rad=view.pose.camera_yaw_rad)
         cells = self.mapper.preview_gain_cells(view.depth, view.semantic, (pose.x_m, pose.y_m, pose.camera_yaw_rad))
-        goals = 0
-        if self.config.reward.goal_weight:
-            goals = len(set(np.unique(view.semantic).tolist()) & self._unseen_goals)
-        return pose, cells * self.mapper.grid.resolution_m ** 2, goals
+        return pose, cells * self.mapper.grid.resolution_m ** 2, self._new_goals_seen(view.semantic, keep=False)
 
     def _path_neighbourhood(self):
         """(window, mask) of the cells near the path ahead that the path-area term counts
@@ -280,12 +277,14 @@ class CameraTrainingEnv:
             return None
         return self.task.distance_to_goal_m()
 
-    def _new_goals_seen(self, semantic: np.ndarray) -> int:
-        """How many of the episode's goal categories appear in `semantic` for the first time."""
+    def _new_goals_seen(self, semantic: np.ndarray, keep: bool = True) -> int:
+        """How many of the episode's goal categories appear in `semantic` for the first time;
+        `keep=False` counts them without marking them seen (a view not taken)."""
         if self.config.reward.goal_weight == 0.0:
             return 0
         visible = set(np.unique(semantic).tolist()) & self._unseen_goals
-        self._unseen_goals -= visible
+        if keep:
+            self._unseen_goals -= visible
         return len(visible)
 
     def close(self) -> None:
