@@ -88,10 +88,11 @@ def bench_env() -> dict:
 def random_rollout(t: int, n: int) -> Rollout:
     """A rollout buffer of random observations with a few episode starts (1 % of the steps)."""
     g = torch.Generator().manual_seed(0)
-    buf = Rollout.empty(t, {"crop": np.zeros((n, 3, 50, 50), np.uint8)}, 256)
-    buf.crop[:] = (torch.rand(buf.crop.shape, generator=g) < 0.3).to(torch.uint8)
-    buf.heuristic_bin[:] = torch.randint(0, 36, (t, n), generator=g)
-    buf.nav_action[:] = torch.randint(0, 4, (t, n), generator=g)
+    buf = Rollout.empty(t, {"crop": np.zeros((n, 3, 50, 50), np.uint8), "heuristic_bin": np.zeros(n, np.int64),
+                            "nav_action": np.zeros(n, np.int64)}, 256)
+    buf.obs["crop"][:] = (torch.rand(buf.obs["crop"].shape, generator=g) < 0.3).to(torch.uint8)
+    buf.obs["heuristic_bin"][:] = torch.randint(0, 36, (t, n), generator=g)
+    buf.obs["nav_action"][:] = torch.randint(0, 4, (t, n), generator=g)
     buf.dones[:] = (torch.rand(t, n, generator=g) < 0.01).float()
     buf.logprobs[:] = -1.1
     return buf
@@ -102,8 +103,8 @@ def update_ms_per_sample(net: ExpoNet, buf: Rollout) -> float:
     t, n = buf.rewards.shape
     cfg = PPOConfig(num_envs=n)
     envs = slice(0, n // cfg.num_minibatches)
-    logits, values, _ = net(buf.crop[:, envs], buf.heuristic_bin[:, envs], buf.nav_action[:, envs],
-                            buf.init_hidden[envs], 1.0 - buf.dones[:, envs])
+    logits, values, _ = net.forward_obs({k: v[:, envs] for k, v in buf.obs.items()}, buf.init_hidden[envs],
+                                        1.0 - buf.dones[:, envs])
     (logits.sum() + values.sum()).backward()
     opt = torch.optim.Adam(net.parameters(), lr=cfg.learning_rate, eps=1e-5)
     g = torch.Generator().manual_seed(1)
@@ -124,7 +125,7 @@ def bench_net() -> dict:
         h = net.initial_state(n)
         t0 = time.perf_counter()
         for i in range(t):
-            _, _, h = net(buf.crop[i][None], buf.heuristic_bin[i][None], buf.nav_action[i][None], h, torch.ones(1, n))
+            _, _, h = net.forward_obs({k: v[i][None] for k, v in buf.obs.items()}, h, torch.ones(1, n))
         infer_ms = (time.perf_counter() - t0) / t * 1e3
     reference_ms = update_ms_per_sample(reference, buf)
     new_ms = update_ms_per_sample(net, buf)

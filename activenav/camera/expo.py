@@ -20,7 +20,7 @@ Recurrent state: `forward` takes sequences (T, N) and `masks` (T, N) with mask 0
 of a new episode; the hidden state is multiplied by the mask before that step, so it restarts
 from zero at every episode boundary. One step (T = 1: episodes, rollout collection) runs the GRU
 cell `self.gru`; a sequence (the PPO update) runs torch's GRU sequence kernel on the same weights
-over the stretches between episode starts (`_gru_segments`), so checkpoints keep one layout.
+over the stretches between episode starts (`activenav.recurrent`), so checkpoints keep one layout.
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ from activenav.camera.expo_policy import (CHECKPOINT_FORMAT, KERNELS, NUM_CATEGO
 from activenav.errors import CheckpointError
 from activenav.io.checkpoint import read_checkpoint as read_versioned
 from activenav.io.checkpoint import write_checkpoint
+from activenav.recurrent import recurrent_steps
 
 
 class ExpoNet(nn.Module):
@@ -109,27 +110,12 @@ class ExpoNet(nn.Module):
         t_len, n = masks.shape
         feats = self.encode(crop.reshape(t_len * n, *crop.shape[2:]), heading_bin.reshape(-1), nav_action.reshape(-1))
         feats = feats.reshape(t_len, n, -1)
-        if t_len == 1:
-            hidden = self.gru(feats[0], hidden * masks[0].unsqueeze(1))
-            out = hidden.unsqueeze(0)
-        else:
-            out, hidden = self._gru_segments(feats, hidden, masks)
+        out, hidden = recurrent_steps(self.gru, feats, hidden, masks, self.training)
         return self.actor(out), self.critic(out).squeeze(-1), hidden
 
-    def _gru_segments(self, feats: torch.Tensor, hidden: torch.Tensor, masks: torch.Tensor):
-        """The GRU over (T, N, F) features: one sequence-kernel call (torch's nn.GRU kernel, on the
-        GRU cell's own weights) per stretch of steps in which no env starts an episode; the masks
-        reset the hidden state at each stretch's first step. Equal to T GRU-cell steps up to float
-        rounding, and much cheaper to differentiate (PPO update). Returns (out (T, N, H), hidden)."""
-        t_len = masks.shape[0]
-        starts = [0, *((masks[1:] == 0).any(dim=1).nonzero()[:, 0] + 1).tolist(), t_len]
-        weights = [self.gru.weight_ih, self.gru.weight_hh, self.gru.bias_ih, self.gru.bias_hh]
-        h, outs = hidden.unsqueeze(0), []
-        for start, stop in zip(starts[:-1], starts[1:]):
-            h0 = h * masks[start].view(1, -1, 1)
-            out, h = torch._VF.gru(feats[start:stop], h0, weights, True, 1, 0.0, self.training, False, False)
-            outs.append(out)
-        return torch.cat(outs), h[0]
+    def forward_obs(self, obs: dict[str, torch.Tensor], hidden: torch.Tensor, masks: torch.Tensor):
+        """`forward` on the camera-training env's observation dict (learn.ppo.RecurrentPolicy)."""
+        return self(obs["crop"], obs["heuristic_bin"], obs["nav_action"], hidden, masks)
 
 
 def save_expo_checkpoint(path: str | Path, net: ExpoNet, **extra) -> None:

@@ -1,17 +1,20 @@
-"""Recurrent PPO for the EXPO camera policy, in cleanrl's order, with the logic in functions.
+"""Recurrent PPO for any recurrent actor-critic over a dict of observations (the EXPO camera policy,
+the end-to-end navigation agents), in cleanrl's order, with the logic in functions.
 
 One update: collect `num_steps` steps from `num_envs` envs into explicit (steps, envs) buffers
 (`collect_rollout`), compute GAE (`compute_gae`), then `update_epochs` passes of clipped PPO over
 `num_minibatches` minibatches of whole env sequences (`ppo_update`; recurrent PPO: a minibatch is
 a set of envs, each replayed from its hidden state at the start of the rollout, episode boundaries
-inside reset by the masks). `train` runs the loop, logs one JSON line per update to
-`metrics.jsonl` and writes `checkpoint.pt` atomically every `checkpoint_every` updates;
-`train(..., resume=True)` continues exactly where the last checkpoint left off (model, optimizer,
+inside reset by the masks). `train_policy` runs the loop for a `RecurrentPolicy`, logs one JSON
+line per update to `metrics.jsonl` and writes `checkpoint.pt` atomically every `checkpoint_every`
+updates; `resume=True` continues exactly where the last checkpoint left off (model, optimizer,
 update index, torch / numpy / python / trainer RNG states, and the envs via seed + action replay).
+`train` is EXPO's trainer on top of it.
 
-The network stays in train mode throughout (EXPO has no dropout or batch norm, so there is no
-train() / eval() switching): the rollout runs it under no_grad one step at a time, all envs in one
-batch; the update runs it over whole sequences (the GRU over episode segments, `ExpoNet.forward`).
+The network stays in train mode throughout (the policies have no dropout or batch norm, so there
+is no train() / eval() switching): the rollout runs it under no_grad one step at a time, all envs
+in one batch; the update runs it over whole sequences (the GRU over episode segments,
+`activenav.recurrent.gru_segments`).
 """
 
 from __future__ import annotations
@@ -21,9 +24,10 @@ import logging
 import os
 import random
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 import torch
@@ -34,12 +38,24 @@ from activenav.camera.reward import RewardTerms
 from activenav.errors import CheckpointError
 from activenav.heap import keep_freed_memory_in_the_heap
 from activenav.io.atomic import open_append, write_text
-from activenav.learn.vec_env import make_vec_env
+from activenav.learn.vec_env import EPISODE_STATS, make_vec_env
 
 log = logging.getLogger(__name__)
 
 TERMS = tuple(f.name for f in fields(RewardTerms))
-"""Reward terms (camera.reward.RewardTerms), logged separately."""
+"""Reward terms of the camera-training env (camera.reward.RewardTerms), logged separately."""
+
+class RecurrentPolicy(Protocol):
+    """What PPO trains: an actor-critic with a recurrent state, over a dict of observations."""
+
+    def initial_state(self, num_envs: int) -> torch.Tensor:
+        """(num_envs, H) state before an episode's first step."""
+
+    def forward_obs(self, obs: dict[str, torch.Tensor], hidden: torch.Tensor, masks: torch.Tensor):
+        """T steps of N envs: obs values (T, N, ...), hidden (N, H), masks (T, N) (0 where a step
+        starts an episode) -> (logits (T, N, A), values (T, N), hidden after the last step)."""
+
+    def parameters(self): ...
 
 
 @dataclass(frozen=True)
@@ -119,27 +135,27 @@ def compute_gae(rewards, values, dones, last_value, last_done, gamma: float, lam
 class Rollout:
     """Explicit (steps, envs) buffers of one rollout."""
 
-    crop: torch.Tensor
-    heuristic_bin: torch.Tensor
-    nav_action: torch.Tensor
+    obs: dict[str, torch.Tensor]
+    """(T, N, ...) observations, one buffer per key of the env's observation dict."""
     actions: torch.Tensor
     logprobs: torch.Tensor
     rewards: torch.Tensor
     dones: torch.Tensor
     values: torch.Tensor
     terms: torch.Tensor
-    """(T, N, len(TERMS)) reward terms in TERMS order."""
+    """(T, N, number of reward terms) reward terms, in the trainer's term order."""
     init_hidden: torch.Tensor
-    """(N, H) GRU state before step 0."""
+    """(N, H) recurrent state before step 0."""
 
     @classmethod
-    def empty(cls, num_steps: int, obs: dict, hidden_size: int) -> "Rollout":
-        """Zeroed buffers for num_steps steps of the batch `obs` ((N, ...) arrays)."""
-        t, n = num_steps, obs["crop"].shape[0]
-        ints = [torch.zeros(t, n, dtype=torch.int64) for _ in range(3)]
+    def empty(cls, num_steps: int, obs: dict, hidden_size: int, num_terms: int = len(TERMS)) -> "Rollout":
+        """Zeroed buffers for num_steps steps of the batch `obs` ((N, ...) arrays; each buffer
+        takes its array's dtype)."""
+        t, n = num_steps, len(next(iter(obs.values())))
+        buffers = {k: torch.zeros((t, *np.shape(v)), dtype=torch.from_numpy(np.asarray(v)).dtype) for k, v in obs.items()}
         floats = [torch.zeros(t, n) for _ in range(4)]
-        crop = torch.zeros((t, *obs["crop"].shape), dtype=torch.uint8)
-        return cls(crop, *ints, *floats, torch.zeros(t, n, len(TERMS)), torch.zeros(n, hidden_size))
+        return cls(buffers, torch.zeros(t, n, dtype=torch.int64), *floats, torch.zeros(t, n, num_terms),
+                   torch.zeros(n, hidden_size))
 
 
 @dataclass
@@ -152,33 +168,37 @@ class LoopState:
     episodes: list = field(default_factory=list)
 
 
-def _obs_tensors(obs: dict):
-    return (
-        torch.from_numpy(obs["crop"]),
-        torch.from_numpy(np.asarray(obs["heuristic_bin"], dtype=np.int64)),
-        torch.from_numpy(np.asarray(obs["nav_action"], dtype=np.int64)),
-    )
+def obs_tensors(obs: dict) -> dict[str, torch.Tensor]:
+    """The env batch's observation arrays as tensors (sharing memory)."""
+    return {k: torch.from_numpy(np.asarray(v)) for k, v in obs.items()}
+
+
+def _one_step(obs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    return {k: v[None] for k, v in obs.items()}
 
 
 @torch.no_grad()
-def collect_rollout(net: ExpoNet, envs, state: LoopState, buf: Rollout) -> None:
-    """Fill `buf` with num_steps steps; advance `state`; append finished episodes to state.episodes."""
+def collect_rollout(net: RecurrentPolicy, envs, state: LoopState, buf: Rollout, terms: Sequence[str] = TERMS) -> None:
+    """Fill `buf` with num_steps steps; advance `state`; append finished episodes to state.episodes.
+    `terms`: the env's reward-term names, in the buffer's order."""
     buf.init_hidden.copy_(state.hidden)
     for t in range(buf.rewards.shape[0]):
-        crop, hb, nav = _obs_tensors(state.obs)
-        buf.crop[t], buf.heuristic_bin[t], buf.nav_action[t], buf.dones[t] = crop, hb, nav, state.done
-        logits, value, state.hidden = net(crop[None], hb[None], nav[None], state.hidden, (1.0 - state.done)[None])
+        obs = obs_tensors(state.obs)
+        for k, v in obs.items():
+            buf.obs[k][t] = v
+        buf.dones[t] = state.done
+        logits, value, state.hidden = net.forward_obs(_one_step(obs), state.hidden, (1.0 - state.done)[None])
         dist = torch.distributions.Categorical(logits=logits[0])
         action = dist.sample()
         buf.actions[t], buf.logprobs[t], buf.values[t] = action, dist.log_prob(action), value[0]
-        state.obs, terms, done, infos = envs.step(action.numpy())
-        term_arr = torch.from_numpy(np.stack([terms[k] for k in TERMS], axis=1)).float()
+        state.obs, step_terms, done, infos = envs.step(action.numpy())
+        term_arr = torch.from_numpy(np.stack([step_terms[k] for k in terms], axis=1)).float()
         buf.terms[t], buf.rewards[t] = term_arr, term_arr.sum(1)
         state.done = torch.from_numpy(done.astype(np.float32))
         state.episodes.extend(info["episode"] for info in infos if "episode" in info)
 
 
-def ppo_update(net: ExpoNet, optimizer, buf: Rollout, advantages, returns, cfg: PPOConfig, rng: np.random.Generator) -> dict:
+def ppo_update(net: RecurrentPolicy, optimizer, buf: Rollout, advantages, returns, cfg: PPOConfig, rng: np.random.Generator) -> dict:
     """update_epochs x num_minibatches clipped-PPO steps over whole env sequences; returns losses."""
     n = cfg.num_envs
     per_mb = n // cfg.num_minibatches
@@ -187,10 +207,8 @@ def ppo_update(net: ExpoNet, optimizer, buf: Rollout, advantages, returns, cfg: 
         order = rng.permutation(n)
         for start in range(0, n, per_mb):
             envs = torch.from_numpy(order[start : start + per_mb])
-            logits, values, _ = net(
-                buf.crop[:, envs], buf.heuristic_bin[:, envs], buf.nav_action[:, envs],
-                buf.init_hidden[envs], 1.0 - buf.dones[:, envs],
-            )
+            logits, values, _ = net.forward_obs({k: v[:, envs] for k, v in buf.obs.items()},
+                                                buf.init_hidden[envs], 1.0 - buf.dones[:, envs])
             dist = torch.distributions.Categorical(logits=logits)
             logprob = dist.log_prob(buf.actions[:, envs])
             entropy = dist.entropy().mean()
@@ -262,38 +280,50 @@ RESUME_KEYS = ("model", "optimizer", "rng", "update", "env_steps", "envs", "done
 """What a training checkpoint must hold to be resumed."""
 
 
-def train(
+@dataclass(frozen=True)
+class PolicyFiles:
+    """How a trainer stores its network in checkpoint.pt: `save(path, net, **extra)` writes it
+    atomically with the extra keys, `read(path)` returns a checkpoint's payload, and
+    `stored_config(payload, path)` the network configuration in it (both CheckpointError when it
+    is not one of theirs); `config` is this run's network configuration (a dataclass)."""
+
+    save: Callable[..., None]
+    read: Callable[[Path], dict]
+    stored_config: Callable[[dict, Path], object]
+    config: object
+
+
+def train_policy(
     cfg: PPOConfig,
     make_env: Callable,
     out_dir: str | Path,
-    net_config: ExpoNetConfig = ExpoNetConfig(),
+    net,
+    files: PolicyFiles,
+    terms: Sequence[str] = TERMS,
     resume: bool = False,
     stop_after_updates: int | None = None,
     on_update: Callable[[dict], None] | None = None,
     ray_address: str | None = None,
-) -> ExpoNet:
-    """Train (or resume) EXPO with PPO; returns the network. Files: out_dir/{checkpoint.pt, metrics.jsonl}.
+):
+    """Train (or resume) the RecurrentPolicy `net` with PPO; returns it. Files:
+    out_dir/{checkpoint.pt, metrics.jsonl}.
 
-    make_env(index) builds one env (CameraTrainEnv); stop_after_updates ends this call early
-    (a planned stop; resume continues from the last checkpoint); on_update gets each metrics dict;
-    ray_address puts the env workers on Ray actors of that cluster (`vec_env.make_vec_env`).
+    make_env(index) builds one env (`vec_env.CameraTrainEnv`'s interface) whose reward terms are
+    `terms`; `net` must be freshly built after the seeds are set (`seeded`); stop_after_updates
+    ends this call early (a planned stop; resume continues from the last checkpoint); on_update
+    gets each metrics dict; ray_address puts the env workers on Ray actors of that cluster
+    (`vec_env.make_vec_env`).
     """
     if cfg.num_envs % cfg.num_minibatches:
         raise ValueError(f"num_envs ({cfg.num_envs}) must be a multiple of num_minibatches ({cfg.num_minibatches})")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     ckpt_path, metrics_path = out_dir / "checkpoint.pt", out_dir / "metrics.jsonl"
-    torch.set_num_threads(cfg.torch_threads)
-    keep_freed_memory_in_the_heap()
-    random.seed(cfg.seed)
-    np.random.seed(cfg.seed)
-    torch.manual_seed(cfg.seed)
     trainer_rng = np.random.default_rng(cfg.seed)
-    net = ExpoNet(net_config)
     optimizer = torch.optim.Adam(net.parameters(), lr=cfg.learning_rate, eps=1e-5)
     payload = None
     if resume:  # checked before any worker starts
-        payload = read_checkpoint(ckpt_path)
+        payload = files.read(ckpt_path)
         missing = [k for k in RESUME_KEYS if k not in payload]
         if missing:
             raise CheckpointError(ckpt_path, f"not a resumable training checkpoint (no {missing[0]!r})")
@@ -301,10 +331,10 @@ def train(
         for key in ("num_envs", "num_steps", "seed"):
             if saved.get(key) != getattr(cfg, key):
                 raise CheckpointError(ckpt_path, f"{key} is {saved.get(key)} in the checkpoint, {getattr(cfg, key)} now")
-        stored = ExpoNetConfig.from_dict(payload.get("net_config"), ckpt_path)
-        changed = [f.name for f in fields(ExpoNetConfig) if getattr(stored, f.name) != getattr(net_config, f.name)]
-        if changed:  # e.g. another --action-frame: the weights would be read in another meaning
-            raise CheckpointError(ckpt_path, f"its network differs from this run's ({', '.join(changed)})")
+        stored = files.stored_config(payload, ckpt_path)
+        changed = [f.name for f in fields(stored) if getattr(stored, f.name) != getattr(files.config, f.name)]
+        if type(stored) is not type(files.config) or changed:  # the weights would be read in another meaning
+            raise CheckpointError(ckpt_path, f"its network differs from this run's ({', '.join(changed) or type(stored).__name__})")
     envs = make_vec_env(make_env, cfg.num_envs, cfg.seed, cfg.num_workers, cfg.start_method, ray_address)
     try:
         first_update, env_steps = 1, 0
@@ -319,7 +349,7 @@ def train(
         else:
             state = LoopState(envs.reset(), torch.ones(cfg.num_envs), net.initial_state(cfg.num_envs))
             metrics_path.unlink(missing_ok=True)
-        buf = Rollout.empty(cfg.num_steps, state.obs, net_config.hidden)
+        buf = Rollout.empty(cfg.num_steps, state.obs, state.hidden.shape[1], len(terms))
         done_updates = 0
         for update in range(first_update, cfg.num_updates + 1):
             t0 = time.perf_counter()
@@ -327,11 +357,10 @@ def train(
             for group in optimizer.param_groups:
                 group["lr"] = lr
             state.episodes = []
-            collect_rollout(net, envs, state, buf)
+            collect_rollout(net, envs, state, buf, terms)
             t_env = time.perf_counter() - t0
             with torch.no_grad():
-                crop, hb, nav = _obs_tensors(state.obs)
-                _, last_value, _ = net(crop[None], hb[None], nav[None], state.hidden, (1.0 - state.done)[None])
+                _, last_value, _ = net.forward_obs(_one_step(obs_tensors(state.obs)), state.hidden, (1.0 - state.done)[None])
             adv, ret = compute_gae(buf.rewards, buf.values, buf.dones, last_value[0], state.done, cfg.gamma, cfg.gae_lambda)
             torch.set_num_threads(cfg.update_torch_threads)
             losses = ppo_update(net, optimizer, buf, adv, ret, cfg, trainer_rng)
@@ -339,17 +368,19 @@ def train(
             env_steps += cfg.num_steps * cfg.num_envs
             dt = time.perf_counter() - t0
             metrics = {"update": update, "env_steps": env_steps, "lr": lr, **losses}
-            metrics.update({f"reward_{k}": float(buf.terms[..., i].mean()) for i, k in enumerate(TERMS)})
+            metrics.update({f"reward_{k}": float(buf.terms[..., i].mean()) for i, k in enumerate(terms)})
             metrics["reward_total"] = float(buf.rewards.mean())
             metrics["episodes"] = len(state.episodes)
-            metrics["episode_explored_m2"] = [e["explored_m2"] for e in state.episodes]
+            for key in EPISODE_STATS:
+                if any(key in e for e in state.episodes):
+                    metrics[f"episode_{key}"] = [e.get(key, float("nan")) for e in state.episodes]
             metrics["episode_return_mean"] = float(np.mean([e["return"] for e in state.episodes])) if state.episodes else None
             metrics["env_steps_per_s"] = cfg.num_steps * cfg.num_envs / dt
             metrics["rollout_env_steps_per_s"] = cfg.num_steps * cfg.num_envs / t_env
             with os.fdopen(open_append(metrics_path), "a") as fh:  # never through a planted link
                 fh.write(json.dumps(metrics) + "\n")
             if update % cfg.checkpoint_every == 0 or update == cfg.num_updates:
-                save_expo_checkpoint(
+                files.save(
                     ckpt_path, net, optimizer=optimizer.state_dict(), update=update, env_steps=env_steps,
                     rng=_rng_states(trainer_rng), envs=envs.get_state(), done=state.done.clone(),
                     hidden=state.hidden.clone(), ppo_config=asdict(cfg),
@@ -362,3 +393,32 @@ def train(
     finally:
         envs.close()
     return net
+
+
+def seeded(cfg: PPOConfig) -> None:
+    """Seed python, numpy and torch from cfg.seed and set the collection threads; before the
+    network of a run is built (its initial weights come from torch's generator)."""
+    torch.set_num_threads(cfg.torch_threads)
+    keep_freed_memory_in_the_heap()
+    random.seed(cfg.seed)
+    np.random.seed(cfg.seed)
+    torch.manual_seed(cfg.seed)
+
+
+def train(
+    cfg: PPOConfig,
+    make_env: Callable,
+    out_dir: str | Path,
+    net_config: ExpoNetConfig = ExpoNetConfig(),
+    resume: bool = False,
+    stop_after_updates: int | None = None,
+    on_update: Callable[[dict], None] | None = None,
+    ray_address: str | None = None,
+) -> ExpoNet:
+    """Train (or resume) EXPO with PPO (`train_policy`); make_env(index) builds one
+    CameraTrainEnv; returns the network."""
+    seeded(cfg)
+    files = PolicyFiles(save_expo_checkpoint, read_checkpoint,
+                        lambda payload, path: ExpoNetConfig.from_dict(payload.get("net_config"), path), net_config)
+    return train_policy(cfg, make_env, out_dir, ExpoNet(net_config), files, TERMS, resume, stop_after_updates,
+                        on_update, ray_address)

@@ -1,10 +1,11 @@
-"""Vectorised camera-training environments: in-process (serial) or spread over worker processes
+"""Vectorised training environments: in-process (serial) or spread over worker processes
 or Ray actors (`SlicedVecEnv`: each worker steps its share of the envs per command;
 `RayVecEnv`, on a cluster joined by activenav.ray_cluster).
 
 The env interface the trainer needs (`CameraTrainEnv`): the camera-training env runs the whole
 stack (sim -> mapping -> planner picks the nav action) and takes the camera action from the
-learner; it must be deterministic given the reset seed and the actions.
+learner; the end-to-end navigation env (`activenav.learn.nav_env`) takes the whole action. Either
+must be deterministic given the reset seed and the actions.
 
 Autoreset mode (chosen deliberately, as Gymnasium 1.x's "same-step" mode): when a step ends an
 episode, the env is reset at once and the step returns the *first observation of the next episode*
@@ -32,14 +33,21 @@ import numpy as np
 Obs = dict[str, np.ndarray]
 
 
-class CameraTrainEnv(Protocol):
-    """What one camera-training environment provides to the trainer.
+EPISODE_STATS = ("explored_m2", "success", "spl", "progress", "goals_found")
+"""Statistics an env may report in the info of an episode's last step; those present are copied
+into info["episode"] (and logged by the trainer as `episode_<name>` lists)."""
 
-    reset(seed) -> obs; step(camera_action) -> (obs, reward_terms, done, info).
-    obs: {"crop": (C, S, S) uint8, "heuristic_bin": () int64, "nav_action": () int64}.
-    reward_terms: {"area", "heading", "turn", "goal", "collision", "progress", "path_area"} -> float (camera.reward
-    RewardTerms.as_dict), each already weighted; the reward is their sum. info: at an episode's end it should hold "explored_m2" (area explored in
-    the episode). After done=True the trainer calls reset before the next step.
+
+class CameraTrainEnv(Protocol):
+    """What one training environment provides to the trainer.
+
+    reset(seed) -> obs; step(action) -> (obs, reward_terms, done, info).
+    obs: a dict of arrays of fixed shapes and dtypes (the camera env: {"crop": (C, S, S) uint8,
+    "heuristic_bin": () int64, "nav_action": () int64}). reward_terms: name -> float, each already
+    weighted, the same names every step (the camera env: camera.reward RewardTerms.as_dict); the
+    reward is their sum. info: at an episode's end it may hold any of EPISODE_STATS (the camera
+    env: "explored_m2", the area explored in the episode). After done=True the trainer calls reset
+    before the next step.
     """
 
     def reset(self, seed: int) -> Obs: ...
@@ -80,11 +88,8 @@ class _AutoResetEnv:
         self._return += sum(terms.values())
         if done:
             info = dict(info)
-            info["episode"] = {
-                "return": self._return,
-                "length": len(self.actions),
-                "explored_m2": float(info.get("explored_m2", float("nan"))),
-            }
+            info["episode"] = {"return": self._return, "length": len(self.actions),
+                               **{k: float(info[k]) for k in EPISODE_STATS if k in info}}
             obs = self.restore(self.episode + 1, [])
         return obs, terms, done, info
 

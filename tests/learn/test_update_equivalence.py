@@ -72,8 +72,8 @@ def rollout_for(net: ExpoNet, seed=0) -> tuple[Rollout, torch.Tensor, torch.Tens
     """A rollout buffer with the behaviour policy's log-probs and values perturbed (so the ratio
     and value clips are active), plus advantages and returns."""
     crop, hb, nav, hidden, g = random_inputs(T, N, seed)
-    buf = Rollout.empty(T, {"crop": crop[0].numpy()}, 256)
-    buf.crop[:], buf.heuristic_bin[:], buf.nav_action[:], buf.init_hidden[:] = crop, hb, nav, hidden
+    buf = Rollout.empty(T, {"crop": crop[0].numpy(), "heuristic_bin": hb[0].numpy(), "nav_action": nav[0].numpy()}, 256)
+    buf.obs["crop"][:], buf.obs["heuristic_bin"][:], buf.obs["nav_action"][:], buf.init_hidden[:] = crop, hb, nav, hidden
     buf.dones[:] = 1.0 - episode_masks(T, N)
     with torch.no_grad():
         logits, values, _ = net(crop, hb, nav, hidden, 1.0 - buf.dones)
