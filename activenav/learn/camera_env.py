@@ -48,24 +48,19 @@ from activenav.agent import Agent, NavPolicyFactory, StackConfig, step_reward
 from activenav.camera.base import (LOOKAHEAD_AHEAD_M, LOOKAHEAD_MAX_OFFSET_DEG, LookaheadCameraPolicy,
                                    executed_action, pan_steps)
 from activenav.camera.reward import RewardConfig
-from activenav.episode_loop import WorldCache, agent_observation, episode_context
+from activenav.episode_loop import agent_observation, episode_context
+from activenav.learn.episode_draw import MAX_RESET_ATTEMPTS, EpisodeDrawer
 from activenav.navigation import nav_policy_factory
 from activenav.registry import ACTION_FRAMES
 from activenav.robot import RobotConfig
 from activenav.sim.actions import CameraAction
 from activenav.sim.config import GOAL_COLOURS
-from activenav.suite import EpisodeSuite, SuiteSpec
-from activenav.task.episodes import Episode, EpisodeConfig, EpisodeGenerationError, generate_episodes
+from activenav.task.episodes import EpisodeConfig
 from activenav.task.multion import MultiONTask, TaskConfig
 from planners.errors import PlanningError
 from planners.follower import path_neighbourhood
 
 log = logging.getLogger(__name__)
-
-MAX_RESET_ATTEMPTS = 20
-"""Scenes / episodes a reset draws at most before giving up (scenes that cannot host an episode,
-episodes whose navigation fails before the first learner step)."""
-
 
 @dataclass(frozen=True)
 class TrainEnvConfig:
@@ -107,8 +102,6 @@ class CameraTrainingEnv:
 
     def __init__(self, scene_ids: Sequence[str], make_nav_policy: NavPolicyFactory | None = None,
                  config: TrainEnvConfig = TrainEnvConfig(), robot: RobotConfig = RobotConfig()):
-        if not scene_ids:
-            raise ValueError("CameraTrainingEnv needs at least one scene id")
         self.scene_ids = tuple(scene_ids)
         self.config = config
         if config.action_frame not in ACTION_FRAMES:
@@ -123,10 +116,7 @@ class CameraTrainingEnv:
         self._rule = (LookaheadCameraPolicy(*config.lookahead, robot=robot)
                       if config.action_frame == "lookahead" else None)
         self.agent = Agent(nav, camera_policy=self._rule, config=config.stack, robot=robot, always_heuristic=True)
-        self._suite = EpisodeSuite(SuiteSpec(), agent=robot.body)
-        self._worlds = WorldCache(camera=robot.camera)
-        self.task: MultiONTask | None = None
-        self._task_scene: str | None = None
+        self._drawer = EpisodeDrawer(scene_ids, config.num_goals, config.task, config.episodes, robot.body, robot.camera)
         self._index: np.ndarray | None = None
         self._unseen_goals: set[int] = set()
 
@@ -134,29 +124,14 @@ class CameraTrainingEnv:
     def mapper(self):
         return self.agent.mapper
 
-    def _draw_episode(self, rng: np.random.Generator) -> Episode:
-        """A scene drawn from `rng` and an episode in it; scenes that cannot host one (a few LIFULL
-        plans cannot host 3-ON) are skipped by drawing again from the same rng."""
-        for _ in range(MAX_RESET_ATTEMPTS):
-            scene_id = self.scene_ids[int(rng.integers(len(self.scene_ids)))]
-            navgrid = self._suite.navgrid(scene_id)
-            try:
-                episode = generate_episodes(scene_id, navgrid, 1, self.config.num_goals, rng, self.config.episodes)[0]
-            except EpisodeGenerationError as err:
-                log.warning("skipping scene: %s", err)
-                continue
-            world = self._worlds.get(self._suite, scene_id)
-            world.render_rgb = False
-            if self._task_scene != scene_id or self.task is None or self.task.world is not world:
-                self.task = MultiONTask(world, navgrid, self.config.task)
-                self._task_scene = scene_id
-            return episode
-        raise RuntimeError(f"no episode could be generated in {MAX_RESET_ATTEMPTS} scenes drawn")
+    @property
+    def task(self) -> MultiONTask | None:
+        return self._drawer.task
 
     def reset(self, seed: int) -> dict:
         rng = np.random.default_rng(seed)
         for _ in range(MAX_RESET_ATTEMPTS):
-            episode = self._draw_episode(rng)
+            episode = self._drawer.draw(rng)
             first = self.task.reset(episode)
             self.agent.reset(rng, episode_context(self.task, self.agent.robot))
             obs = agent_observation(self.task, self.agent, first)
@@ -288,6 +263,4 @@ class CameraTrainingEnv:
         return len(visible)
 
     def close(self) -> None:
-        self._worlds.close()
-        self.task = None
-        self._task_scene = None
+        self._drawer.close()

@@ -186,7 +186,7 @@ def test_navigation_failure_ends_the_episode_or_redraws_it():
 
 
 def test_scenes_that_cannot_host_an_episode_are_skipped(monkeypatch):
-    import activenav.learn.camera_env as train_env
+    import activenav.learn.episode_draw as train_env
     from activenav.task.episodes import EpisodeGenerationError
 
     real = train_env.generate_episodes

@@ -1,0 +1,55 @@
+"""The action spaces of the end-to-end agents and how each maps to the simulator's (nav, camera) pair.
+
+- "fixed" (MultiON's 4 actions, FOUND / FORWARD / TURN_LEFT / TURN_RIGHT): the camera turns with
+  the body. The official ActiveCamera code runs this setting on its 10 joint actions as
+  {0: 0, 1: 1, 2: 5, 3: 9}: FORWARD keeps the camera's world heading, a body turn takes the camera
+  along by one pan step (one pan step is one body turn on the default robot).
+- "joint" (the official code's 10 actions): FOUND, then the 3 body motions x the 3 camera actions,
+  body-major: index = (nav - 1) * 3 + camera + 1 for nav >= 1, 0 for FOUND. Camera actions are
+  world-frame pans (`sim.actions.CameraAction`), as the official code's.
+
+The first `SWEEP_STEPS` steps of every episode are forced to joint action 5 (body left + camera
+left), as the official code forces them for every agent.
+"""
+
+from __future__ import annotations
+
+from activenav.sim.actions import CameraAction, NavAction
+
+JOINT_ACTIONS: tuple[tuple[NavAction, CameraAction], ...] = (
+    (NavAction.FOUND, CameraAction.NONE),
+    *((nav, cam) for nav in (NavAction.FORWARD, NavAction.TURN_LEFT, NavAction.TURN_RIGHT) for cam in CameraAction),
+)
+"""The 10 joint actions in the official code's order."""
+
+FIXED_TO_JOINT = {NavAction.FOUND: 0, NavAction.FORWARD: 1, NavAction.TURN_LEFT: 5, NavAction.TURN_RIGHT: 9}
+"""The official code's map from MultiON's 4 actions (camera fixed to the body) to joint actions."""
+
+SWEEP_STEPS = 3
+"""Forced body-left + camera-left steps at the start of an episode (official code)."""
+
+SWEEP_ACTION = 5
+"""Joint action of the sweep (body left, camera left)."""
+
+ACTION_SPACES = {"fixed": len(NavAction), "joint": len(JOINT_ACTIONS)}
+"""Number of actions of each camera mode's action space."""
+
+
+def joint_index(nav: NavAction, camera: CameraAction) -> int:
+    """The joint action of a (nav, camera) pair; FOUND takes no camera action."""
+    nav, camera = NavAction(nav), CameraAction(camera)
+    if nav == NavAction.FOUND:
+        if camera != CameraAction.NONE:
+            raise ValueError("FOUND has no camera action in the joint action space")
+        return 0
+    return (int(nav) - 1) * 3 + int(camera) + 1
+
+
+def simulator_action(mode: str, action: int) -> tuple[NavAction, CameraAction]:
+    """The (nav, camera) pair the simulator executes for `action` of the `mode` action space."""
+    if mode not in ACTION_SPACES:
+        raise ValueError(f"camera mode {mode!r} is not one of {', '.join(ACTION_SPACES)}")
+    if not 0 <= int(action) < ACTION_SPACES[mode]:
+        raise ValueError(f"action {action} is outside the {mode} action space (0..{ACTION_SPACES[mode] - 1})")
+    index = FIXED_TO_JOINT[NavAction(int(action))] if mode == "fixed" else int(action)
+    return JOINT_ACTIONS[index]

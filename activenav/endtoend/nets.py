@@ -1,0 +1,156 @@
+"""The end-to-end navigation network (`ddppo`: the DD-PPO "no map" agent of MultiON's baselines).
+
+Per view, the depth image (scaled to [0, 1]) and the current goal's semantic mask are two input
+channels of MultiON's visual encoder: convolutions 8x8 stride 4, 4x4 stride 2, 3x3 stride 1 with
+32, 64, 32 channels, ReLU after each, then an FC layer with ReLU (`simple_cnn.RGBCNNOracle`,
+kaiming-normal init). Views share the encoder and their features are concatenated (the 4-camera
+rig of Table A). The goal category (8) and the previous action are embedded (32 each, MultiON),
+everything is concatenated into a one-layer GRU, whose output feeds the actor (orthogonal init,
+gain 0.01) and the critic (orthogonal, gain 1).
+
+Where a CPU budget made it smaller than the papers': 64 x 64 images instead of 256 x 256 (the
+first convolution's stride 4 is kept, so the feature map is 4 x 4 instead of 28 x 28); visual
+features 256 instead of 512 and a GRU of 256 instead of MultiON's 768 (DD-PPO's 512); depth only,
+no RGB (the goal mask carries what RGB would tell about the goal's colour).
+
+Recurrent state as EXPO's (`activenav.recurrent`): one GRU cell, a sequence over episode segments.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from activenav.errors import CheckpointError
+from activenav.io.checkpoint import read_checkpoint as read_versioned
+from activenav.io.checkpoint import write_checkpoint
+from activenav.recurrent import recurrent_steps
+
+CHECKPOINT_FORMAT = "activenav-navnet-v1"
+"""Value of the "format" key of every checkpoint holding an end-to-end navigation network."""
+
+KERNELS, STRIDES = (8, 4, 3), (4, 2, 1)
+"""The visual encoder's convolutions (MultiON / DD-PPO)."""
+
+
+@dataclass(frozen=True)
+class NavNetConfig:
+    agent: str = "ddppo"
+    """Which end-to-end agent ("ddppo")."""
+    camera: str = "fixed"
+    """Camera mode of the action space (`endtoend.actions.ACTION_SPACES`)."""
+    views: tuple[str, ...] = ("front",)
+    """Fixed views whose images the agent sees (`endtoend.observation.VIEW_OFFSETS_RAD`)."""
+    image_px: int = 64
+    """Side of each view's image."""
+    num_actions: int = 4
+    """Actions of the action space (4 fixed, 10 joint)."""
+    num_goal_categories: int = 8
+    """Goal categories (sim.config.GOAL_COLOURS)."""
+    goal_embedding: int = 32
+    """Width of the goal-category embedding (MultiON)."""
+    action_embedding: int = 32
+    """Width of the previous-action embedding (MultiON)."""
+    conv_channels: tuple[int, int, int] = (32, 64, 32)
+    """Output channels of the three convolutions (MultiON)."""
+    visual_features: int = 256
+    """Width of each view's FC output (MultiON 512)."""
+    hidden: int = 256
+    """GRU hidden size (MultiON 768, DD-PPO 512)."""
+
+    @classmethod
+    def from_dict(cls, raw, source: str | Path) -> "NavNetConfig":
+        """The config stored in a checkpoint; CheckpointError when it is not one."""
+        names = {f.name for f in fields(cls)}
+        if not isinstance(raw, dict) or set(raw) != names:
+            raise CheckpointError(source, "net_config is not an end-to-end navigation network configuration")
+        values = dict(raw)
+        for key in ("views", "conv_channels"):
+            if not isinstance(values[key], (list, tuple)) or not values[key]:
+                raise CheckpointError(source, f"net_config {key} is not a list")
+            values[key] = tuple(values[key])
+        if values["agent"] != "ddppo" or values["camera"] not in ("fixed", "joint"):
+            raise CheckpointError(source, f"net_config is agent {values['agent']!r} with camera {values['camera']!r}, "
+                                          "not one this version knows")
+        ints = [v for k, v in values.items() if k not in ("agent", "camera", "views")
+                for v in (v if isinstance(v, tuple) else (v,))]
+        if not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in ints):
+            raise CheckpointError(source, "net_config holds a size that is not a positive integer")
+        return cls(**values)
+
+
+class NavNet(nn.Module):
+    """See the module docstring. forward_obs: learn.ppo.RecurrentPolicy."""
+
+    def __init__(self, config: NavNetConfig = NavNetConfig()):
+        super().__init__()
+        self.config = c = config
+        layers, channels, size = [], 2, c.image_px
+        for kernel, stride, out in zip(KERNELS, STRIDES, c.conv_channels):
+            layers += [nn.Conv2d(channels, out, kernel, stride), nn.ReLU(inplace=True)]
+            channels, size = out, (size - kernel) // stride + 1
+        if size < 1:
+            raise ValueError(f"images of {c.image_px} px are too small for the encoder")
+        self.encoder = nn.Sequential(*layers, nn.Flatten(), nn.Linear(channels * size * size, c.visual_features),
+                                     nn.ReLU(inplace=True))
+        for m in self.encoder:
+            if isinstance(m, (nn.Conv2d, nn.Linear)):
+                nn.init.kaiming_normal_(m.weight, nn.init.calculate_gain("relu"))
+                nn.init.zeros_(m.bias)
+        self.encoder.to(memory_format=torch.channels_last)  # with channels-last input (encode)
+        self.goal_embed = nn.Embedding(c.num_goal_categories, c.goal_embedding)
+        self.action_embed = nn.Embedding(c.num_actions, c.action_embedding)
+        inputs = len(c.views) * c.visual_features + c.goal_embedding + c.action_embedding
+        self.gru = nn.GRUCell(inputs, c.hidden)
+        for name, p in self.gru.named_parameters():
+            (nn.init.orthogonal_ if "weight" in name else nn.init.zeros_)(p)
+        self.actor = nn.Linear(c.hidden, c.num_actions)
+        self.critic = nn.Linear(c.hidden, 1)
+        for head, gain in ((self.actor, 0.01), (self.critic, 1.0)):
+            nn.init.orthogonal_(head.weight, gain)
+            nn.init.zeros_(head.bias)
+
+    def initial_state(self, num_envs: int) -> torch.Tensor:
+        return torch.zeros(num_envs, self.config.hidden)
+
+    def encode(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
+        """(B, features) of B observations: depth, goal_mask (B, V, S, S) uint8; goal, prev_action (B,)."""
+        b, v, s, _ = obs["depth"].shape
+        images = torch.stack([obs["depth"].float() / 255.0, obs["goal_mask"].float()], dim=2)  # (B, V, 2, S, S)
+        # channels-last activations and weights: torch's CPU convolutions run them ~1.6x faster
+        images = images.reshape(b * v, 2, s, s).contiguous(memory_format=torch.channels_last)
+        visual = self.encoder(images).reshape(b, v * self.config.visual_features)
+        return torch.cat([visual, self.goal_embed(obs["goal"]), self.action_embed(obs["prev_action"])], dim=1)
+
+    def forward_obs(self, obs: dict[str, torch.Tensor], hidden: torch.Tensor, masks: torch.Tensor):
+        """T steps of N envs (obs values (T, N, ...)) -> (logits (T, N, A), values (T, N), hidden)."""
+        t_len, n = masks.shape
+        feats = self.encode({k: v.reshape(t_len * n, *v.shape[2:]) for k, v in obs.items()}).reshape(t_len, n, -1)
+        out, hidden = recurrent_steps(self.gru, feats, hidden, masks, self.training)
+        return self.actor(out), self.critic(out).squeeze(-1), hidden
+
+
+def save_nav_checkpoint(path: str | Path, net: NavNet, **extra) -> None:
+    """Write {format, net_config, model, **extra} atomically (activenav.io.checkpoint)."""
+    write_checkpoint(path, CHECKPOINT_FORMAT, {"net_config": asdict(net.config), "model": net.state_dict(), **extra})
+
+
+def read_nav_checkpoint(path: str | Path) -> dict:
+    """The payload of a navigation-network checkpoint, or CheckpointError."""
+    return read_versioned(path, CHECKPOINT_FORMAT, "an end-to-end navigation")
+
+
+def load_nav_net(path: str | Path) -> NavNet:
+    """The network of a checkpoint written by save_nav_checkpoint (or the PPO trainer), in eval mode."""
+    payload = read_nav_checkpoint(path)
+    net = NavNet(NavNetConfig.from_dict(payload.get("net_config"), path))
+    try:
+        net.load_state_dict(payload["model"])
+    except (KeyError, TypeError, RuntimeError) as err:
+        problem = str(err).splitlines()[0][:200]
+        raise CheckpointError(path, f"model does not match the navigation network: {problem}") from None
+    net.eval()
+    return net

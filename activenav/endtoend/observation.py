@@ -1,0 +1,34 @@
+"""What the end-to-end agents observe: small depth and goal-mask images of each view, the current
+goal's category and the previous action.
+
+The agents see the world through `E2E_CAMERA`, the robot's camera at 64 x 64 pixels (same field
+of view, height and depth range): the DD-PPO / MultiON encoders downsample their 256 x 256 input
+with an 8 x 8 stride-4 convolution first, and rendering 64 x 64 costs ~0.46 ms per step against
+~0.77 ms at the mapping stack's 128 x 128 (the training loop's budget is ~1 ms per env step).
+Depth is stored as uint8, 0..255 over 0..max_depth_m (2 cm steps), the goal mask as 0 / 1: a
+rollout of 16 envs x 128 steps x 4 views stays ~33 MB.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from activenav.sim.config import CameraConfig
+
+E2E_CAMERA = replace(CameraConfig(), width_px=64, height_px=64)
+"""The camera of the end-to-end agents."""
+
+VIEW_OFFSETS_RAD = {"front": 0.0, "left": np.pi / 2, "right": -np.pi / 2, "back": np.pi}
+"""Camera heading relative to the body of each fixed view of the 4-camera rig (Table A)."""
+
+
+def encode_views(depths, semantics, goal_category: int, max_depth_m: float) -> dict[str, np.ndarray]:
+    """{"depth": (V, S, S) uint8, "goal_mask": (V, S, S) uint8} of V views: depth in metres
+    (S, S float) quantised over [0, max_depth_m], the mask 1 where the semantic image (category + 1
+    per goal pixel, 0 elsewhere) shows the current goal."""
+    depth = np.stack([np.asarray(d, dtype=np.float32) for d in depths])
+    depth = np.rint(np.clip(depth / max_depth_m, 0.0, 1.0) * 255.0).astype(np.uint8)
+    mask = np.stack([np.asarray(s) == goal_category + 1 for s in semantics]).view(np.uint8)
+    return {"depth": depth, "goal_mask": mask}

@@ -1,0 +1,143 @@
+"""The end-to-end navigation training env: sim -> the learner's whole action (MultiON's task).
+
+Implements `activenav.learn.vec_env.CameraTrainEnv` for the end-to-end agents: no map and no
+planner, the learner chooses the action of its action space (`endtoend.actions`: "fixed", the
+4 MultiON actions with the camera fixed to the body, or "joint", the official code's 10 body x
+camera actions). One episode: an episode of `num_goals` goals drawn (deterministically from the
+reset seed) on one of `scene_ids`, in a World rendered by the raycaster through
+`endtoend.observation.E2E_CAMERA` (64 x 64).
+
+Observation (`endtoend.observation.encode_views`): depth and the current goal's mask of each
+view in `views` — the agent's own camera first ("front"), the others rendered at fixed offsets
+from the body (the 4-camera rig) — the current goal's category and the previous action (in the
+agent's action space). The first `SWEEP_STEPS` steps are forced (body left + camera left, as the
+official code forces them); `reset()` runs them and returns the observation after them, with
+the sweep's action as the previous one. They count toward the task's step budget.
+
+Reward (MultiON's `NavRLEnv`): a slack of -0.01 per step, plus the decrease of the geodesic
+distance to the current goal (for the step that finds a goal, the distance to that goal after
+the step; the next goal's distance is the reference from then on), plus 3.0 per goal found (the
+last one included). Goals are found by the task's oracle rule (DESIGN.md section 4): FOUND is in
+the action space, as MultiON's, and does nothing. The episode ends when the task ends.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from activenav.endtoend.actions import ACTION_SPACES, FIXED_TO_JOINT, JOINT_ACTIONS, SWEEP_ACTION, SWEEP_STEPS, simulator_action
+from activenav.endtoend.observation import E2E_CAMERA, VIEW_OFFSETS_RAD, encode_views
+from activenav.learn.episode_draw import EpisodeDrawer
+from activenav.robot import RobotConfig
+from activenav.sim.config import GOAL_COLOURS
+from activenav.task.episodes import EpisodeConfig
+from activenav.task.multion import TaskConfig
+
+E2E_ROBOT = replace(RobotConfig(), camera=E2E_CAMERA)
+"""The default robot with the end-to-end agents' camera."""
+
+TERMS = ("progress", "goal", "slack")
+"""Reward terms of the navigation env, in the trainer's order."""
+
+
+@dataclass(frozen=True)
+class NavEnvConfig:
+    num_goals: int = 3
+    """Goals per episode."""
+    task: TaskConfig = field(default_factory=TaskConfig)
+    """Step budget and success radius."""
+    episodes: EpisodeConfig = field(default_factory=EpisodeConfig)
+    """Episode-generation constraints."""
+    camera: str = "fixed"
+    """Action space (`endtoend.actions.ACTION_SPACES`)."""
+    views: tuple[str, ...] = ("front",)
+    """Views observed; the first must be "front" (the agent's own camera)."""
+    slack_reward: float = -0.01
+    """Reward of every step (MultiON's SLACK_REWARD)."""
+    goal_reward: float = 3.0
+    """Reward of a goal found (MultiON's SUBSUCCESS_REWARD and SUCCESS_REWARD)."""
+    progress_weight: float = 1.0
+    """Weight of the geodesic progress in metres."""
+
+
+def sweep_previous_action(camera: str) -> int:
+    """The sweep's action in the agent's action space (its previous action after reset)."""
+    if camera == "fixed":
+        return next(nav for nav, joint in FIXED_TO_JOINT.items() if joint == SWEEP_ACTION)
+    return SWEEP_ACTION
+
+
+class NavTrainingEnv:
+    """See the module docstring."""
+
+    def __init__(self, scene_ids: Sequence[str], config: NavEnvConfig = NavEnvConfig(), robot: RobotConfig = E2E_ROBOT):
+        if config.camera not in ACTION_SPACES:
+            raise ValueError(f"camera {config.camera!r} is not one of {', '.join(ACTION_SPACES)}")
+        if not config.views or config.views[0] != "front" or not set(config.views) <= set(VIEW_OFFSETS_RAD) \
+                or len(set(config.views)) != len(config.views):
+            raise ValueError(f"views {config.views!r}: distinct names of {', '.join(VIEW_OFFSETS_RAD)}, front first")
+        if config.camera == "fixed" and robot.camera.pan_deg != robot.body.turn_deg:
+            raise ValueError("the fixed camera turns with the body by one pan step: it needs pan_deg == turn_deg")
+        self.config = config
+        self.robot = robot
+        self._drawer = EpisodeDrawer(scene_ids, config.num_goals, config.task, config.episodes, robot.body, robot.camera)
+        self._goal_left_m = 0.0
+
+    @property
+    def task(self):
+        return self._drawer.task
+
+    def reset(self, seed: int) -> dict:
+        rng = np.random.default_rng(seed)
+        episode = self._drawer.draw(rng)
+        frame = self.task.reset(episode)
+        for _ in range(SWEEP_STEPS):
+            if self.task.done:
+                break
+            frame = self.task.step(*JOINT_ACTIONS[SWEEP_ACTION]).observation
+        self._goal_left_m = self._distance_m(self.task.goal_index)
+        return self._observe(frame, sweep_previous_action(self.config.camera))
+
+    def _distance_m(self, index: int | None) -> float:
+        if index is None:
+            return 0.0
+        d = self.task.distance_to_goal_m(index)
+        return d if math.isfinite(d) else math.nan
+
+    def _observe(self, frame, prev_action: int) -> dict:
+        task, cfg = self.task, self.config
+        goals = task.episode.goals
+        goal = GOAL_COLOURS.index(goals[min(task.goals_found, len(goals) - 1)][0])
+        views = [frame] + [task.world.observe_view(frame.pose.yaw_rad + VIEW_OFFSETS_RAD[name], rgb=False)
+                           for name in cfg.views[1:]]
+        obs = encode_views([v.depth for v in views], [v.semantic for v in views], goal, self.robot.camera.max_depth_m)
+        obs["goal"], obs["prev_action"] = np.int64(goal), np.int64(prev_action)
+        return obs
+
+    def step(self, action: int):
+        if self.task.done:  # only when the episode ended inside the sweep
+            raise RuntimeError("the episode is over; call reset(seed)")
+        cfg = self.config
+        index = self.task.goal_index
+        result = self.task.step(*simulator_action(cfg.camera, action))
+        progress_m = self._goal_left_m - self._distance_m(index)
+        if result.found_goal:
+            self._goal_left_m = self._distance_m(self.task.goal_index)
+        else:
+            self._goal_left_m = self._distance_m(index)
+        terms = {"progress": cfg.progress_weight * (progress_m if math.isfinite(progress_m) else 0.0),
+                 "goal": cfg.goal_reward * float(result.found_goal), "slack": cfg.slack_reward}
+        done = self.task.done
+        info: dict = {}
+        if done:
+            m = self.task.metrics()
+            info = {"success": float(m.success), "spl": float(m.spl), "progress": float(m.progress),
+                    "goals_found": float(self.task.goals_found), "steps": self.task.steps}
+        return self._observe(result.observation, int(action)), terms, done, info
+
+    def close(self) -> None:
+        self._drawer.close()

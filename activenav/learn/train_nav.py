@@ -1,0 +1,43 @@
+"""What `activenav train-nav` trains: the end-to-end navigation agents (`activenav.endtoend`) with
+the project's PPO (`learn.ppo.train_policy`) on `learn.nav_env.NavTrainingEnv`s spread over
+worker processes. Scenes as train-camera's (`train_camera.training_scene_ids`: procedural
+training houses, the house benchmark's train split, LIFULL train plans; never val or test)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from activenav.endtoend.actions import ACTION_SPACES
+from activenav.endtoend.nets import NavNet, NavNetConfig, read_nav_checkpoint, save_nav_checkpoint
+from activenav.learn.nav_env import TERMS, NavEnvConfig
+from activenav.learn.ppo import PolicyFiles, PPOConfig, seeded, train_policy
+
+
+@dataclass(frozen=True)
+class NavEnvFactory:
+    """Picklable make_env(index) for the worker processes."""
+
+    scene_ids: tuple[str, ...]
+    config: NavEnvConfig = NavEnvConfig()
+
+    def __call__(self, index: int):
+        from activenav.learn.nav_env import NavTrainingEnv
+
+        return NavTrainingEnv(self.scene_ids, self.config)
+
+
+def net_config_for(env: NavEnvConfig, agent: str = "ddppo") -> NavNetConfig:
+    """The network an env's observations and action space ask for."""
+    return NavNetConfig(agent=agent, camera=env.camera, views=env.views, num_actions=ACTION_SPACES[env.camera])
+
+
+def train_nav(cfg: PPOConfig, factory: NavEnvFactory, out_dir: str | Path, agent: str = "ddppo", resume: bool = False,
+              stop_after_updates: int | None = None, on_update=None) -> NavNet:
+    """Train (or resume) an end-to-end agent; files as `train_policy`'s (checkpoint.pt of format
+    nets.CHECKPOINT_FORMAT, metrics.jsonl)."""
+    net_config = net_config_for(factory.config, agent)
+    seeded(cfg)
+    files = PolicyFiles(save_nav_checkpoint, read_nav_checkpoint,
+                        lambda payload, path: NavNetConfig.from_dict(payload.get("net_config"), path), net_config)
+    return train_policy(cfg, factory, out_dir, NavNet(net_config), files, TERMS, resume, stop_after_updates, on_update)

@@ -1,0 +1,105 @@
+"""The end-to-end navigation network: deterministic under a seed, a sequence equals its steps,
+checkpoints round-trip and malformed ones are refused in one line."""
+
+import pytest
+import torch
+
+from activenav.endtoend.nets import NavNet, NavNetConfig, load_nav_net, read_nav_checkpoint, save_nav_checkpoint
+from activenav.errors import CheckpointError
+
+
+def observations(t: int, n: int, views: int = 1, seed: int = 0) -> dict:
+    g = torch.Generator().manual_seed(seed)
+    return {"depth": torch.randint(0, 256, (t, n, views, 64, 64), generator=g, dtype=torch.uint8),
+            "goal_mask": (torch.rand(t, n, views, 64, 64, generator=g) < 0.05).to(torch.uint8),
+            "goal": torch.randint(0, 8, (t, n), generator=g), "prev_action": torch.randint(0, 4, (t, n), generator=g)}
+
+
+def built(seed: int, config: NavNetConfig = NavNetConfig()) -> NavNet:
+    torch.manual_seed(seed)
+    return NavNet(config)
+
+
+def test_forward_is_deterministic_under_a_seed():
+    obs, masks = observations(5, 3), torch.ones(5, 3)
+    a, b, c = built(7), built(7), built(8)
+    out_a = a.forward_obs(obs, a.initial_state(3), masks)
+    out_b = b.forward_obs(obs, b.initial_state(3), masks)
+    for x, y in zip(out_a, out_b):
+        assert torch.equal(x, y)
+    assert not torch.equal(out_a[1], c.forward_obs(obs, c.initial_state(3), masks)[1])  # the seed matters
+    again = a.forward_obs(obs, a.initial_state(3), masks)
+    assert torch.equal(again[0], out_a[0])
+    assert out_a[0].shape == (5, 3, 4) and out_a[1].shape == (5, 3) and out_a[2].shape == (3, 256)
+
+
+def test_a_sequence_equals_its_steps_and_masks_reset_the_state():
+    net = built(1, NavNetConfig(camera="joint", num_actions=10, views=("front", "left", "right", "back")))
+    t, n = 6, 2
+    obs = observations(t, n, views=4)
+    obs["prev_action"] = torch.randint(0, 10, (t, n))
+    masks = torch.ones(t, n)
+    masks[3, 1] = 0.0  # env 1 starts an episode at step 3
+    h0 = torch.randn(n, 256)
+    logits, values, h = net.forward_obs(obs, h0, masks)
+    hs, step_logits = h0, []
+    for i in range(t):
+        lo, _, hs = net.forward_obs({k: v[i : i + 1] for k, v in obs.items()}, hs, masks[i : i + 1])
+        step_logits.append(lo[0])
+    torch.testing.assert_close(torch.stack(step_logits), logits, rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(hs, h, rtol=1e-5, atol=1e-6)
+    # after the reset, env 1's outputs do not depend on its state before
+    other = net.forward_obs(obs, h0 + torch.randn(n, 256), masks)[0]
+    torch.testing.assert_close(other[3:, 1], logits[3:, 1], rtol=1e-5, atol=1e-6)
+    assert not torch.allclose(other[:3, 1], logits[:3, 1])
+
+
+def test_initial_policy_is_near_uniform():
+    net = built(3)
+    logits = net.forward_obs(observations(1, 4), net.initial_state(4), torch.ones(1, 4))[0]
+    probs = logits.softmax(-1)
+    assert torch.allclose(probs, torch.full_like(probs, 0.25), atol=0.02)  # actor gain 0.01
+
+
+def test_checkpoint_round_trip(tmp_path):
+    config = NavNetConfig(views=("front", "back"))
+    net = built(2, config)
+    save_nav_checkpoint(tmp_path / "n.pt", net, update=3)
+    loaded = load_nav_net(tmp_path / "n.pt")
+    assert loaded.config == config and read_nav_checkpoint(tmp_path / "n.pt")["update"] == 3
+    obs = observations(2, 1, views=2)
+    torch.testing.assert_close(loaded.forward_obs(obs, loaded.initial_state(1), torch.ones(2, 1))[0],
+                               net.forward_obs(obs, net.initial_state(1), torch.ones(2, 1))[0])
+
+
+@pytest.mark.parametrize("change,message", [
+    (lambda p: p.update(net_config={"agent": "ddppo"}), "not an end-to-end navigation network configuration"),
+    (lambda p: p["net_config"].update(hidden=0), "not a positive integer"),
+    (lambda p: p["net_config"].update(agent="rnn"), "not one this version knows"),
+    (lambda p: p["model"].pop("actor.weight"), "does not match the navigation network"),
+])
+def test_malformed_checkpoints_are_one_line_errors(tmp_path, change, message):
+    from activenav.endtoend.nets import CHECKPOINT_FORMAT
+    from activenav.io.checkpoint import write_checkpoint
+
+    net = built(0)
+    payload = read_nav_checkpoint(_saved(tmp_path, net))
+    payload.pop("format")
+    change(payload)
+    write_checkpoint(tmp_path / "bad.pt", CHECKPOINT_FORMAT, payload)
+    with pytest.raises(CheckpointError) as err:
+        load_nav_net(tmp_path / "bad.pt")
+    assert message in str(err.value) and "bad.pt" in str(err.value) and "\n" not in str(err.value)
+
+
+def test_an_expo_checkpoint_is_not_a_navigation_network(tmp_path):
+    from activenav.camera.expo import ExpoNet, save_expo_checkpoint
+
+    save_expo_checkpoint(tmp_path / "expo.pt", ExpoNet())
+    with pytest.raises(CheckpointError, match="end-to-end navigation"):
+        load_nav_net(tmp_path / "expo.pt")
+
+
+def _saved(tmp_path, net):
+    save_nav_checkpoint(tmp_path / "good.pt", net)
+    return tmp_path / "good.pt"

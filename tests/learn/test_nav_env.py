@@ -1,0 +1,129 @@
+"""The end-to-end navigation env: MultiON's reward checked by hand in an empty room, the
+observation against the rendered images, the forced sweep, and determinism (what exact resume
+relies on)."""
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from activenav.learn.nav_env import TERMS, NavEnvConfig, NavTrainingEnv
+from activenav.sim.actions import NavAction
+from activenav.task.episodes import Episode
+from activenav.task.multion import TaskConfig
+
+
+@pytest.fixture(scope="module")
+def room(tmp_path_factory) -> str:
+    """An empty 8 x 6 m room (a ROS map: 5 cm cells, a 20 cm wall ring); its scene id."""
+    folder = tmp_path_factory.mktemp("room")
+    img = np.full((120, 160), 254, np.uint8)
+    img[:4], img[-4:], img[:, :4], img[:, -4:] = 0, 0, 0, 0
+    cv2.imwrite(str(folder / "room.pgm"), img)
+    (folder / "room.yaml").write_text("image: room.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
+                                      "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    return f"rosmap:{folder / 'room.yaml'}"
+
+
+def env_on(room: str, episode: Episode | None = None, **config) -> NavTrainingEnv:
+    env = NavTrainingEnv([room], NavEnvConfig(**config))
+    if episode is not None:  # the drawer still draws (and loads the world); the episode is ours
+        draw = env._drawer.draw
+        env._drawer.draw = lambda rng: (draw(rng), episode)[1]
+    return env
+
+
+def test_reward_by_hand_in_an_empty_room(room):
+    """Start at (2, 3) facing -y; the sweep turns body and camera left 3 x 30 deg to face +x. Goal 1
+    (red) is 2 m ahead on the axis: two FORWARD steps of 0.25 m get it to 1.5 m (found); goal 2
+    (blue) at (4, 5) is then the reference."""
+    episode = Episode("t", room, (2.0, 3.0), -math.pi / 2, (("red", 4.0, 3.0), ("blue", 4.0, 5.0)), (2.0, 2.0))
+    env = env_on(room, episode, num_goals=2)
+    obs = env.reset(0)
+    task = env.task
+    assert task.steps == 3 and math.degrees(task.world.pose.yaw_rad) == pytest.approx(0.0, abs=1e-9)
+    assert int(obs["prev_action"]) == int(NavAction.TURN_LEFT)  # the sweep's action, in the fixed space
+    assert int(obs["goal"]) == 0 and obs["goal_mask"].sum() > 0  # red, straight ahead
+    rewards = []
+    for action in (1, 1):
+        obs, terms, done, info = env.step(action)
+        rewards.append(terms)
+    assert [t["progress"] for t in rewards] == pytest.approx([0.25, 0.25], abs=1e-6)
+    assert [t["goal"] for t in rewards] == [0.0, 3.0] and all(t["slack"] == -0.01 for t in rewards)
+    assert task.goals_found == 1 and int(obs["goal"]) == 2 and not done
+    to_blue_m = task.distance_to_goal_m()
+    assert to_blue_m > 2.0
+    obs, terms, _, _ = env.step(1)  # the next goal's distance is the reference now
+    assert terms["progress"] == pytest.approx(to_blue_m - task.distance_to_goal_m(), abs=1e-6)
+    assert 0.0 < terms["progress"] < 0.25 and terms["goal"] == 0.0
+    for action in (0, 2):  # FOUND does nothing; a turn in place makes no progress
+        pose = task.world.pose
+        obs, terms, _, _ = env.step(action)
+        assert terms == {"progress": pytest.approx(0.0, abs=1e-9), "goal": 0.0, "slack": -0.01}
+        assert int(obs["prev_action"]) == action
+    assert task.world.pose.yaw_rad == pytest.approx(pose.yaw_rad + math.radians(30))
+    assert task.world.pose.camera_yaw_rad == pytest.approx(task.world.pose.yaw_rad)  # fixed to the body
+    assert tuple(terms) == TERMS
+
+
+def test_observation_is_the_rendered_views(room):
+    env = env_on(room, views=("front", "left", "right", "back"))
+    obs = env.reset(3)
+    world = env.task.world
+    pose = world.pose
+    assert obs["depth"].shape == obs["goal_mask"].shape == (4, 64, 64)
+    assert obs["depth"].dtype == obs["goal_mask"].dtype == np.uint8
+    goal = int(obs["goal"])
+    for i, offset in enumerate((0.0, math.pi / 2, -math.pi / 2, math.pi)):
+        view = world.observe_view(pose.yaw_rad + offset, rgb=False)
+        np.testing.assert_allclose(obs["depth"][i] / 255.0 * 5.0, view.depth, atol=5.0 / 255 / 2 + 1e-6)
+        np.testing.assert_array_equal(obs["goal_mask"][i], (view.semantic == goal + 1).astype(np.uint8))
+    assert env.task.steps == 3
+
+
+def test_same_seed_and_actions_give_the_same_episode(room):
+    a, b = env_on(room, num_goals=1), env_on(room, num_goals=1)
+    actions = np.random.default_rng(5).integers(0, 4, 60)
+    for env in (a, b):
+        env.record = [env.reset(11)]
+        for action in actions:
+            obs, terms, done, info = env.step(int(action))
+            env.record.append((obs, terms, done))
+            if done:
+                break
+    assert len(a.record) == len(b.record)
+    np.testing.assert_array_equal(a.record[0]["depth"], b.record[0]["depth"])
+    for (oa, ta, da), (ob, tb, db) in zip(a.record[1:], b.record[1:]):
+        assert ta == tb and da == db
+        for key in oa:
+            np.testing.assert_array_equal(oa[key], ob[key])
+
+
+def test_joint_actions_move_the_camera_apart_from_the_body(room):
+    env = env_on(room, camera="joint")
+    obs = env.reset(0)
+    assert int(obs["prev_action"]) == 5
+    before = env.task.world.pose
+    env.step(4)  # body left, camera none: the camera keeps its world heading
+    after = env.task.world.pose
+    assert after.yaw_rad == pytest.approx(before.yaw_rad + math.radians(30))
+    assert after.camera_yaw_rad == pytest.approx(before.camera_yaw_rad)
+
+
+def test_the_episode_ends_at_the_budget_with_its_statistics(room):
+    env = env_on(room, num_goals=1, task=TaskConfig(max_steps=10))
+    env.reset(2)  # the sweep took 3 of the 10 steps
+    dones = []
+    for _ in range(7):
+        _, _, done, info = env.step(0)  # FOUND: the body stays where it is
+        dones.append(done)
+    assert dones == [False] * 6 + [True]
+    assert info == {"success": 0.0, "spl": 0.0, "progress": 0.0, "goals_found": 0.0, "steps": 10}
+
+
+@pytest.mark.parametrize("config,message", [({"camera": "world"}, "camera"), ({"views": ("left",)}, "front first"),
+                                            ({"views": ("front", "front")}, "distinct")])
+def test_bad_configs_are_refused(room, config, message):
+    with pytest.raises(ValueError, match=message):
+        NavTrainingEnv([room], NavEnvConfig(**config))
