@@ -11,7 +11,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 BASE = ("activenav.errors", "activenav.io", "activenav.heap", "activenav.registry", "activenav.ray_cluster")
 AGENT_LOOP = ("activenav.camera", "activenav.agent", "activenav.episode_loop", "activenav.navigation",
-              "activenav.ground_truth", "activenav.suite", "activenav.env", "activenav.robot")
+              "activenav.ground_truth", "activenav.suite", "activenav.env", "activenav.robot", "activenav.endtoend",
+              "activenav.recurrent")
 FORBIDDEN = {  # module prefix -> project modules it must not import
     "mapping": ("activenav",),
     "planners": ("activenav",),

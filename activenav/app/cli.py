@@ -194,19 +194,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="markdown file of the tables (default: FIRST_RUN_DIR/paired_<against>.md)")
 
     tc = sub.add_parser("train-camera", help="train the EXPO camera policy with PPO (FBE navigator, resumable)")
-    tc.add_argument("--out", type=Path, required=True, help="run folder: checkpoint.pt, metrics.jsonl")
-    tc.add_argument("--total-steps", type=_positive_int, default=2_000_000, help="env steps of the whole run")
-    tc.add_argument("--num-envs", type=_positive_int, default=16, help="parallel environments (default 16)")
-    tc.add_argument("--workers", type=_positive_int, default=None,
-                    help="worker processes the envs are spread over, one per core (default: 2, or --num-envs if "
-                         "fewer); the results do not depend on it")
-    tc.add_argument("--scenes", type=_existing_path, default=None,
-                    help="LIFULL plan file or folder (only its train split is used; default: the shared LIFULL folder)")
-    tc.add_argument("--procedural", type=_non_negative_int, default=200, help="procedural training houses")
-    tc.add_argument("--houses", type=_non_negative_int, default=0,
-                    help="multi-room houses of the benchmark's train split (house:0 ... house:N-1)")
-    tc.add_argument("--seed", type=_non_negative_int, default=1, help="seed of the whole run")
-    tc.add_argument("--max-steps", type=_positive_int, default=500, help="step budget per training episode")
+    _add_ppo_run_args(tc, 2_000_000)
     tc.add_argument("--heading-weight", type=_non_negative_float, default=10.0,
                     help="reward per radian the camera turns toward the heuristic point (paper: 10)")
     tc.add_argument("--turn-weight", type=_non_negative_float, default=1.0,
@@ -225,19 +213,47 @@ def build_parser() -> argparse.ArgumentParser:
     tc.add_argument("--action-frame", choices=tuple(registry.ACTION_FRAMES), default="world",
                     help="what the policy's three camera actions are relative to: "
                          + "; ".join(f"{k}: {v}" for k, v in registry.ACTION_FRAMES.items()) + " (default: world)")
-    tc.add_argument("--learning-rate", type=_positive_float, default=2.5e-4,
-                    help="Adam learning rate at the first update (paper: 2.5e-4)")
-    tc.add_argument("--constant-lr", action="store_true",
-                    help="keep the learning rate constant instead of annealing it linearly to 0 (official code anneals)")
-    tc.add_argument("--checkpoint-every", type=_positive_int, default=10, help="write the checkpoint every N updates")
-    tc.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")
     tc.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
                     help="put the --workers env workers on Ray actors: a local Ray instance, or the cluster at "
                          "ADDRESS (as for eval); the same envs and results; needs pip install 'activenav[ray]'")
 
+    tn = sub.add_parser("train-nav", help="train an end-to-end navigation agent with PPO (no map, no planner; resumable)")
+    _add_ppo_run_args(tn, 2_000_000)
+    tn.add_argument("--agent", choices=("ddppo",), default="ddppo",
+                    help="ddppo: the DD-PPO no-map agent (depth + goal mask -> CNN, goal and previous-action "
+                         "embeddings, GRU)")
+    tn.add_argument("--camera", choices=("fixed", "multi-fixed", "joint"), default="fixed",
+                    help="fixed: MultiON's 4 actions, camera fixed to the body; multi-fixed: the same with front, left, "
+                         "right and back views; joint: the official code's 10 body x camera actions")
+    tn.add_argument("--num-goals", type=_positive_int, default=3, help="goals per training episode (default 3)")
+    tn.add_argument("--entropy-coef", type=_non_negative_float, default=0.01, help="entropy bonus weight (MultiON: 0.01)")
+
     to = sub.add_parser("train-occant", help="train the OccAnt-style anticipation model on simulator ground truth")
     _add_train_occant_args(to)
     return parser
+
+
+def _add_ppo_run_args(p: argparse.ArgumentParser, total_steps: int) -> None:
+    """The options train-camera and train-nav share: the run folder, the PPO budget and schedule, the scenes."""
+    p.add_argument("--out", type=Path, required=True, help="run folder: checkpoint.pt, metrics.jsonl, run.json")
+    p.add_argument("--total-steps", type=_positive_int, default=total_steps, help="env steps of the whole run")
+    p.add_argument("--num-envs", type=_positive_int, default=16, help="parallel environments (default 16)")
+    p.add_argument("--workers", type=_positive_int, default=None,
+                   help="worker processes the envs are spread over, one per core (default: 2, or --num-envs if "
+                        "fewer); the results do not depend on it")
+    p.add_argument("--scenes", type=_existing_path, default=None,
+                   help="LIFULL plan file or folder (only its train split is used; default: the shared LIFULL folder)")
+    p.add_argument("--procedural", type=_non_negative_int, default=200, help="procedural training houses")
+    p.add_argument("--houses", type=_non_negative_int, default=0,
+                   help="multi-room houses of the benchmark's train split (house:0 ... house:N-1)")
+    p.add_argument("--seed", type=_non_negative_int, default=1, help="seed of the whole run")
+    p.add_argument("--max-steps", type=_positive_int, default=500, help="step budget per training episode")
+    p.add_argument("--learning-rate", type=_positive_float, default=2.5e-4,
+                   help="Adam learning rate at the first update (paper: 2.5e-4)")
+    p.add_argument("--constant-lr", action="store_true",
+                   help="keep the learning rate constant instead of annealing it linearly to 0 (official code anneals)")
+    p.add_argument("--checkpoint-every", type=_positive_int, default=10, help="write the checkpoint every N updates")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")
 
 
 def _add_train_occant_args(p: argparse.ArgumentParser) -> None:
@@ -331,6 +347,10 @@ def main(argv: list[str] | None = None) -> int:
             from activenav.app.train import train_camera_command
 
             return train_camera_command(args)
+        if args.command == "train-nav":
+            from activenav.app.train import train_nav_command
+
+            return train_nav_command(args)
         if args.command == "train-occant":
             from activenav.app.train import occant_config_from_args, progress_bar
             from activenav.learn.occant_data import untracked

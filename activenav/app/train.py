@@ -1,7 +1,7 @@
-"""The training commands, `activenav train-camera` and `activenav train-occant`: their options
-turned into configs, the run folder's settings checked on --resume, the progress bar and what is
-printed. The training itself is activenav.learn (PPO on the camera-training env; the OccAnt
-trainer).
+"""The training commands, `activenav train-camera`, `activenav train-nav` and `activenav
+train-occant`: their options turned into configs, the run folder's settings checked on --resume,
+the progress bar and what is printed. The training itself is activenav.learn (PPO on the
+camera-training env or the end-to-end navigation env; the OccAnt trainer).
 """
 
 from __future__ import annotations
@@ -42,12 +42,10 @@ def reward_from_args(args: argparse.Namespace) -> RewardConfig:
                         versus_rule=args.versus_rule)
 
 
-def train_camera_command(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
-    from activenav.camera.expo_policy import ExpoNetConfig
-    from activenav.learn.ppo import PPOConfig, train
-
+def _prepare_run(args: argparse.Namespace, settings: dict, read_checkpoint, upgrade=None) -> int:
+    """Check --out and --resume against the run folder and its run.json (a resume must ask for the
+    run's settings; `upgrade(before)` fills in keys older versions did not write); returns the env
+    steps the checkpoint has done (0 for a new run). InputError on any mismatch."""
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError(out, "--out must be a folder")
@@ -56,51 +54,49 @@ def train_camera_command(args: argparse.Namespace) -> int:
         raise InputError(ckpt, "already exists; pass --resume to continue this run or choose another --out")
     if args.resume and not ckpt.exists():
         raise InputError(ckpt, "no checkpoint to resume from")
-    workers = min(DEFAULT_WORKERS, args.num_envs) if args.workers is None else args.workers
-    if workers > args.num_envs:
-        raise InputError("--workers", f"{workers} workers for {args.num_envs} envs (at most one worker per env)")
-    ids = training_scene_ids(args.scenes, args.procedural, args.houses)
-    settings = run_settings(args, ids)
     settings_path = out / "run.json"
     if args.resume and settings_path.is_file():
         try:
             before = json.loads(settings_path.read_text())
         except (OSError, ValueError):
             raise InputError(settings_path, "is not the run's settings (unreadable JSON)") from None
-        if isinstance(before, dict) and isinstance(before.get("reward"), dict):  # reward terms added since: their
-            before["reward"] = {**asdict(RewardConfig()), **before["reward"]}  # default is what that run used
-        if isinstance(before, dict):
-            if "action_frame" not in before:  # likewise: runs before it said body-relative or world-frame
-                before["action_frame"] = "body" if before.pop("body_relative_actions", False) else "world"
-            before.setdefault("learning_rate", PPOConfig().learning_rate)  # and at the paper's annealed rate
-            before.setdefault("anneal_lr", True)
+        if isinstance(before, dict) and upgrade is not None:
+            upgrade(before)
         changed = sorted(k for k in settings if not isinstance(before, dict) or before.get(k, settings[k]) != settings[k])
         if changed:  # a key the file lacks (written by an older version) is not held against it
             raise InputError(settings_path, f"--resume with other settings than the run's ({', '.join(changed)})")
-    if args.resume:
-        from activenav.camera.expo import read_checkpoint
+    # a corrupt checkpoint fails here, before the workers
+    return int(read_checkpoint(ckpt).get("env_steps", 0)) if args.resume else 0
 
-        done_steps = int(read_checkpoint(ckpt).get("env_steps", 0))  # a corrupt file fails here, before the workers
-    else:
-        done_steps = 0
-    cfg = PPOConfig(num_envs=args.num_envs, num_workers=workers, num_minibatches=minibatches_for(args.num_envs),
-                    total_env_steps=args.total_steps, checkpoint_every=args.checkpoint_every, seed=args.seed,
-                    learning_rate=args.learning_rate, anneal_lr=not args.constant_lr)
+
+def _workers(args: argparse.Namespace) -> int:
+    workers = min(DEFAULT_WORKERS, args.num_envs) if args.workers is None else args.workers
+    if workers > args.num_envs:
+        raise InputError("--workers", f"{workers} workers for {args.num_envs} envs (at most one worker per env)")
+    return workers
+
+
+def _start_run(args: argparse.Namespace, cfg, settings: dict, done_steps: int, name: str):
+    """Write run.json of a new run; None when the run is already finished (said on stdout), else
+    (on_update callback, the progress bar to close)."""
+    from tqdm import tqdm
+
+    out = Path(args.out)
     if cfg.num_updates < 1:
         raise InputError("--total-steps", f"{args.total_steps} is less than one rollout "
                          f"({cfg.num_steps} steps x {cfg.num_envs} envs)")
-    if not args.resume or not settings_path.is_file():  # a new run (a stale file of a killed one is replaced)
+    if not args.resume or not (out / "run.json").is_file():  # a new run (a stale file of a killed one is replaced)
         from activenav.io.atomic import output_folder, write_text
 
         output_folder(out)
-        write_text(settings_path, json.dumps(settings, indent=1) + "\n")
-    log.info("training on %d scenes, %d updates of %d env steps", len(ids), cfg.num_updates,
-             cfg.num_steps * cfg.num_envs)
+        write_text(out / "run.json", json.dumps(settings, indent=1) + "\n")
     per_update = cfg.num_steps * cfg.num_envs
+    log.info("%s: %d updates of %d env steps", name, cfg.num_updates, per_update)
     if done_steps >= cfg.num_updates * per_update:
-        print(f"{ckpt}: the run is finished ({done_steps} of {cfg.num_updates * per_update} env steps); nothing to do")
-        return 0
-    bar = tqdm(total=cfg.num_updates * per_update, initial=done_steps, unit="step", desc="train-camera",
+        print(f"{out / 'checkpoint.pt'}: the run is finished ({done_steps} of {cfg.num_updates * per_update} env steps); "
+              "nothing to do")
+        return None
+    bar = tqdm(total=cfg.num_updates * per_update, initial=done_steps, unit="step", desc=name,
                file=sys.stderr, dynamic_ncols=True)  # a resumed run starts where it is
 
     def on_update(m: dict) -> None:
@@ -108,15 +104,84 @@ def train_camera_command(args: argparse.Namespace) -> int:
         bar.set_postfix({"env-steps/s": f"{m['env_steps_per_s']:.0f}", "reward": f"{m['reward_total']:.3f}",
                          "entropy": f"{m['entropy']:.3f}"}, refresh=False)
 
+    return on_update, bar
+
+
+def _upgrade_camera_settings(before: dict) -> None:
+    """run.json keys added to train-camera since the first runs: their default is what those runs used."""
+    from activenav.learn.ppo import PPOConfig
+
+    if isinstance(before.get("reward"), dict):
+        before["reward"] = {**asdict(RewardConfig()), **before["reward"]}
+    if "action_frame" not in before:  # runs before it said body-relative or world-frame
+        before["action_frame"] = "body" if before.pop("body_relative_actions", False) else "world"
+    before.setdefault("learning_rate", PPOConfig().learning_rate)  # and at the paper's annealed rate
+    before.setdefault("anneal_lr", True)
+
+
+def train_camera_command(args: argparse.Namespace) -> int:
+    from activenav.camera.expo import read_checkpoint
+    from activenav.camera.expo_policy import ExpoNetConfig
+    from activenav.learn.ppo import PPOConfig, train
+
+    workers = _workers(args)
+    ids = training_scene_ids(args.scenes, args.procedural, args.houses)
+    settings = run_settings(args, ids)
+    done_steps = _prepare_run(args, settings, read_checkpoint, _upgrade_camera_settings)
+    cfg = PPOConfig(num_envs=args.num_envs, num_workers=workers, num_minibatches=minibatches_for(args.num_envs),
+                    total_env_steps=args.total_steps, checkpoint_every=args.checkpoint_every, seed=args.seed,
+                    learning_rate=args.learning_rate, anneal_lr=not args.constant_lr)
+    started = _start_run(args, cfg, settings, done_steps, "train-camera")
+    if started is None:
+        return 0
+    on_update, bar = started
+    log.info("training on %d scenes", len(ids))
     try:
         net_config = ExpoNetConfig(action_frame=args.action_frame)  # the rule's settings: the network's, in both
         rule = (net_config.lookahead_ahead_m, net_config.lookahead_max_offset_deg)
-        train(cfg, EnvFactory(tuple(ids), args.max_steps, reward_from_args(args), args.action_frame, rule), out,
+        train(cfg, EnvFactory(tuple(ids), args.max_steps, reward_from_args(args), args.action_frame, rule), args.out,
               net_config=net_config, resume=args.resume,
               on_update=on_update, ray_address=args.ray)
     finally:
         bar.close()
-    print(f"checkpoint: {ckpt}\nmetrics: {out / 'metrics.jsonl'}")
+    print(f"checkpoint: {Path(args.out) / 'checkpoint.pt'}\nmetrics: {Path(args.out) / 'metrics.jsonl'}")
+    return 0
+
+
+NAV_CAMERAS = {"fixed": ("fixed", ("front",)), "multi-fixed": ("fixed", ("front", "left", "right", "back")),
+               "joint": ("joint", ("front",))}
+"""train-nav --camera: (action space, views) of each camera setting."""
+
+
+def train_nav_command(args: argparse.Namespace) -> int:
+    from activenav.endtoend.nets import read_nav_checkpoint
+    from activenav.learn.nav_env import NavEnvConfig
+    from activenav.learn.ppo import PPOConfig
+    from activenav.learn.train_nav import NavEnvFactory, train_nav
+    from activenav.task.multion import TaskConfig
+
+    workers = _workers(args)
+    ids = training_scene_ids(args.scenes, args.procedural, args.houses)
+    camera, views = NAV_CAMERAS[args.camera]
+    env = NavEnvConfig(num_goals=args.num_goals, task=TaskConfig(max_steps=args.max_steps), camera=camera, views=views)
+    settings = {"agent": args.agent, "camera": args.camera, "num_goals": args.num_goals, "max_steps": args.max_steps,
+                "scenes": len(ids), "scenes_sha256": hashlib.sha256("\n".join(ids).encode()).hexdigest(),
+                "total_steps": args.total_steps, "learning_rate": args.learning_rate, "anneal_lr": not args.constant_lr,
+                "ent_coef": args.entropy_coef}
+    done_steps = _prepare_run(args, settings, read_nav_checkpoint)
+    cfg = PPOConfig(num_envs=args.num_envs, num_workers=workers, num_minibatches=minibatches_for(args.num_envs),
+                    total_env_steps=args.total_steps, checkpoint_every=args.checkpoint_every, seed=args.seed,
+                    learning_rate=args.learning_rate, anneal_lr=not args.constant_lr, ent_coef=args.entropy_coef)
+    started = _start_run(args, cfg, settings, done_steps, "train-nav")
+    if started is None:
+        return 0
+    on_update, bar = started
+    log.info("training %s (%s camera) on %d scenes", args.agent, args.camera, len(ids))
+    try:
+        train_nav(cfg, NavEnvFactory(tuple(ids), env), args.out, args.agent, resume=args.resume, on_update=on_update)
+    finally:
+        bar.close()
+    print(f"checkpoint: {Path(args.out) / 'checkpoint.pt'}\nmetrics: {Path(args.out) / 'metrics.jsonl'}")
     return 0
 
 

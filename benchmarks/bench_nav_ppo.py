@@ -1,0 +1,129 @@
+"""End-to-end agents' training throughput, beside the SLAM loop's (EXPO's camera training), in the
+same run: the navigation env alone, the network, and PPO end to end.
+
+Measured on procedural houses (no shared data needed), torch with one thread in this process:
+1. env: `NavTrainingEnv` (raycast world at 64 x 64 -> depth + goal mask; no mapping, no planner)
+   in this process, ms per step, for the fixed camera and the 4-camera rig;
+2. net: `NavNet` inference per rollout step (one batch of NUM_ENVS observations) and one PPO
+   update (128 x NUM_ENVS samples, 4 minibatches, 2 epochs) in ms per sample;
+3. train: `activenav.learn.train_nav.train_nav` (DD-PPO agent, fixed camera, 3-ON) and, as the
+   reference, `activenav.learn.ppo.train` on the camera-training env (FBE + mapper in the loop),
+   each with NUM_ENVS envs over NUM_WORKERS spawned workers for UPDATES updates (the first, with
+   the workers' start-up, not timed): collection and update ms per env step and the overall
+   env-steps/s, beside the target (TARGET_STEPS_PER_S).
+The machine's load average is recorded with the figures. ACTIVENAV_RECORD=1 writes
+benchmarks/results/nav_ppo.json.
+Run: pytest benchmarks/bench_nav_ppo.py -s   (or python benchmarks/bench_nav_ppo.py)
+"""
+
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from activenav.endtoend.nets import NavNet
+from activenav.learn.nav_env import NavEnvConfig, NavTrainingEnv
+from activenav.learn.ppo import PPOConfig, Rollout, ppo_update, train
+from activenav.learn.train_camera import EnvFactory
+from activenav.learn.train_nav import NavEnvFactory, net_config_for, train_nav
+from results_io import write_json
+
+RESULTS = Path(__file__).resolve().parent / "results" / "nav_ppo.json"
+SCENES = tuple(f"procedural:{500_000 + i}" for i in range(4))
+NUM_ENVS = 16
+NUM_WORKERS = 2
+ENV_STEPS = 1000
+UPDATES = 3
+TARGET_STEPS_PER_S = 1000.0
+RIG = ("front", "left", "right", "back")
+
+
+def bench_env(views) -> float:
+    """ms per step of one env in this process (random actions, episodes reset as they end)."""
+    env = NavTrainingEnv(SCENES, NavEnvConfig(views=views))
+    rng = np.random.default_rng(0)
+    env.reset(0)
+    t0 = time.perf_counter()
+    for i in range(ENV_STEPS):
+        _, _, done, _ = env.step(int(rng.integers(4)))
+        if done:
+            env.reset(i)
+    ms = (time.perf_counter() - t0) / ENV_STEPS * 1e3
+    env.close()
+    return ms
+
+
+def bench_net() -> dict:
+    torch.manual_seed(0)
+    env_cfg = NavEnvConfig()
+    net = NavNet(net_config_for(env_cfg))
+    t, n = 128, NUM_ENVS
+    g = torch.Generator().manual_seed(0)
+    obs = {"depth": np.zeros((n, 1, 64, 64), np.uint8), "goal_mask": np.zeros((n, 1, 64, 64), np.uint8),
+           "goal": np.zeros(n, np.int64), "prev_action": np.zeros(n, np.int64)}
+    buf = Rollout.empty(t, obs, 256, 3)
+    buf.obs["depth"][:] = torch.randint(0, 256, buf.obs["depth"].shape, generator=g, dtype=torch.uint8)
+    buf.obs["goal_mask"][:] = (torch.rand(buf.obs["goal_mask"].shape, generator=g) < 0.02).to(torch.uint8)
+    buf.obs["goal"][:] = torch.randint(0, 8, (t, n), generator=g)
+    buf.obs["prev_action"][:] = torch.randint(0, 4, (t, n), generator=g)
+    buf.dones[:] = (torch.rand(t, n, generator=g) < 0.004).float()
+    buf.logprobs[:] = -1.386
+    with torch.no_grad():
+        h = net.initial_state(n)
+        t0 = time.perf_counter()
+        for i in range(t):
+            _, _, h = net.forward_obs({k: v[i][None] for k, v in buf.obs.items()}, h, torch.ones(1, n))
+        infer_ms = (time.perf_counter() - t0) / t * 1e3
+    cfg = PPOConfig(num_envs=n)
+    opt = torch.optim.Adam(net.parameters(), lr=cfg.learning_rate, eps=1e-5)
+    adv, ret = torch.randn(t, n, generator=g), torch.randn(t, n, generator=g)
+    ppo_update(net, opt, buf, adv, ret, cfg, np.random.default_rng(0))  # warm-up
+    t0 = time.perf_counter()
+    ppo_update(net, opt, buf, adv, ret, cfg, np.random.default_rng(1))
+    update_ms = (time.perf_counter() - t0) / (t * n) * 1e3
+    return {"parameters": sum(p.numel() for p in net.parameters()), "inference_ms_per_step": round(infer_ms, 2),
+            "num_envs": n, "update_ms_per_sample": round(update_ms, 3)}
+
+
+def _throughput(run) -> dict:
+    cfg = PPOConfig(num_envs=NUM_ENVS, num_workers=NUM_WORKERS, total_env_steps=UPDATES * 128 * NUM_ENVS,
+                    checkpoint_every=100, seed=0)
+    with tempfile.TemporaryDirectory() as tmp:
+        run(cfg, tmp)
+        rows = [json.loads(x) for x in (Path(tmp) / "metrics.jsonl").read_text().splitlines()][1:]
+    collect_ms = float(np.mean([1e3 / r["rollout_env_steps_per_s"] for r in rows]))
+    overall_ms = float(np.mean([1e3 / r["env_steps_per_s"] for r in rows]))
+    return {"updates_timed": len(rows), "collection_ms_per_env_step": round(collect_ms, 3),
+            "update_ms_per_env_step": round(overall_ms - collect_ms, 3),
+            "rollout_env_steps_per_s": round(1e3 / collect_ms, 1), "overall_env_steps_per_s": round(1e3 / overall_ms, 1)}
+
+
+def test_bench_nav_ppo():
+    torch.set_num_threads(1)
+    load_before = os.getloadavg()[0]
+    env_ms = {"fixed": round(bench_env(("front",)), 3), "multi-fixed": round(bench_env(RIG), 3)}
+    net = bench_net()
+    nav = _throughput(lambda cfg, out: train_nav(cfg, NavEnvFactory(SCENES), out))
+    slam = _throughput(lambda cfg, out: train(cfg, EnvFactory(SCENES), out))
+    result = {"cpus": os.cpu_count(), "load_average_1min": [round(load_before, 2), round(os.getloadavg()[0], 2)],
+              "num_envs": NUM_ENVS, "num_workers": NUM_WORKERS, "env_ms_per_step": env_ms, "net": net,
+              "train_end_to_end": nav, "train_slam_camera": slam, "target_env_steps_per_s": TARGET_STEPS_PER_S}
+    write_json(RESULTS, result)
+    print(f"\nEnd-to-end training throughput ({os.cpu_count()} CPUs, load {load_before:.1f} -> {os.getloadavg()[0]:.1f})")
+    print(f"  env step (one process): fixed camera {env_ms['fixed']:.2f} ms, 4 views {env_ms['multi-fixed']:.2f} ms")
+    print(f"  net ({net['parameters']} params): inference {net['inference_ms_per_step']:.2f} ms per step of "
+          f"{net['num_envs']} envs; PPO update {net['update_ms_per_sample']:.3f} ms per sample (2 epochs)")
+    for name, tr in (("end-to-end (ddppo, fixed)", nav), ("SLAM loop (EXPO camera)", slam)):
+        print(f"  {name:<26} collection {tr['collection_ms_per_env_step']:.2f} + update "
+              f"{tr['update_ms_per_env_step']:.2f} ms per env step = {tr['overall_env_steps_per_s']:.0f} env-steps/s "
+              f"(collection alone {tr['rollout_env_steps_per_s']:.0f})")
+    print(f"  target for the end-to-end loop: {TARGET_STEPS_PER_S:.0f} env-steps/s")
+    assert nav["overall_env_steps_per_s"] > 0 and slam["overall_env_steps_per_s"] > 0
+
+
+if __name__ == "__main__":
+    test_bench_nav_ppo()

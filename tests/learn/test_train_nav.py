@@ -1,0 +1,91 @@
+"""Training the end-to-end agents: a short PPO run learns to find the goal in a small room (a
+learning test, not a smoke test), resume is exact, and `activenav train-nav` checks its input."""
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+import torch
+
+from activenav.app.cli import main
+from activenav.endtoend.nets import read_nav_checkpoint
+from activenav.learn.nav_env import NavEnvConfig
+from activenav.learn.ppo import PPOConfig
+from activenav.learn.train_nav import NavEnvFactory, train_nav
+from activenav.task.multion import TaskConfig
+
+
+@pytest.fixture(scope="module")
+def room(tmp_path_factory) -> str:
+    """An empty 8 x 6 m room (a ROS map); its scene id."""
+    folder = tmp_path_factory.mktemp("room")
+    img = np.full((120, 160), 254, np.uint8)
+    img[:4], img[-4:], img[:, :4], img[:, -4:] = 0, 0, 0, 0
+    cv2.imwrite(str(folder / "room.pgm"), img)
+    (folder / "room.yaml").write_text("image: room.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
+                                      "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    return f"rosmap:{folder / 'room.yaml'}"
+
+
+def room_factory(room: str) -> NavEnvFactory:
+    return NavEnvFactory((room,), NavEnvConfig(num_goals=1, task=TaskConfig(max_steps=60)))
+
+
+def test_a_short_run_learns_to_find_the_goal(room, tmp_path):
+    """1-ON in the room, 60-step episodes, 8 envs x 32 steps x 40 updates (10k env steps, ~30 s):
+    the first updates act near-randomly (return ~0.5, about a third of the episodes succeed); by
+    the last ones the agent turns to the goal it sees and walks to it (measured with seeds 1, 2, 3:
+    return 5.0-5.9 per episode over the last 8 updates, against -0.7-1.2 over the first 8)."""
+    cfg = PPOConfig(num_envs=8, num_steps=32, num_minibatches=2, total_env_steps=8 * 32 * 40, start_method=None,
+                    learning_rate=1e-3, anneal_lr=False, ent_coef=0.01, seed=1)
+    rows = []
+    train_nav(cfg, room_factory(room), tmp_path, on_update=rows.append)
+    assert len(rows) == 40
+
+    def episodes(part):
+        returns = [r for row in part for r in [row["episode_return_mean"]] * row["episodes"] if row["episodes"]]
+        success = [s for row in part for s in row.get("episode_success", [])]
+        return float(np.mean(returns)), float(np.mean(success))
+
+    first_return, first_success = episodes(rows[:10])
+    last_return, last_success = episodes(rows[-8:])
+    assert last_return > first_return + 2.5
+    assert last_success >= 0.8 and last_success > first_success + 0.3
+
+
+def test_resume_continues_exactly(room, tmp_path):
+    cfg = PPOConfig(num_envs=2, num_steps=16, num_minibatches=1, total_env_steps=2 * 16 * 4, start_method=None,
+                    checkpoint_every=2, seed=3)
+    straight, split = tmp_path / "straight", tmp_path / "split"
+    train_nav(cfg, room_factory(room), straight)
+    train_nav(cfg, room_factory(room), split, stop_after_updates=2)
+    train_nav(cfg, room_factory(room), split, resume=True)
+    a, b = read_nav_checkpoint(straight / "checkpoint.pt"), read_nav_checkpoint(split / "checkpoint.pt")
+    assert a["update"] == b["update"] == 4
+    for key, value in a["model"].items():
+        assert torch.equal(value, b["model"][key]), key
+    rows = lambda d: [json.loads(x) for x in (d / "metrics.jsonl").read_text().splitlines()]  # noqa: E731
+    drop = ("env_steps_per_s", "rollout_env_steps_per_s")
+    assert [{k: v for k, v in r.items() if k not in drop} for r in rows(straight)] == \
+           [{k: v for k, v in r.items() if k not in drop} for r in rows(split)]
+
+
+def test_train_nav_command_runs_and_refuses_bad_input(room, tmp_path, capsys):
+    out = tmp_path / "run"
+    args = ["train-nav", "--out", str(out), "--total-steps", "256", "--num-envs", "2", "--workers", "1",
+            "--procedural", "2", "--num-goals", "1", "--camera", "multi-fixed"]
+    assert main(args) == 0
+    payload = read_nav_checkpoint(out / "checkpoint.pt")
+    assert tuple(payload["net_config"]["views"]) == ("front", "left", "right", "back")
+    assert json.loads((out / "run.json").read_text())["camera"] == "multi-fixed"
+    assert main(args) == 2  # the checkpoint exists and no --resume
+    assert "already exists" in capsys.readouterr().err
+    assert main([*args, "--resume"]) == 0  # finished: nothing to do
+    assert "nothing to do" in capsys.readouterr().out
+    changed = [a if a != "multi-fixed" else "joint" for a in args]
+    assert main([*changed, "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert "run.json" in err and "camera" in err and len(err.strip().splitlines()) == 1
+    assert main(["train-nav", "--out", str(tmp_path / "new"), "--resume"]) == 2
+    assert "no checkpoint to resume from" in capsys.readouterr().err
