@@ -95,14 +95,21 @@ class WorldCache:
         self._world, self._scene_id = None, None
 
 
-_DEFAULT_CACHE = WorldCache()
+_CACHES: dict[CameraConfig, WorldCache] = {}
+"""This process's world cache of each camera the agents of its episodes have (the modular stack's
+128 px camera, the end-to-end agents' 64 px one)."""
 
 
 def run_episode(suite: EpisodeSuite, episode: Episode, agent: Agent, rng: np.random.Generator,
                 max_steps: int = 500, on_goal: Callable[[int, int, float], None] | None = None,
-                hook: StepHook | None = None, worlds: WorldCache = _DEFAULT_CACHE,
+                hook: StepHook | None = None, worlds: WorldCache | None = None,
                 want_rgb: bool = False) -> EpisodeResult:
-    """Run `episode` to the end (success or `max_steps`) and return its record."""
+    """Run `episode` to the end (success or `max_steps`) and return its record. `agent`: an
+    `activenav.agent.Agent`, or anything with its reset / observe / act, `robot`, `mapper` and
+    `extra_views_rad` (`activenav.endtoend.agent.EndToEndAgent`); `worlds` defaults to this
+    process's cache for the agent's camera."""
+    if worlds is None:
+        worlds = _CACHES.setdefault(agent.robot.camera, WorldCache(camera=agent.robot.camera))
     world = worlds.get(suite, episode.scene_id)
     world.render_rgb = want_rgb
     task = MultiONTask(world, suite.navgrid(episode.scene_id), TaskConfig(max_steps=max_steps))

@@ -51,6 +51,20 @@ CAMERAS: dict[str, Entry] = {
 }
 """Camera name -> policy constructor (activenav.camera.make_camera_policy passes what each takes)."""
 
+END_TO_END_AGENTS: dict[str, str] = {
+    "ddppo": "the DD-PPO no-map end-to-end agent: depth + goal mask -> CNN -> GRU, no map, no planner "
+             "(--nav-checkpoint; trained by train-nav)",
+}
+"""End-to-end agent name -> one line for --help: --planner values that are a whole agent
+(`activenav.endtoend.agent.make_end_to_end_agent`), taking the cameras of END_TO_END_CAMERAS."""
+
+END_TO_END_CAMERAS: dict[str, str] = {
+    "fixed": "MultiON's 4 actions, the camera fixed to the body",
+    "multi-fixed": "the same with front, left, right and back views (Table A)",
+    "joint": "the official code's 10 actions, body x camera chosen together (Table C)",
+}
+"""--camera values with an end-to-end --planner (`activenav.endtoend.actions.CAMERA_SETTINGS`)."""
+
 SCENE_SCHEMES: dict[str, Entry] = {
     "procedural": Entry("activenav.sim.scenes:procedural_scene", "procedural:<seed>[:<size_m>], an embedded generated house"),
     "house": Entry("activenav.sim.scenes:house_scene", "house:<seed>, a house of the multi-room benchmark"),

@@ -28,8 +28,8 @@ DESCRIPTION = ("activenav: multi-object navigation with an active camera (mappin
 DEFAULT_RERUN_URL = "rerun+http://127.0.0.1:9876/proxy"
 """Where a rerun viewer listens by default (rerun's own default for --connect)."""
 
-PLANNERS = tuple(registry.PLANNERS)
-CAMERAS = tuple(registry.CAMERAS)
+PLANNERS = (*registry.PLANNERS, *registry.END_TO_END_AGENTS)
+CAMERAS = (*registry.CAMERAS, *(c for c in registry.END_TO_END_CAMERAS if c not in registry.CAMERAS))
 SPLITS = ("train", "val", "test")
 
 
@@ -116,14 +116,32 @@ def _add_scene_args(p: argparse.ArgumentParser) -> None:
 
 def _add_agent_args(p: argparse.ArgumentParser, planner_default: str, camera_default: str) -> None:
     p.add_argument("--planner", choices=PLANNERS, default=planner_default,
-                   help=f"navigation planner ({registry.choices_help(registry.PLANNERS)})")
+                   help=f"navigation planner ({registry.choices_help(registry.PLANNERS)}) or end-to-end agent "
+                        f"({'; '.join(f'{k}: {v}' for k, v in registry.END_TO_END_AGENTS.items())})")
     p.add_argument("--camera", choices=CAMERAS, default=camera_default,
-                   help=f"camera policy ({registry.choices_help(registry.CAMERAS)})")
+                   help=f"camera policy ({registry.choices_help(registry.CAMERAS)}); with an end-to-end agent: "
+                        + "; ".join(f"{k}: {v}" for k, v in registry.END_TO_END_CAMERAS.items()))
+    _add_model_args(p)
+
+
+def _add_model_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--checkpoint", type=Path, default=None,
                    help="EXPO checkpoint (default: the one shipped in the package)")
     p.add_argument("--occant-checkpoint", type=Path, default=None,
                    help="anticipation model of --planner occant (default: the shipped one; train-occant "
                         "writes OUT/occant.pt)")
+    p.add_argument("--nav-checkpoint", type=_camera_model, action="append", default=None, metavar="CAMERA=PATH",
+                   help="model of an end-to-end --planner for one of its cameras, e.g. fixed=runs/nav/checkpoint.pt "
+                        "(repeat for several; default: the shipped ones)")
+
+
+def _camera_model(text: str) -> tuple[str, Path]:
+    """A --nav-checkpoint value: CAMERA=PATH."""
+    camera, sep, path = text.partition("=")
+    if not sep or camera not in registry.END_TO_END_CAMERAS or not path:
+        raise argparse.ArgumentTypeError(f"{text!r} is not CAMERA=PATH with CAMERA one of "
+                                         f"{', '.join(registry.END_TO_END_CAMERAS)}")
+    return camera, Path(path)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -170,10 +188,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--camera", nargs="+", choices=CAMERAS, default=["expo"], help="camera policy(ies), as for `run`")
     ev.add_argument("--compare", action="store_true",
                     help="run every planner x camera combination on the same episodes (Table D layout)")
-    ev.add_argument("--checkpoint", type=Path, default=None,
-                    help="EXPO checkpoint (default: the one shipped in the package)")
-    ev.add_argument("--occant-checkpoint", type=Path, default=None,
-                    help="anticipation model of --planner occant (default: the shipped one)")
+    _add_model_args(ev)
     ev.add_argument("--workers", type=_positive_int, default=None,
                     help="worker processes (default 1); with --ray, actors (default one per CPU of the cluster)")
     ev.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
@@ -284,6 +299,8 @@ def check_conflicts(args: argparse.Namespace) -> None:
     planners = args.planner if isinstance(getattr(args, "planner", None), list) else [getattr(args, "planner", None)]
     if getattr(args, "occant_checkpoint", None) is not None and "occant" not in planners:
         raise InputError("--occant-checkpoint", "is an anticipation model, but no --planner occant is asked for")
+    if args.command in ("run", "eval"):
+        _check_end_to_end(args, planners, cameras)
     if args.command == "run" and args.stdout and (args.viz or args.save is not None or args.connect is not None):
         raise InputError("--stdout", "takes the whole recording: give it without --viz, --save or --connect")
     if args.command == "run" and args.serve and (args.viz or args.save is not None or args.connect is not None
@@ -306,6 +323,32 @@ def check_conflicts(args: argparse.Namespace) -> None:
             print(f"activenav: note: --workers {args.workers} capped to {fits}: {available_mib:.0f} MiB of memory "
                   f"available, about {WORKER_MEMORY_MIB} MiB per worker", file=sys.stderr)
             args.workers = fits
+
+
+def _check_end_to_end(args: argparse.Namespace, planners: list, cameras: list) -> None:
+    """End-to-end agents take their own cameras and models; modular planners not theirs. Turns
+    --nav-checkpoint into a dict camera -> path."""
+    agents = [p for p in planners if p in registry.END_TO_END_AGENTS]
+    modular = [p for p in planners if p not in registry.END_TO_END_AGENTS]
+    for camera in cameras:
+        if agents and camera not in registry.END_TO_END_CAMERAS:
+            raise InputError("--camera", f"{camera} is not a camera of the end-to-end agent {agents[0]} "
+                                         f"({', '.join(registry.END_TO_END_CAMERAS)})")
+        if modular and camera not in registry.CAMERAS:
+            raise InputError("--camera", f"{camera} is a camera of the end-to-end agents, not of the planner {modular[0]}")
+    models = dict(args.nav_checkpoint or ())
+    if len(models) != len(args.nav_checkpoint or ()):
+        raise InputError("--nav-checkpoint", "names a camera twice")
+    if models and not agents:
+        raise InputError("--nav-checkpoint", "is a model of an end-to-end agent, but no such --planner is asked for")
+    unused = sorted(set(models) - set(cameras))
+    if unused:
+        raise InputError("--nav-checkpoint", f"{unused[0]}= is not one of the --camera values asked for")
+    if agents and args.command == "run" and (args.viz or args.save is not None or args.connect is not None
+                                             or args.stdout or args.serve or args.snapshot is not None):
+        raise InputError("--planner", f"{agents[0]} episodes are not drawn in rerun yet: run it without --viz, --save, "
+                                      "--connect, --stdout, --serve or --snapshot")
+    args.nav_checkpoint = models
 
 
 WORKER_MEMORY_MIB = 400

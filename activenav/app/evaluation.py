@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from activenav import registry
 from activenav.app.report import BootstrapConfig, method_table, report_markdown, summarise, table_d, write_figures
 from activenav.app.result_log import ResultLog, read_records, source_key
 from activenav.app.run import build_agent
@@ -49,7 +50,10 @@ DEFAULT_EPISODES = 50
 
 
 def model_kinds(planner: str, camera: str) -> tuple[str, ...]:
-    """The learned models ("expo", "occant") method planner+camera loads."""
+    """The learned models ("expo", "occant", "nav:<agent>-<camera>" of an end-to-end agent) method
+    planner+camera loads."""
+    if planner in registry.END_TO_END_AGENTS:
+        return (f"nav:{planner}-{camera}",)
     return (("expo",) if camera in ("expo", "expo-sample") else ()) + (("occant",) if planner == "occant" else ())
 
 
@@ -72,8 +76,12 @@ class EvalSetup:
     occant_sha256: str | None = None
     """SHA-256 of that model's bytes (recorded with the occant methods)."""
     model_files: dict = field(default_factory=dict)
-    """"expo" / "occant" -> (the file loaded, its stamp when hashed): a worker refuses to go on
-    when a file it loads changed since (activenav.io.model_files.check_unchanged)."""
+    """Model kind (`model_kinds`) -> (the file loaded, its stamp when hashed): a worker refuses to go
+    on when a file it loads changed since (activenav.io.model_files.check_unchanged)."""
+    nav_checkpoints: dict = field(default_factory=dict)
+    """End-to-end camera setting -> the model given with --nav-checkpoint (others: the shipped one)."""
+    nav_sha256: dict = field(default_factory=dict)
+    """"nav:<agent>-<camera>" -> SHA-256 of the model that method loads."""
 
     def check_models_unchanged(self, planner: str, camera: str) -> None:
         for kind in model_kinds(planner, camera):
@@ -103,6 +111,11 @@ class EvalSetup:
         if "occant" in kinds:
             models["occant_checkpoint"] = None if self.occant_checkpoint is None else str(self.occant_checkpoint)
             models["occant_sha256"] = self.occant_sha256
+        for kind in kinds:
+            if kind.startswith("nav:"):
+                given = self.nav_checkpoints.get(camera)
+                models["nav_checkpoint"] = None if given is None else str(given)
+                models["nav_sha256"] = self.nav_sha256.get(kind)
         return models
 
 
@@ -137,7 +150,8 @@ class EpisodeRunner:
         episode = self.suite.episode(job.index)
         rng = np.random.default_rng([self.setup.seed, job.index])
         self.setup.check_models_unchanged(job.planner, job.camera)
-        agent = build_agent(job.planner, job.camera, self.setup.checkpoint, rng, self.setup.occant_checkpoint)
+        agent = build_agent(job.planner, job.camera, self.setup.checkpoint, rng, self.setup.occant_checkpoint,
+                            nav_checkpoints=self.setup.nav_checkpoints)
         result = run_episode(self.suite, episode, agent, rng, max_steps=self.setup.max_steps)
         del agent
         return_freed_memory()  # one episode's footprint, not the heap's high-water mark (activenav.heap)
@@ -265,18 +279,24 @@ def eval_command(args: argparse.Namespace) -> int:
     methods = _methods(args)
     files = {"expo": args.checkpoint or SHIPPED_EXPO_CHECKPOINT,
              "occant": args.occant_checkpoint or DEFAULT_OCCANT_CHECKPOINT}
+    for planner, camera in methods:
+        if planner in registry.END_TO_END_AGENTS:
+            from activenav.endtoend.agent import shipped_checkpoint
+
+            files[f"nav:{planner}-{camera}"] = args.nav_checkpoint.get(camera) or shipped_checkpoint(planner, camera)
     used = {kind for m in methods for kind in model_kinds(*m)}  # only the models this run loads are read
     read = {kind: digest_and_stamp(files[kind]) for kind in used}
     sha = {kind: digest for kind, (digest, _) in read.items()}
     setup = EvalSetup(SuiteSpec(scenes=args.scenes, dataset=args.dataset, num_goals=args.goals, seed=args.seed,
                                 split=args.split), args.max_steps, args.seed, args.checkpoint, sha.get("expo"),
                       args.occant_checkpoint, sha.get("occant"),
-                      {kind: (files[kind], stamp) for kind, (_, stamp) in read.items()})
+                      {kind: (files[kind], stamp) for kind, (_, stamp) in read.items()},
+                      dict(args.nav_checkpoint), {k: v for k, v in sha.items() if k.startswith("nav:")})
     suite = EpisodeSuite(setup.spec)
     indices = select_indices(suite, args.episodes, args.dataset is not None)
     probe = np.random.default_rng(0)
     for planner, camera in methods:  # bad planner / missing or corrupt checkpoint: fail before any work
-        build_agent(planner, camera, args.checkpoint, probe, args.occant_checkpoint)
+        build_agent(planner, camera, args.checkpoint, probe, args.occant_checkpoint, nav_checkpoints=setup.nav_checkpoints)
     out = atomic.output_folder(args.out)
     logs = {m: ResultLog(out / f"{m[0]}-{m[1]}.jsonl") for m in methods}
     done: dict[tuple[str, str], dict[int, dict]] = {}

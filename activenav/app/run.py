@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from activenav import registry
 from activenav.suite import EpisodeSuite, SuiteSpec
 
 if TYPE_CHECKING:
@@ -29,9 +30,11 @@ def suite_from_args(args: argparse.Namespace) -> EpisodeSuite:
 
 
 def build_agent(planner: str, camera: str, checkpoint, rng: np.random.Generator, occant_checkpoint=None,
-                robot: RobotConfig | None = None) -> Agent:
+                robot: RobotConfig | None = None, nav_checkpoints: dict | None = None) -> Agent:
     """The agent of one episode of `robot` (None: the default robot, the one the worlds of `run`
-    and `eval` simulate; both build the agent this way, so their results agree).
+    and `eval` simulate; both build the agent this way, so their results agree). An end-to-end
+    --planner (registry.END_TO_END_AGENTS) is an `EndToEndAgent` of its camera setting's model
+    (`nav_checkpoints[camera]`, else the shipped one) on the end-to-end robot (64 px camera).
 
     The per-step networks (EXPO in numpy, OccAnt in torch) see one frame at a time: one BLAS /
     torch thread each is faster than several (measured 10 ms -> 2.5 ms per OccAnt window, 15 ms
@@ -45,6 +48,12 @@ def build_agent(planner: str, camera: str, checkpoint, rng: np.random.Generator,
     from activenav.robot import RobotConfig
 
     threadpool_limits(1)
+    if planner in registry.END_TO_END_AGENTS:
+        from activenav.endtoend.agent import make_end_to_end_agent
+        from activenav.endtoend.observation import E2E_ROBOT
+
+        return make_end_to_end_agent(planner, camera, (nav_checkpoints or {}).get(camera),
+                                     E2E_ROBOT if robot is None else robot)
     if planner == "occant":
         import torch
 
@@ -60,7 +69,8 @@ def run_command(args: argparse.Namespace) -> int:
     from activenav.episode_loop import run_episode
 
     rng = np.random.default_rng([args.seed, args.episode])
-    agent = build_agent(args.planner, args.camera, args.checkpoint, rng, args.occant_checkpoint)
+    agent = build_agent(args.planner, args.camera, args.checkpoint, rng, args.occant_checkpoint,
+                        nav_checkpoints=args.nav_checkpoint)
     text = sys.stderr if args.stdout else sys.stdout  # stdout may carry the recording itself
     print(f"episode {episode.episode_id} on {episode.scene_id}: {episode.num_goals} goal{'s' if episode.num_goals != 1 else ''} "
           f"({', '.join(c for c, _, _ in episode.goals)}), geodesic {episode.geodesic_distance_m:.2f} m, "

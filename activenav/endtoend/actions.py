@@ -53,3 +53,17 @@ def simulator_action(mode: str, action: int) -> tuple[NavAction, CameraAction]:
         raise ValueError(f"action {action} is outside the {mode} action space (0..{ACTION_SPACES[mode] - 1})")
     index = FIXED_TO_JOINT[NavAction(int(action))] if mode == "fixed" else int(action)
     return JOINT_ACTIONS[index]
+
+
+CAMERA_SETTINGS = {"fixed": ("fixed", ("front",)), "multi-fixed": ("fixed", ("front", "left", "right", "back")),
+                   "joint": ("joint", ("front",))}
+"""End-to-end camera setting -> (action space, views): the names `train-nav --camera` and, with an
+end-to-end --planner, `eval --camera` take (activenav.registry.END_TO_END_CAMERAS)."""
+
+
+def sweep_previous_action(space: str) -> int:
+    """The sweep's action in the action space `space`: the previous action the network sees at
+    its first step."""
+    if space == "fixed":
+        return next(int(nav) for nav, joint in FIXED_TO_JOINT.items() if joint == SWEEP_ACTION)
+    return SWEEP_ACTION

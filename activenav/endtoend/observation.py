@@ -15,10 +15,15 @@ from dataclasses import replace
 
 import numpy as np
 
+from activenav.robot import RobotConfig
 from activenav.sim.config import CameraConfig
 
 E2E_CAMERA = replace(CameraConfig(), width_px=64, height_px=64)
 """The camera of the end-to-end agents."""
+
+E2E_ROBOT = replace(RobotConfig(), camera=E2E_CAMERA)
+"""The default robot with the end-to-end agents' camera (the worlds of their training and
+episodes render through it)."""
 
 VIEW_OFFSETS_RAD = {"front": 0.0, "left": np.pi / 2, "right": -np.pi / 2, "back": np.pi}
 """Camera heading relative to the body of each fixed view of the 4-camera rig (Table A)."""

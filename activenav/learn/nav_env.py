@@ -25,20 +25,18 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from activenav.endtoend.actions import ACTION_SPACES, FIXED_TO_JOINT, JOINT_ACTIONS, SWEEP_ACTION, SWEEP_STEPS, simulator_action
-from activenav.endtoend.observation import E2E_CAMERA, VIEW_OFFSETS_RAD, encode_views
+from activenav.endtoend.actions import (ACTION_SPACES, JOINT_ACTIONS, SWEEP_ACTION, SWEEP_STEPS, simulator_action,
+                                       sweep_previous_action)
+from activenav.endtoend.observation import E2E_ROBOT, VIEW_OFFSETS_RAD, encode_views
 from activenav.learn.episode_draw import EpisodeDrawer
 from activenav.robot import RobotConfig
 from activenav.sim.config import GOAL_COLOURS
 from activenav.task.episodes import EpisodeConfig
 from activenav.task.multion import TaskConfig
-
-E2E_ROBOT = replace(RobotConfig(), camera=E2E_CAMERA)
-"""The default robot with the end-to-end agents' camera."""
 
 TERMS = ("progress", "goal", "slack")
 """Reward terms of the navigation env, in the trainer's order."""
@@ -62,13 +60,6 @@ class NavEnvConfig:
     """Reward of a goal found (MultiON's SUBSUCCESS_REWARD and SUCCESS_REWARD)."""
     progress_weight: float = 1.0
     """Weight of the geodesic progress in metres."""
-
-
-def sweep_previous_action(camera: str) -> int:
-    """The sweep's action in the agent's action space (its previous action after reset)."""
-    if camera == "fixed":
-        return next(nav for nav, joint in FIXED_TO_JOINT.items() if joint == SWEEP_ACTION)
-    return SWEEP_ACTION
 
 
 class NavTrainingEnv:

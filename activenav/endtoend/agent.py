@@ -1,0 +1,113 @@
+"""An end-to-end navigation agent in episodes: a trained `NavNet` driving `episode_loop.run_episode`.
+
+It offers what the episode loop asks of `activenav.agent.Agent` (reset, observe, act, `robot`,
+`extra_views_rad`, `mapper`), but decides from its own observations only: the network's action
+(sampled from its distribution, as habitat-baselines evaluates, with the episode's rng) maps to
+the simulator's (nav, camera) pair by the network's action space (`endtoend.actions`). The first
+`SWEEP_STEPS` steps are the forced sweep, as in training (the network does not see them; its
+first step starts from a zero state). The mapper only measures the explored area for the
+records and figures; the agent never reads it.
+
+Models are files of `activenav train-nav` (`nets.CHECKPOINT_FORMAT`); `shipped_checkpoint`
+names the one shipped for an agent and camera setting.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from activenav.endtoend.actions import (CAMERA_SETTINGS, JOINT_ACTIONS, SWEEP_ACTION, SWEEP_STEPS,
+                                       simulator_action, sweep_previous_action)
+from activenav.endtoend.nets import NavNet, load_nav_net
+from activenav.endtoend.observation import VIEW_OFFSETS_RAD, encode_views
+from activenav.errors import InputError
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+
+
+def shipped_checkpoint(agent: str, camera: str) -> Path:
+    """The package's model of `agent` with `camera` (it may not exist: not trained yet)."""
+    return DATA / f"{agent}_{camera.replace('-', '_')}.pt"
+
+
+class EndToEndAgent:
+    """See the module docstring."""
+
+    def __init__(self, net: NavNet, robot):
+        self.net = net
+        self.robot = robot
+        self.mapper = robot.mapper()
+        self.extra_views_rad = tuple(VIEW_OFFSETS_RAD[name] for name in net.config.views[1:])
+        self._rng: np.random.Generator | None = None
+
+    def reset(self, rng: np.random.Generator, context) -> None:
+        if context.robot != self.robot:
+            raise ValueError(f"the episode's robot {context.robot} is not the one this agent was built for ({self.robot})")
+        self._rng = rng
+        self.mapper.reset()
+        self._steps = 0
+        self._hidden = self.net.initial_state(1)
+        self._prev = sweep_previous_action(self.net.config.camera)
+        self._observed = None
+
+    def observe(self, obs) -> None:
+        """The frame and its extra views go to the mapper (explored area); once per observation."""
+        if obs is self._observed:
+            return
+        if self._rng is None:
+            raise RuntimeError("EndToEndAgent.observe before reset(rng, context)")
+        if len(obs.extra_views) != len(self.extra_views_rad):
+            raise ValueError(f"this agent takes {len(self.extra_views_rad)} extra views; the observation carries "
+                             f"{len(obs.extra_views)}")
+        self._observed = obs
+        pose = obs.pose
+        self.mapper.update(obs.depth, obs.semantic, (pose.x_m, pose.y_m, pose.camera_yaw_rad))
+        for view in obs.extra_views:
+            self.mapper.update(view.depth, view.semantic, (pose.x_m, pose.y_m, view.camera_yaw_rad))
+
+    @torch.no_grad()
+    def act(self, obs):
+        """(nav, camera, None) for `obs`."""
+        self.observe(obs)
+        self._steps += 1
+        if self._steps <= SWEEP_STEPS:
+            nav, camera = JOINT_ACTIONS[SWEEP_ACTION]
+            return nav, camera, None
+        views = encode_views([obs.depth, *(v.depth for v in obs.extra_views)],
+                             [obs.semantic, *(v.semantic for v in obs.extra_views)], obs.goal,
+                             self.robot.camera.max_depth_m)
+        batch = {k: torch.from_numpy(v)[None, None] for k, v in views.items()}
+        batch["goal"] = torch.tensor([[obs.goal]])
+        batch["prev_action"] = torch.tensor([[self._prev]])
+        first = self._steps == SWEEP_STEPS + 1
+        logits, _, self._hidden = self.net.forward_obs(batch, self._hidden, torch.tensor([[0.0 if first else 1.0]]))
+        probs = torch.softmax(logits[0, 0].double(), dim=0).numpy()
+        action = int(self._rng.choice(len(probs), p=probs / probs.sum()))
+        self._prev = action
+        nav, camera = simulator_action(self.net.config.camera, action)
+        return nav, camera, None
+
+
+def make_end_to_end_agent(agent: str, camera: str, checkpoint: Path | None, robot) -> EndToEndAgent:
+    """The agent of one episode: `agent` ("ddppo") with the camera setting `camera` from
+    `checkpoint` (None: the shipped one); InputError when the file is missing or was trained for
+    another agent, camera setting or robot camera."""
+    path = shipped_checkpoint(agent, camera) if checkpoint is None else Path(checkpoint)
+    if not path.is_file():
+        raise InputError(path, f"no {agent} model for --camera {camera}" + (
+            f"; train one with activenav train-nav --camera {camera} and pass --nav-checkpoint {camera}=PATH"
+            if checkpoint is None else ""))
+    net = load_nav_net(path)  # CheckpointError (an InputError) when it is not a navigation network
+    space, views = CAMERA_SETTINGS[camera]
+    config = net.config
+    if (config.agent, config.camera, config.views) != (agent, space, views):
+        raise InputError(path, f"is a {config.agent} model with the {config.camera} action space and views "
+                               f"{', '.join(config.views)}, not {agent} with --camera {camera}")
+    if (robot.camera.width_px, robot.camera.height_px) != (config.image_px, config.image_px):
+        raise InputError(path, f"sees {config.image_px} px images; this robot's camera has "
+                               f"{robot.camera.width_px} x {robot.camera.height_px}")
+    torch.set_num_threads(1)
+    return EndToEndAgent(net, robot)

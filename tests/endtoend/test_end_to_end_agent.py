@@ -1,0 +1,105 @@
+"""End-to-end agents in episodes: the agent sees exactly what the training env gives the network,
+runs the forced sweep, and `activenav run` / `eval --planner ddppo` take its models with one-line
+errors for what does not fit."""
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+import torch
+
+from activenav.app.cli import main
+from activenav.endtoend.actions import CAMERA_SETTINGS, JOINT_ACTIONS, SWEEP_ACTION
+from activenav.endtoend.agent import make_end_to_end_agent
+from activenav.endtoend.nets import NavNet, NavNetConfig, save_nav_checkpoint
+from activenav.endtoend.observation import E2E_ROBOT
+from activenav.episode_loop import run_episode
+from activenav.learn.nav_env import NavEnvConfig, NavTrainingEnv
+from activenav.learn.train_nav import net_config_for
+from activenav.registry import END_TO_END_CAMERAS
+from activenav.suite import EpisodeSuite, SuiteSpec
+
+
+@pytest.fixture(scope="module")
+def room(tmp_path_factory) -> str:
+    folder = tmp_path_factory.mktemp("room")
+    img = np.full((120, 160), 254, np.uint8)
+    img[:4], img[-4:], img[:, :4], img[:, -4:] = 0, 0, 0, 0
+    cv2.imwrite(str(folder / "room.pgm"), img)
+    (folder / "room.yaml").write_text("image: room.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
+                                      "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    return f"rosmap:{folder / 'room.yaml'}"
+
+
+def model(tmp_path, camera: str = "fixed", **changes):
+    space, views = CAMERA_SETTINGS[camera]
+    torch.manual_seed(0)
+    config = net_config_for(NavEnvConfig(camera=space, views=views))
+    net = NavNet(NavNetConfig(**{**config.__dict__, **changes}))
+    path = tmp_path / f"{camera}.pt"
+    save_nav_checkpoint(path, net)
+    return path
+
+
+def test_the_camera_settings_are_the_registry_s():
+    assert set(CAMERA_SETTINGS) == set(END_TO_END_CAMERAS)
+
+
+@pytest.mark.parametrize("camera", ["fixed", "multi-fixed", "joint"])
+def test_the_agent_sees_what_the_training_env_gives(room, tmp_path, camera):
+    """Same episode: the batch the agent feeds its network at its first decision (after the sweep)
+    equals the training env's observation after reset; the sweep's three steps are body + camera left."""
+    space, views = CAMERA_SETTINGS[camera]
+    env = NavTrainingEnv([room], NavEnvConfig(num_goals=1, camera=space, views=views))
+    expected = env.reset(4)
+    episode = env.task.episode
+    agent = make_end_to_end_agent("ddppo", camera, model(tmp_path, camera), E2E_ROBOT)
+    seen, actions = [], []
+    forward = agent.net.forward_obs
+    agent.net.forward_obs = lambda batch, h, m: (seen.append((batch, m)), forward(batch, h, m))[1]
+    act = agent.act
+    agent.act = lambda obs: (lambda out: (actions.append(out[:2]), out)[1])(act(obs))
+    run_episode(EpisodeSuite(SuiteSpec(), agent=E2E_ROBOT.body), episode, agent, np.random.default_rng(0), max_steps=5)
+    assert actions[:3] == [JOINT_ACTIONS[SWEEP_ACTION]] * 3 and len(seen) == 2
+    batch, mask = seen[0]
+    assert float(mask) == 0.0 and float(seen[1][1]) == 1.0  # a fresh state at the first decision only
+    for key, value in expected.items():
+        np.testing.assert_array_equal(batch[key][0, 0].numpy(), value, err_msg=key)
+
+
+def test_eval_and_run_take_an_end_to_end_model(room, tmp_path, capsys):
+    path = model(tmp_path)
+    out = tmp_path / "eval"
+    assert main(["eval", "--planner", "ddppo", "--camera", "fixed", "--nav-checkpoint", f"fixed={path}",
+                 "--episodes", "2", "--goals", "1", "--max-steps", "30", "--out", str(out)]) == 0
+    records = [json.loads(line) for line in (out / "ddppo-fixed.jsonl").read_text().splitlines()]
+    assert [r["episode_index"] for r in records] == [0, 1] and all(r["steps"] <= 30 for r in records)
+    assert records[0]["models"]["nav_checkpoint"] == str(path) and len(records[0]["models"]["nav_sha256"]) == 64
+    assert all(len(r["explored_curve_m2"]) == r["steps"] + 1 and r["explored_m2"] > 0 for r in records)
+    capsys.readouterr()
+    assert main(["run", "--planner", "ddppo", "--camera", "fixed", "--nav-checkpoint", f"fixed={path}",
+                 "--episode", "0", "--goals", "1", "--max-steps", "30"]) == 0
+    assert "result: success" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["--planner", "ddppo", "--camera", "naive"], "not a camera of the end-to-end agent ddppo"),
+    (["--planner", "fbe", "--camera", "joint"], "is a camera of the end-to-end agents"),
+    (["--planner", "fbe", "--camera", "fixed", "--nav-checkpoint", "fixed=x.pt"], "no such --planner"),
+    (["--planner", "ddppo", "--camera", "fixed", "--nav-checkpoint", "joint=x.pt"], "joint= is not one of"),
+    (["--planner", "ddppo", "--camera", "fixed", "--nav-checkpoint", "fixed=/nonexistent/m.pt"], "no ddppo model"),
+    (["--planner", "ddppo", "--camera", "joint", "--nav-checkpoint", "joint=FIXED"], "not ddppo with --camera joint"),
+    (["--planner", "ddppo", "--camera", "fixed", "--nav-checkpoint", "fixed=SMALL"], "sees 48 px images"),
+])
+def test_misfits_are_one_line_errors(tmp_path, capsys, argv, message):
+    argv = [a.replace("FIXED", str(model(tmp_path))).replace("SMALL", str(model(tmp_path, image_px=48))) for a in argv]
+    assert main(["eval", *argv, "--episodes", "1", "--out", str(tmp_path / "e")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_bad_nav_checkpoint_value_is_refused(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["eval", "--planner", "ddppo", "--nav-checkpoint", "front=x.pt"])
+    assert exit_.value.code == 2 and "CAMERA=PATH" in capsys.readouterr().err
