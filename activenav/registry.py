@@ -62,8 +62,15 @@ END_TO_END_CAMERAS: dict[str, str] = {
     "fixed": "MultiON's 4 actions, the camera fixed to the body",
     "multi-fixed": "the same with front, left, right and back views (Table A)",
     "joint": "the official code's 10 actions, body x camera chosen together (Table C)",
+    "naive": "the fixed model's navigation with the naive camera policy beside it",
+    "separated": "the fixed model's navigation with the EXPO camera policy deciding apart (Table C; --checkpoint)",
 }
-"""--camera values with an end-to-end --planner (`activenav.endtoend.actions.CAMERA_SETTINGS`)."""
+"""--camera values with an end-to-end --planner (`activenav.endtoend.actions`: the first three are
+models of their own, MODEL_SETTINGS; the others run the fixed one, CAMERA_POLICIES)."""
+
+END_TO_END_MODELS = ("fixed", "multi-fixed", "joint")
+"""The camera settings an end-to-end model is trained for: `train-nav --camera`, the CAMERA of
+`--nav-checkpoint CAMERA=PATH`."""
 
 SCENE_SCHEMES: dict[str, Entry] = {
     "procedural": Entry("activenav.sim.scenes:procedural_scene", "procedural:<seed>[:<size_m>], an embedded generated house"),

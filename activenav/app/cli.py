@@ -132,15 +132,15 @@ def _add_model_args(p: argparse.ArgumentParser) -> None:
                         "writes OUT/occant.pt)")
     p.add_argument("--nav-checkpoint", type=_camera_model, action="append", default=None, metavar="CAMERA=PATH",
                    help="model of an end-to-end --planner for one of its cameras, e.g. fixed=runs/nav/checkpoint.pt "
-                        "(repeat for several; default: the shipped ones)")
+                        "(repeat for several; naive and separated run the fixed one; default: the shipped ones)")
 
 
 def _camera_model(text: str) -> tuple[str, Path]:
     """A --nav-checkpoint value: CAMERA=PATH."""
     camera, sep, path = text.partition("=")
-    if not sep or camera not in registry.END_TO_END_CAMERAS or not path:
+    if not sep or camera not in registry.END_TO_END_MODELS or not path:
         raise argparse.ArgumentTypeError(f"{text!r} is not CAMERA=PATH with CAMERA one of "
-                                         f"{', '.join(registry.END_TO_END_CAMERAS)}")
+                                         f"{', '.join(registry.END_TO_END_MODELS)}")
     return camera, Path(path)
 
 
@@ -237,7 +237,7 @@ def build_parser() -> argparse.ArgumentParser:
     tn.add_argument("--agent", choices=("ddppo",), default="ddppo",
                     help="ddppo: the DD-PPO no-map agent (depth + goal mask -> CNN, goal and previous-action "
                          "embeddings, GRU)")
-    tn.add_argument("--camera", choices=("fixed", "multi-fixed", "joint"), default="fixed",
+    tn.add_argument("--camera", choices=registry.END_TO_END_MODELS, default="fixed",
                     help="fixed: MultiON's 4 actions, camera fixed to the body; multi-fixed: the same with front, left, "
                          "right and back views; joint: the official code's 10 body x camera actions")
     tn.add_argument("--num-goals", type=_positive_int, default=3, help="goals per training episode (default 3)")
@@ -341,9 +341,12 @@ def _check_end_to_end(args: argparse.Namespace, planners: list, cameras: list) -
         raise InputError("--nav-checkpoint", "names a camera twice")
     if models and not agents:
         raise InputError("--nav-checkpoint", "is a model of an end-to-end agent, but no such --planner is asked for")
-    unused = sorted(set(models) - set(cameras))
-    if unused:
-        raise InputError("--nav-checkpoint", f"{unused[0]}= is not one of the --camera values asked for")
+    if models:
+        from activenav.endtoend.actions import model_setting
+
+        unused = sorted(set(models) - {model_setting(c) for c in cameras})
+        if unused:
+            raise InputError("--nav-checkpoint", f"{unused[0]}= is a model no --camera value asked for runs")
     if agents and args.command == "run" and (args.viz or args.save is not None or args.connect is not None
                                              or args.stdout or args.serve or args.snapshot is not None):
         raise InputError("--planner", f"{agents[0]} episodes are not drawn in rerun yet: run it without --viz, --save, "

@@ -53,7 +53,9 @@ def model_kinds(planner: str, camera: str) -> tuple[str, ...]:
     """The learned models ("expo", "occant", "nav:<agent>-<camera>" of an end-to-end agent) method
     planner+camera loads."""
     if planner in registry.END_TO_END_AGENTS:
-        return (f"nav:{planner}-{camera}",)
+        from activenav.endtoend.actions import model_setting
+
+        return (f"nav:{planner}-{model_setting(camera)}",) + (("expo",) if camera == "separated" else ())
     return (("expo",) if camera in ("expo", "expo-sample") else ()) + (("occant",) if planner == "occant" else ())
 
 
@@ -113,7 +115,7 @@ class EvalSetup:
             models["occant_sha256"] = self.occant_sha256
         for kind in kinds:
             if kind.startswith("nav:"):
-                given = self.nav_checkpoints.get(camera)
+                given = self.nav_checkpoints.get(kind.partition("-")[2])
                 models["nav_checkpoint"] = None if given is None else str(given)
                 models["nav_sha256"] = self.nav_sha256.get(kind)
         return models
@@ -281,9 +283,11 @@ def eval_command(args: argparse.Namespace) -> int:
              "occant": args.occant_checkpoint or DEFAULT_OCCANT_CHECKPOINT}
     for planner, camera in methods:
         if planner in registry.END_TO_END_AGENTS:
+            from activenav.endtoend.actions import model_setting
             from activenav.endtoend.agent import shipped_checkpoint
 
-            files[f"nav:{planner}-{camera}"] = args.nav_checkpoint.get(camera) or shipped_checkpoint(planner, camera)
+            setting = model_setting(camera)
+            files[f"nav:{planner}-{setting}"] = args.nav_checkpoint.get(setting) or shipped_checkpoint(planner, setting)
     used = {kind for m in methods for kind in model_kinds(*m)}  # only the models this run loads are read
     read = {kind: digest_and_stamp(files[kind]) for kind in used}
     sha = {kind: digest for kind, (digest, _) in read.items()}

@@ -52,8 +52,10 @@ def build_agent(planner: str, camera: str, checkpoint, rng: np.random.Generator,
         from activenav.endtoend.agent import make_end_to_end_agent
         from activenav.endtoend.observation import E2E_ROBOT
 
-        return make_end_to_end_agent(planner, camera, (nav_checkpoints or {}).get(camera),
-                                     E2E_ROBOT if robot is None else robot)
+        from activenav.endtoend.actions import model_setting
+
+        return make_end_to_end_agent(planner, camera, (nav_checkpoints or {}).get(model_setting(camera)),
+                                     E2E_ROBOT if robot is None else robot, rng, checkpoint)
     if planner == "occant":
         import torch
 

@@ -149,7 +149,7 @@ def train_camera_command(args: argparse.Namespace) -> int:
 
 
 def train_nav_command(args: argparse.Namespace) -> int:
-    from activenav.endtoend.actions import CAMERA_SETTINGS
+    from activenav.endtoend.actions import MODEL_SETTINGS
     from activenav.endtoend.nets import read_nav_checkpoint
     from activenav.learn.nav_env import NavEnvConfig
     from activenav.learn.ppo import PPOConfig
@@ -158,7 +158,7 @@ def train_nav_command(args: argparse.Namespace) -> int:
 
     workers = _workers(args)
     ids = training_scene_ids(args.scenes, args.procedural, args.houses)
-    camera, views = CAMERA_SETTINGS[args.camera]
+    camera, views = MODEL_SETTINGS[args.camera]
     env = NavEnvConfig(num_goals=args.num_goals, task=TaskConfig(max_steps=args.max_steps), camera=camera, views=views)
     settings = {"agent": args.agent, "camera": args.camera, "num_goals": args.num_goals, "max_steps": args.max_steps,
                 "scenes": len(ids), "scenes_sha256": hashlib.sha256("\n".join(ids).encode()).hexdigest(),

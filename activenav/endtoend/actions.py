@@ -55,10 +55,19 @@ def simulator_action(mode: str, action: int) -> tuple[NavAction, CameraAction]:
     return JOINT_ACTIONS[index]
 
 
-CAMERA_SETTINGS = {"fixed": ("fixed", ("front",)), "multi-fixed": ("fixed", ("front", "left", "right", "back")),
-                   "joint": ("joint", ("front",))}
-"""End-to-end camera setting -> (action space, views): the names `train-nav --camera` and, with an
-end-to-end --planner, `eval --camera` take (activenav.registry.END_TO_END_CAMERAS)."""
+MODEL_SETTINGS = {"fixed": ("fixed", ("front",)), "multi-fixed": ("fixed", ("front", "left", "right", "back")),
+                  "joint": ("joint", ("front",))}
+"""Camera setting a model is trained for (`train-nav --camera`) -> (action space, views)."""
+
+CAMERA_POLICIES = {"naive": "naive", "separated": "expo"}
+"""Camera settings in episodes that run the fixed-camera model's navigation with a camera policy
+of the modular stack choosing the camera apart (activenav.registry.CAMERAS): the paper's naive
+camera, and its "separated" active camera (EXPO)."""
+
+
+def model_setting(camera: str) -> str:
+    """The model (`MODEL_SETTINGS` key) an episode camera setting runs."""
+    return "fixed" if camera in CAMERA_POLICIES else camera
 
 
 def sweep_previous_action(space: str) -> int:

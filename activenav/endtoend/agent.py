@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from activenav.endtoend.actions import (CAMERA_SETTINGS, JOINT_ACTIONS, SWEEP_ACTION, SWEEP_STEPS,
-                                       simulator_action, sweep_previous_action)
+from activenav.endtoend.actions import (CAMERA_POLICIES, JOINT_ACTIONS, MODEL_SETTINGS, SWEEP_ACTION, SWEEP_STEPS,
+                                       model_setting, simulator_action, sweep_previous_action)
 from activenav.endtoend.nets import NavNet, load_nav_net
 from activenav.endtoend.observation import VIEW_OFFSETS_RAD, encode_views
 from activenav.errors import InputError
@@ -91,23 +91,38 @@ class EndToEndAgent:
         return nav, camera, None
 
 
-def make_end_to_end_agent(agent: str, camera: str, checkpoint: Path | None, robot) -> EndToEndAgent:
+def make_end_to_end_agent(agent: str, camera: str, checkpoint: Path | None, robot, rng: np.random.Generator,
+                          expo_checkpoint: Path | None = None):
     """The agent of one episode: `agent` ("ddppo") with the camera setting `camera` from
-    `checkpoint` (None: the shipped one); InputError when the file is missing or was trained for
-    another agent, camera setting or robot camera."""
-    path = shipped_checkpoint(agent, camera) if checkpoint is None else Path(checkpoint)
+    `checkpoint` (None: the shipped one of the setting's model, `actions.model_setting`). The
+    naive and separated settings are an `activenav.agent.Agent` running the fixed-camera model as
+    its navigation policy (`endtoend.policy`) beside the naive or EXPO camera policy
+    (`expo_checkpoint`, None: the shipped one); the others an `EndToEndAgent`. InputError when
+    the model is missing or was trained for another agent, camera setting or robot camera."""
+    setting = model_setting(camera)
+    path = shipped_checkpoint(agent, setting) if checkpoint is None else Path(checkpoint)
     if not path.is_file():
         raise InputError(path, f"no {agent} model for --camera {camera}" + (
-            f"; train one with activenav train-nav --camera {camera} and pass --nav-checkpoint {camera}=PATH"
+            f"; train one with activenav train-nav --camera {setting} and pass --nav-checkpoint {setting}=PATH"
             if checkpoint is None else ""))
     net = load_nav_net(path)  # CheckpointError (an InputError) when it is not a navigation network
-    space, views = CAMERA_SETTINGS[camera]
+    space, views = MODEL_SETTINGS[setting]
     config = net.config
     if (config.agent, config.camera, config.views) != (agent, space, views):
         raise InputError(path, f"is a {config.agent} model with the {config.camera} action space and views "
-                               f"{', '.join(config.views)}, not {agent} with --camera {camera}")
+                               f"{', '.join(config.views)}, not {agent} with --camera {setting}")
     if (robot.camera.width_px, robot.camera.height_px) != (config.image_px, config.image_px):
         raise InputError(path, f"sees {config.image_px} px images; this robot's camera has "
                                f"{robot.camera.width_px} x {robot.camera.height_px}")
     torch.set_num_threads(1)
-    return EndToEndAgent(net, robot)
+    if camera not in CAMERA_POLICIES:
+        return EndToEndAgent(net, robot)
+    from activenav.agent import Agent
+    from activenav.camera import make_camera_policy
+    from activenav.endtoend.policy import NetNavigationPolicy
+
+    policy = make_camera_policy(CAMERA_POLICIES[camera], rng=rng, checkpoint=expo_checkpoint, robot=robot)
+    if policy.extra_views_rad:
+        raise InputError("--camera", f"{camera}: a camera policy with extra views cannot run beside an end-to-end model")
+    return Agent(lambda context, grid, episode_rng: NetNavigationPolicy(net, episode_rng, robot.camera.max_depth_m),
+                 policy, robot=robot)

@@ -10,14 +10,15 @@ import pytest
 import torch
 
 from activenav.app.cli import main
-from activenav.endtoend.actions import CAMERA_SETTINGS, JOINT_ACTIONS, SWEEP_ACTION
+from activenav.agent import Agent
+from activenav.endtoend.actions import CAMERA_POLICIES, JOINT_ACTIONS, MODEL_SETTINGS, SWEEP_ACTION, model_setting
 from activenav.endtoend.agent import make_end_to_end_agent
 from activenav.endtoend.nets import NavNet, NavNetConfig, save_nav_checkpoint
 from activenav.endtoend.observation import E2E_ROBOT
 from activenav.episode_loop import run_episode
 from activenav.learn.nav_env import NavEnvConfig, NavTrainingEnv
 from activenav.learn.train_nav import net_config_for
-from activenav.registry import END_TO_END_CAMERAS
+from activenav.registry import CAMERAS, END_TO_END_CAMERAS, END_TO_END_MODELS
 from activenav.suite import EpisodeSuite, SuiteSpec
 
 
@@ -33,7 +34,7 @@ def room(tmp_path_factory) -> str:
 
 
 def model(tmp_path, camera: str = "fixed", **changes):
-    space, views = CAMERA_SETTINGS[camera]
+    space, views = MODEL_SETTINGS[camera]
     torch.manual_seed(0)
     config = net_config_for(NavEnvConfig(camera=space, views=views))
     net = NavNet(NavNetConfig(**{**config.__dict__, **changes}))
@@ -43,23 +44,27 @@ def model(tmp_path, camera: str = "fixed", **changes):
 
 
 def test_the_camera_settings_are_the_registry_s():
-    assert set(CAMERA_SETTINGS) == set(END_TO_END_CAMERAS)
+    assert set(MODEL_SETTINGS) == set(END_TO_END_MODELS) and set(CAMERA_POLICIES.values()) <= set(CAMERAS)
+    assert set(END_TO_END_CAMERAS) == set(MODEL_SETTINGS) | set(CAMERA_POLICIES)
 
 
-@pytest.mark.parametrize("camera", ["fixed", "multi-fixed", "joint"])
-def test_the_agent_sees_what_the_training_env_gives(room, tmp_path, camera):
+@pytest.mark.parametrize("camera", ["fixed", "multi-fixed", "joint", "naive", "separated"])
+def test_the_agent_sees_what_the_training_env_gives(room, tmp_path, camera, monkeypatch):
     """Same episode: the batch the agent feeds its network at its first decision (after the sweep)
-    equals the training env's observation after reset; the sweep's three steps are body + camera left."""
-    space, views = CAMERA_SETTINGS[camera]
+    equals the training env's observation after reset; the sweep's three steps are body + camera
+    left. naive and separated run the fixed model inside the modular agent loop."""
+    space, views = MODEL_SETTINGS[model_setting(camera)]
     env = NavTrainingEnv([room], NavEnvConfig(num_goals=1, camera=space, views=views))
     expected = env.reset(4)
     episode = env.task.episode
-    agent = make_end_to_end_agent("ddppo", camera, model(tmp_path, camera), E2E_ROBOT)
+    agent = make_end_to_end_agent("ddppo", camera, model(tmp_path, model_setting(camera)), E2E_ROBOT,
+                                  np.random.default_rng(0))
+    assert isinstance(agent, Agent) == (camera in CAMERA_POLICIES)
     seen, actions = [], []
-    forward = agent.net.forward_obs
-    agent.net.forward_obs = lambda batch, h, m: (seen.append((batch, m)), forward(batch, h, m))[1]
+    forward = NavNet.forward_obs
+    monkeypatch.setattr(NavNet, "forward_obs", lambda net, batch, h, m: (seen.append((batch, m)), forward(net, batch, h, m))[1])
     act = agent.act
-    agent.act = lambda obs: (lambda out: (actions.append(out[:2]), out)[1])(act(obs))
+    agent.act = lambda obs: (lambda out: (actions.append(tuple(out[:2])), out)[1])(act(obs))
     run_episode(EpisodeSuite(SuiteSpec(), agent=E2E_ROBOT.body), episode, agent, np.random.default_rng(0), max_steps=5)
     assert actions[:3] == [JOINT_ACTIONS[SWEEP_ACTION]] * 3 and len(seen) == 2
     batch, mask = seen[0]
@@ -77,6 +82,11 @@ def test_eval_and_run_take_an_end_to_end_model(room, tmp_path, capsys):
     assert [r["episode_index"] for r in records] == [0, 1] and all(r["steps"] <= 30 for r in records)
     assert records[0]["models"]["nav_checkpoint"] == str(path) and len(records[0]["models"]["nav_sha256"]) == 64
     assert all(len(r["explored_curve_m2"]) == r["steps"] + 1 and r["explored_m2"] > 0 for r in records)
+    assert main(["eval", "--planner", "ddppo", "--camera", "naive", "separated", "--compare", "--nav-checkpoint",
+                 f"fixed={path}", "--episodes", "2", "--goals", "1", "--max-steps", "30", "--out", str(out)]) == 0
+    separated = [json.loads(line) for line in (out / "ddppo-separated.jsonl").read_text().splitlines()]
+    assert set(separated[0]["models"]) == {"expo_sha256", "nav_checkpoint", "nav_sha256"}
+    assert separated[0]["models"]["nav_sha256"] == records[0]["models"]["nav_sha256"]  # the same fixed model
     capsys.readouterr()
     assert main(["run", "--planner", "ddppo", "--camera", "fixed", "--nav-checkpoint", f"fixed={path}",
                  "--episode", "0", "--goals", "1", "--max-steps", "30"]) == 0
@@ -84,10 +94,10 @@ def test_eval_and_run_take_an_end_to_end_model(room, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv,message", [
-    (["--planner", "ddppo", "--camera", "naive"], "not a camera of the end-to-end agent ddppo"),
+    (["--planner", "ddppo", "--camera", "heuristic"], "not a camera of the end-to-end agent ddppo"),
     (["--planner", "fbe", "--camera", "joint"], "is a camera of the end-to-end agents"),
     (["--planner", "fbe", "--camera", "fixed", "--nav-checkpoint", "fixed=x.pt"], "no such --planner"),
-    (["--planner", "ddppo", "--camera", "fixed", "--nav-checkpoint", "joint=x.pt"], "joint= is not one of"),
+    (["--planner", "ddppo", "--camera", "naive", "--nav-checkpoint", "joint=x.pt"], "joint= is a model no --camera"),
     (["--planner", "ddppo", "--camera", "fixed", "--nav-checkpoint", "fixed=/nonexistent/m.pt"], "no ddppo model"),
     (["--planner", "ddppo", "--camera", "joint", "--nav-checkpoint", "joint=FIXED"], "not ddppo with --camera joint"),
     (["--planner", "ddppo", "--camera", "fixed", "--nav-checkpoint", "fixed=SMALL"], "sees 48 px images"),

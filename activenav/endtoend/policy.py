@@ -1,0 +1,62 @@
+"""A fixed-camera end-to-end model as the navigation policy of the modular agent loop.
+
+`NetNavigationPolicy` is a `planners.policy.NavigationPolicy`: `activenav.agent.Agent` runs it as
+it runs FBE, and a camera policy of the modular stack chooses the camera apart (the paper's naive
+camera, and "separated": the EXPO policy on the agent's map, crop and heuristic direction). The
+network sees the agent's own camera frame (`observe_frame`, the latest before its decision), the
+goal to find and its previous navigation action, exactly as in training; it gets no map (and the
+camera policy beside it must take no extra views: every frame is the agent's own camera). The
+agent's forced sweep comes before its first decision, which starts from a zero state with the
+sweep's action as the previous one. Actions are sampled from the network's distribution with the
+episode's rng.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+
+from activenav.endtoend.actions import sweep_previous_action
+from activenav.endtoend.nets import NavNet
+from activenav.endtoend.observation import encode_views
+from planners.policy import NavigationPolicy
+
+
+class NetNavigationPolicy(NavigationPolicy):
+    def __init__(self, net: NavNet, rng: np.random.Generator, max_depth_m: float):
+        if (net.config.camera, net.config.views) != ("fixed", ("front",)):
+            raise ValueError("a navigation policy beside a camera policy is a fixed-camera, one-view model")
+        self.net, self.rng, self.max_depth_m = net, rng, max_depth_m
+        self.reset()
+
+    def reset(self) -> None:
+        self._hidden = self.net.initial_state(1)
+        self._prev = sweep_previous_action("fixed")
+        self._first = True
+        self._frame: tuple | None = None
+
+    def observe_frame(self, depth: np.ndarray, semantic: np.ndarray | None, camera_pose: Sequence[float]) -> None:
+        self._frame = (depth, semantic)
+
+    def observe_result(self, collided: bool, moved_m: float) -> None:
+        pass
+
+    @property
+    def path(self) -> np.ndarray | None:
+        return None
+
+    @torch.no_grad()
+    def act(self, maps: np.ndarray, pose: Sequence[float], goal: int, window=None) -> int:
+        if self._frame is None:
+            raise RuntimeError("NetNavigationPolicy.act before any frame")
+        depth, semantic = self._frame
+        views = encode_views([depth], [semantic], goal, self.max_depth_m)
+        batch = {k: torch.from_numpy(v)[None, None] for k, v in views.items()}
+        batch["goal"], batch["prev_action"] = torch.tensor([[goal]]), torch.tensor([[self._prev]])
+        logits, _, self._hidden = self.net.forward_obs(batch, self._hidden, torch.tensor([[0.0 if self._first else 1.0]]))
+        self._first = False
+        probs = torch.softmax(logits[0, 0].double(), dim=0).numpy()
+        self._prev = int(self.rng.choice(len(probs), p=probs / probs.sum()))
+        return self._prev
