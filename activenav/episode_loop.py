@@ -41,12 +41,18 @@ def episode_context(task: MultiONTask, robot: RobotConfig) -> EpisodeContext:
 
 
 def agent_observation(task: MultiONTask, agent: Agent, frame, step: TaskStep | None = None) -> Observation:
-    """The agent's `Observation` of the world's `frame` (sim.world.Observation) in `task`: the goal
-    to find now, the extra views the agent asks for (rendered at body yaw + each offset, depth and
-    semantic only) and, after a `step`, whether it collided and how far it moved."""
+    """The agent's `Observation` of the world's `frame` (sim.world.Observation) in `task`
+    (`task_observation` with the extra views the agent asks for)."""
+    return task_observation(task, frame, agent.extra_views_rad, step)
+
+
+def task_observation(task: MultiONTask, frame, extra_views_rad, step: TaskStep | None = None) -> Observation:
+    """The `Observation` of the world's `frame` in `task`: the goal to find now, the extra views at
+    body yaw + each of `extra_views_rad` (depth and semantic only) and, after a `step`, whether it
+    collided and how far it moved."""
     pose = frame.pose
     views = tuple(View(v.depth, v.semantic, v.pose.camera_yaw_rad)
-                  for v in (task.world.observe_view(pose.yaw_rad + offset, rgb=False) for offset in agent.extra_views_rad))
+                  for v in (task.world.observe_view(pose.yaw_rad + offset, rgb=False) for offset in extra_views_rad))
     goals = task.episode.goals
     goal = GOAL_COLOURS.index(goals[min(task.goals_found, len(goals) - 1)][0])
     return Observation(frame.depth, frame.semantic, pose, goal, views,

@@ -265,7 +265,7 @@ def test_options_that_would_be_ignored_are_refused(capsys, missing_scene_dataset
     assert "--checkpoint" in line and "no --camera expo" in line
     line = one_line_error(capsys, ["eval", "--camera", "fixed", "naive", "--compare", "--checkpoint", str(junk),
                                    "--out", str(tmp_path / "o")])
-    assert "--checkpoint: is an EXPO checkpoint, but no --camera expo or expo-sample is asked for" in line
+    assert "--checkpoint: is an EXPO checkpoint, but no --camera expo, expo-sample or separated is asked for" in line
 
 
 def test_workers_are_capped_by_the_cores(capsys, tmp_path, monkeypatch):
@@ -291,10 +291,10 @@ def test_workers_are_capped_by_the_available_memory(capsys, tmp_path, monkeypatc
     """With 900 MiB available and 400 MiB per worker, two workers fit, not eight."""
     import os
 
-    from activenav.app import cli
+    from activenav.app import checks
 
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: set(range(8)))
-    monkeypatch.setattr(cli, "_available_memory_mib", lambda: 900.0)
+    monkeypatch.setattr(checks, "_available_memory_mib", lambda: 900.0)
     assert main(["eval", *FAST, "--episodes", "1", "--max-steps", "3", "--workers", "8",
                  "--out", str(tmp_path / "o")]) == 0
     captured = capsys.readouterr()

@@ -49,10 +49,9 @@ def build_agent(planner: str, camera: str, checkpoint, rng: np.random.Generator,
 
     threadpool_limits(1)
     if planner in registry.END_TO_END_AGENTS:
+        from activenav.endtoend.actions import model_setting
         from activenav.endtoend.agent import make_end_to_end_agent
         from activenav.endtoend.observation import E2E_ROBOT
-
-        from activenav.endtoend.actions import model_setting
 
         return make_end_to_end_agent(planner, camera, (nav_checkpoints or {}).get(model_setting(camera)),
                                      E2E_ROBOT if robot is None else robot, rng, checkpoint)

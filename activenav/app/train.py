@@ -149,13 +149,15 @@ def train_camera_command(args: argparse.Namespace) -> int:
 
 
 def train_nav_command(args: argparse.Namespace) -> int:
-    from activenav.endtoend.actions import MODEL_SETTINGS
+    from activenav.endtoend.actions import MODEL_SETTINGS, SWEEP_STEPS
     from activenav.endtoend.nets import read_nav_checkpoint
     from activenav.learn.nav_env import NavEnvConfig
     from activenav.learn.ppo import PPOConfig
     from activenav.learn.train_nav import NavEnvFactory, train_nav
     from activenav.task.multion import TaskConfig
 
+    if args.max_steps <= SWEEP_STEPS:
+        raise InputError("--max-steps", f"{args.max_steps}: the forced sweep alone takes {SWEEP_STEPS} steps")
     workers = _workers(args)
     ids = training_scene_ids(args.scenes, args.procedural, args.houses)
     camera, views = MODEL_SETTINGS[args.camera]

@@ -21,8 +21,8 @@ import torch
 
 from activenav.endtoend.actions import (CAMERA_POLICIES, JOINT_ACTIONS, MODEL_SETTINGS, SWEEP_ACTION, SWEEP_STEPS,
                                        model_setting, simulator_action, sweep_previous_action)
-from activenav.endtoend.nets import NavNet, load_nav_net
-from activenav.endtoend.observation import VIEW_OFFSETS_RAD, encode_views
+from activenav.endtoend.nets import NavNet, NetStepper, load_nav_net
+from activenav.endtoend.observation import VIEW_OFFSETS_RAD, encode_observation
 from activenav.errors import InputError
 
 DATA = Path(__file__).resolve().parents[1] / "data"
@@ -49,7 +49,7 @@ class EndToEndAgent:
         self._rng = rng
         self.mapper.reset()
         self._steps = 0
-        self._hidden = self.net.initial_state(1)
+        self._stepper = NetStepper(self.net, rng)
         self._prev = sweep_previous_action(self.net.config.camera)
         self._observed = None
 
@@ -68,7 +68,6 @@ class EndToEndAgent:
         for view in obs.extra_views:
             self.mapper.update(view.depth, view.semantic, (pose.x_m, pose.y_m, view.camera_yaw_rad))
 
-    @torch.no_grad()
     def act(self, obs):
         """(nav, camera, None) for `obs`."""
         self.observe(obs)
@@ -76,18 +75,8 @@ class EndToEndAgent:
         if self._steps <= SWEEP_STEPS:
             nav, camera = JOINT_ACTIONS[SWEEP_ACTION]
             return nav, camera, None
-        views = encode_views([obs.depth, *(v.depth for v in obs.extra_views)],
-                             [obs.semantic, *(v.semantic for v in obs.extra_views)], obs.goal,
-                             self.robot.camera.max_depth_m)
-        batch = {k: torch.from_numpy(v)[None, None] for k, v in views.items()}
-        batch["goal"] = torch.tensor([[obs.goal]])
-        batch["prev_action"] = torch.tensor([[self._prev]])
-        first = self._steps == SWEEP_STEPS + 1
-        logits, _, self._hidden = self.net.forward_obs(batch, self._hidden, torch.tensor([[0.0 if first else 1.0]]))
-        probs = torch.softmax(logits[0, 0].double(), dim=0).numpy()
-        action = int(self._rng.choice(len(probs), p=probs / probs.sum()))
-        self._prev = action
-        nav, camera = simulator_action(self.net.config.camera, action)
+        self._prev = self._stepper.decide(encode_observation(obs, self._prev, self.robot.camera.max_depth_m))
+        nav, camera = simulator_action(self.net.config.camera, self._prev)
         return nav, camera, None
 
 

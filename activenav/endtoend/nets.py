@@ -21,13 +21,17 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
+import numpy as np
 import torch
 from torch import nn
 
+from activenav.endtoend.actions import ACTION_SPACES
+from activenav.endtoend.observation import VIEW_OFFSETS_RAD
 from activenav.errors import CheckpointError
 from activenav.io.checkpoint import read_checkpoint as read_versioned
 from activenav.io.checkpoint import write_checkpoint
 from activenav.recurrent import recurrent_steps
+from activenav.sim.config import GOAL_COLOURS
 
 CHECKPOINT_FORMAT = "activenav-navnet-v1"
 """Value of the "format" key of every checkpoint holding an end-to-end navigation network."""
@@ -79,6 +83,16 @@ class NavNetConfig:
                 for v in (v if isinstance(v, tuple) else (v,))]
         if not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in ints):
             raise CheckpointError(source, "net_config holds a size that is not a positive integer")
+        if values["num_actions"] != ACTION_SPACES[values["camera"]]:
+            raise CheckpointError(source, f"net_config has {values['num_actions']} actions; the {values['camera']} "
+                                          f"action space has {ACTION_SPACES[values['camera']]}")
+        if values["num_goal_categories"] != len(GOAL_COLOURS):
+            raise CheckpointError(source, f"net_config has {values['num_goal_categories']} goal categories, "
+                                          f"the task {len(GOAL_COLOURS)}")
+        unknown = [v for v in values["views"] if v not in VIEW_OFFSETS_RAD]
+        if unknown or len(set(values["views"])) != len(values["views"]) or values["views"][0] != "front":
+            raise CheckpointError(source, f"net_config views {list(values['views'])} are not distinct names of "
+                                          f"{', '.join(VIEW_OFFSETS_RAD)}, front first")
         return cls(**values)
 
 
@@ -131,6 +145,27 @@ class NavNet(nn.Module):
         feats = self.encode({k: v.reshape(t_len * n, *v.shape[2:]) for k, v in obs.items()}).reshape(t_len, n, -1)
         out, hidden = recurrent_steps(self.gru, feats, hidden, masks, self.training)
         return self.actor(out), self.critic(out).squeeze(-1), hidden
+
+
+class NetStepper:
+    """A network deciding one step at a time in an episode: its recurrent state (zero at the first
+    decision, as after a reset in training) and each action sampled from its distribution with the
+    episode's rng, as habitat-baselines evaluates."""
+
+    def __init__(self, net: NavNet, rng):
+        self.net, self.rng = net, rng
+        self._hidden = net.initial_state(1)
+        self._first = True
+
+    @torch.no_grad()
+    def decide(self, obs: dict) -> int:
+        """The action for one step's input (`observation.encode_observation`'s dict)."""
+        batch = {k: torch.from_numpy(np.asarray(v))[None, None] for k, v in obs.items()}
+        masks = torch.tensor([[0.0 if self._first else 1.0]])
+        logits, _, self._hidden = self.net.forward_obs(batch, self._hidden, masks)
+        self._first = False
+        probs = torch.softmax(logits[0, 0].double(), dim=0).numpy()
+        return int(self.rng.choice(len(probs), p=probs / probs.sum()))
 
 
 def save_nav_checkpoint(path: str | Path, net: NavNet, **extra) -> None:

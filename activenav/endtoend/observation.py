@@ -6,7 +6,7 @@ of view, height and depth range): the DD-PPO / MultiON encoders downsample their
 with an 8 x 8 stride-4 convolution first, and rendering 64 x 64 costs ~0.46 ms per step against
 ~0.77 ms at the mapping stack's 128 x 128 (the training loop's budget is ~1 ms per env step).
 Depth is stored as uint8, 0..255 over 0..max_depth_m (2 cm steps), the goal mask as 0 / 1: a
-rollout of 16 envs x 128 steps x 4 views stays ~33 MB.
+rollout of 16 envs x 128 steps x 4 views stays ~67 MB.
 """
 
 from __future__ import annotations
@@ -37,3 +37,13 @@ def encode_views(depths, semantics, goal_category: int, max_depth_m: float) -> d
     depth = np.rint(np.clip(depth / max_depth_m, 0.0, 1.0) * 255.0).astype(np.uint8)
     mask = np.stack([np.asarray(s) == goal_category + 1 for s in semantics]).view(np.uint8)
     return {"depth": depth, "goal_mask": mask}
+
+
+def encode_observation(obs, prev_action: int, max_depth_m: float) -> dict[str, np.ndarray]:
+    """The network's input of one step from an agent `Observation` (activenav.agent): its own
+    camera's frame then its extra views (`encode_views`), the goal to find now and the previous
+    action. What the training env returns and what the agents feed their network."""
+    views = encode_views([obs.depth, *(v.depth for v in obs.extra_views)],
+                         [obs.semantic, *(v.semantic for v in obs.extra_views)], obs.goal, max_depth_m)
+    views["goal"], views["prev_action"] = np.int64(obs.goal), np.int64(prev_action)
+    return views

@@ -16,10 +16,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-import torch
 
 from activenav.endtoend.actions import sweep_previous_action
-from activenav.endtoend.nets import NavNet
+from activenav.endtoend.nets import NavNet, NetStepper
 from activenav.endtoend.observation import encode_views
 from planners.policy import NavigationPolicy
 
@@ -32,9 +31,8 @@ class NetNavigationPolicy(NavigationPolicy):
         self.reset()
 
     def reset(self) -> None:
-        self._hidden = self.net.initial_state(1)
+        self._stepper = NetStepper(self.net, self.rng)
         self._prev = sweep_previous_action("fixed")
-        self._first = True
         self._frame: tuple | None = None
 
     def observe_frame(self, depth: np.ndarray, semantic: np.ndarray | None, camera_pose: Sequence[float]) -> None:
@@ -47,16 +45,11 @@ class NetNavigationPolicy(NavigationPolicy):
     def path(self) -> np.ndarray | None:
         return None
 
-    @torch.no_grad()
     def act(self, maps: np.ndarray, pose: Sequence[float], goal: int, window=None) -> int:
         if self._frame is None:
             raise RuntimeError("NetNavigationPolicy.act before any frame")
         depth, semantic = self._frame
-        views = encode_views([depth], [semantic], goal, self.max_depth_m)
-        batch = {k: torch.from_numpy(v)[None, None] for k, v in views.items()}
-        batch["goal"], batch["prev_action"] = torch.tensor([[goal]]), torch.tensor([[self._prev]])
-        logits, _, self._hidden = self.net.forward_obs(batch, self._hidden, torch.tensor([[0.0 if self._first else 1.0]]))
-        self._first = False
-        probs = torch.softmax(logits[0, 0].double(), dim=0).numpy()
-        self._prev = int(self.rng.choice(len(probs), p=probs / probs.sum()))
+        obs = encode_views([depth], [semantic], goal, self.max_depth_m)
+        obs["goal"], obs["prev_action"] = np.int64(goal), np.int64(self._prev)
+        self._prev = self._stepper.decide(obs)
         return self._prev

@@ -31,15 +31,18 @@ import numpy as np
 
 from activenav.endtoend.actions import (ACTION_SPACES, JOINT_ACTIONS, SWEEP_ACTION, SWEEP_STEPS, simulator_action,
                                        sweep_previous_action)
-from activenav.endtoend.observation import E2E_ROBOT, VIEW_OFFSETS_RAD, encode_views
+from activenav.endtoend.observation import E2E_ROBOT, VIEW_OFFSETS_RAD, encode_observation
+from activenav.episode_loop import task_observation
 from activenav.learn.episode_draw import EpisodeDrawer
 from activenav.robot import RobotConfig
-from activenav.sim.config import GOAL_COLOURS
 from activenav.task.episodes import EpisodeConfig
 from activenav.task.multion import TaskConfig
 
 TERMS = ("progress", "goal", "slack")
 """Reward terms of the navigation env, in the trainer's order."""
+
+STATS = ("success", "spl", "progress", "goals_found")
+"""Statistics of each episode's last step (vec_env.EPISODE_STATS), logged per update."""
 
 
 @dataclass(frozen=True)
@@ -73,8 +76,11 @@ class NavTrainingEnv:
             raise ValueError(f"views {config.views!r}: distinct names of {', '.join(VIEW_OFFSETS_RAD)}, front first")
         if config.camera == "fixed" and robot.camera.pan_deg != robot.body.turn_deg:
             raise ValueError("the fixed camera turns with the body by one pan step: it needs pan_deg == turn_deg")
+        if config.task.max_steps <= SWEEP_STEPS:
+            raise ValueError(f"max_steps {config.task.max_steps}: the forced sweep alone takes {SWEEP_STEPS} steps")
         self.config = config
         self.robot = robot
+        self._extra_views_rad = tuple(VIEW_OFFSETS_RAD[name] for name in config.views[1:])
         self._drawer = EpisodeDrawer(scene_ids, config.num_goals, config.task, config.episodes, robot.body, robot.camera)
         self._goal_left_m = 0.0
 
@@ -100,14 +106,8 @@ class NavTrainingEnv:
         return d if math.isfinite(d) else math.nan
 
     def _observe(self, frame, prev_action: int) -> dict:
-        task, cfg = self.task, self.config
-        goals = task.episode.goals
-        goal = GOAL_COLOURS.index(goals[min(task.goals_found, len(goals) - 1)][0])
-        views = [frame] + [task.world.observe_view(frame.pose.yaw_rad + VIEW_OFFSETS_RAD[name], rgb=False)
-                           for name in cfg.views[1:]]
-        obs = encode_views([v.depth for v in views], [v.semantic for v in views], goal, self.robot.camera.max_depth_m)
-        obs["goal"], obs["prev_action"] = np.int64(goal), np.int64(prev_action)
-        return obs
+        obs = task_observation(self.task, frame, self._extra_views_rad)
+        return encode_observation(obs, prev_action, self.robot.camera.max_depth_m)
 
     def step(self, action: int):
         if self.task.done:  # only when the episode ended inside the sweep

@@ -37,13 +37,17 @@ from activenav.camera.expo import ExpoNet, ExpoNetConfig, read_checkpoint, save_
 from activenav.camera.reward import RewardTerms
 from activenav.errors import CheckpointError
 from activenav.heap import keep_freed_memory_in_the_heap
-from activenav.io.atomic import open_append, write_text
-from activenav.learn.vec_env import EPISODE_STATS, make_vec_env
+from activenav.io.atomic import open_append
+from activenav.learn.ppo_state import RESUME_KEYS, PolicyFiles, keep_metrics_until, rng_states, set_rng_states
+from activenav.learn.vec_env import make_vec_env
 
 log = logging.getLogger(__name__)
 
 TERMS = tuple(f.name for f in fields(RewardTerms))
 """Reward terms of the camera-training env (camera.reward.RewardTerms), logged separately."""
+
+CAMERA_STATS = ("explored_m2",)
+"""Episode statistics of the camera-training env logged per update (vec_env.EPISODE_STATS)."""
 
 class RecurrentPolicy(Protocol):
     """What PPO trains: an actor-critic with a recurrent state, over a dict of observations."""
@@ -238,61 +242,6 @@ def ppo_update(net: RecurrentPolicy, optimizer, buf: Rollout, advantages, return
     return {k: float(np.mean(v)) for k, v in stats.items()}
 
 
-def _rng_states(trainer_rng: np.random.Generator) -> dict:
-    kind, keys, pos, has_gauss, cached = np.random.get_state()
-    return {
-        "torch": torch.get_rng_state(),
-        "numpy": [kind, torch.from_numpy(keys.astype(np.int64)), pos, has_gauss, cached],
-        "python": random.getstate(),
-        "trainer": trainer_rng.bit_generator.state,
-    }
-
-
-def _set_rng_states(states: dict, trainer_rng: np.random.Generator) -> None:
-    torch.set_rng_state(states["torch"])
-    kind, keys, pos, has_gauss, cached = states["numpy"]
-    np.random.set_state((kind, keys.numpy().astype(np.uint32), pos, has_gauss, cached))
-    random.setstate((states["python"][0], tuple(states["python"][1]), states["python"][2]))
-    trainer_rng.bit_generator.state = states["trainer"]
-
-
-def _keep_metrics_until(path: Path, update: int) -> None:
-    """Drop metric lines written after the checkpoint being resumed (atomic rewrite)."""
-    if not path.exists():
-        return
-    lines = path.read_text().splitlines()
-    kept = []
-    for number, line in enumerate(lines, start=1):
-        if not line.strip():
-            continue
-        try:
-            row_update = int(json.loads(line)["update"])
-        except (ValueError, KeyError, TypeError):
-            if number == len(lines):  # a torn last line of a killed run
-                break
-            raise CheckpointError(path, f"line {number} is not a metrics record; remove it to resume") from None
-        if row_update <= update:
-            kept.append(line)
-    write_text(path, "".join(ln + "\n" for ln in kept))
-
-
-RESUME_KEYS = ("model", "optimizer", "rng", "update", "env_steps", "envs", "done", "hidden")
-"""What a training checkpoint must hold to be resumed."""
-
-
-@dataclass(frozen=True)
-class PolicyFiles:
-    """How a trainer stores its network in checkpoint.pt: `save(path, net, **extra)` writes it
-    atomically with the extra keys, `read(path)` returns a checkpoint's payload, and
-    `stored_config(payload, path)` the network configuration in it (both CheckpointError when it
-    is not one of theirs); `config` is this run's network configuration (a dataclass)."""
-
-    save: Callable[..., None]
-    read: Callable[[Path], dict]
-    stored_config: Callable[[dict, Path], object]
-    config: object
-
-
 def train_policy(
     cfg: PPOConfig,
     make_env: Callable,
@@ -300,6 +249,7 @@ def train_policy(
     net,
     files: PolicyFiles,
     terms: Sequence[str] = TERMS,
+    stats: Sequence[str] = CAMERA_STATS,
     resume: bool = False,
     stop_after_updates: int | None = None,
     on_update: Callable[[dict], None] | None = None,
@@ -309,7 +259,8 @@ def train_policy(
     out_dir/{checkpoint.pt, metrics.jsonl}.
 
     make_env(index) builds one env (`vec_env.CameraTrainEnv`'s interface) whose reward terms are
-    `terms`; `net` must be freshly built after the seeds are set (`seeded`); stop_after_updates
+    `terms` and whose episodes report `stats` (logged per update as `episode_<name>` lists, empty
+    when no episode ended); `net` must be freshly built after the seeds are set (`seeded`); stop_after_updates
     ends this call early (a planned stop; resume continues from the last checkpoint); on_update
     gets each metrics dict; ray_address puts the env workers on Ray actors of that cluster
     (`vec_env.make_vec_env`).
@@ -331,20 +282,20 @@ def train_policy(
         for key in ("num_envs", "num_steps", "seed"):
             if saved.get(key) != getattr(cfg, key):
                 raise CheckpointError(ckpt_path, f"{key} is {saved.get(key)} in the checkpoint, {getattr(cfg, key)} now")
-        stored = files.stored_config(payload, ckpt_path)
+        stored = files.stored_config(payload, ckpt_path)  # the run's own config type, or CheckpointError
         changed = [f.name for f in fields(stored) if getattr(stored, f.name) != getattr(files.config, f.name)]
-        if type(stored) is not type(files.config) or changed:  # the weights would be read in another meaning
-            raise CheckpointError(ckpt_path, f"its network differs from this run's ({', '.join(changed) or type(stored).__name__})")
+        if changed:  # e.g. another --action-frame: the weights would be read in another meaning
+            raise CheckpointError(ckpt_path, f"its network differs from this run's ({', '.join(changed)})")
     envs = make_vec_env(make_env, cfg.num_envs, cfg.seed, cfg.num_workers, cfg.start_method, ray_address)
     try:
         first_update, env_steps = 1, 0
         if payload is not None:
             net.load_state_dict(payload["model"])
             optimizer.load_state_dict(payload["optimizer"])
-            _set_rng_states(payload["rng"], trainer_rng)
+            set_rng_states(payload["rng"], trainer_rng)
             first_update, env_steps = payload["update"] + 1, payload["env_steps"]
             state = LoopState(envs.set_state(payload["envs"]), payload["done"], payload["hidden"])
-            _keep_metrics_until(metrics_path, payload["update"])
+            keep_metrics_until(metrics_path, payload["update"])
             log.info("resumed from %s at update %d", ckpt_path, payload["update"])
         else:
             state = LoopState(envs.reset(), torch.ones(cfg.num_envs), net.initial_state(cfg.num_envs))
@@ -371,9 +322,8 @@ def train_policy(
             metrics.update({f"reward_{k}": float(buf.terms[..., i].mean()) for i, k in enumerate(terms)})
             metrics["reward_total"] = float(buf.rewards.mean())
             metrics["episodes"] = len(state.episodes)
-            for key in EPISODE_STATS:
-                if any(key in e for e in state.episodes):
-                    metrics[f"episode_{key}"] = [e.get(key, float("nan")) for e in state.episodes]
+            for key in stats:
+                metrics[f"episode_{key}"] = [e[key] for e in state.episodes]
             metrics["episode_return_mean"] = float(np.mean([e["return"] for e in state.episodes])) if state.episodes else None
             metrics["env_steps_per_s"] = cfg.num_steps * cfg.num_envs / dt
             metrics["rollout_env_steps_per_s"] = cfg.num_steps * cfg.num_envs / t_env
@@ -382,7 +332,7 @@ def train_policy(
             if update % cfg.checkpoint_every == 0 or update == cfg.num_updates:
                 files.save(
                     ckpt_path, net, optimizer=optimizer.state_dict(), update=update, env_steps=env_steps,
-                    rng=_rng_states(trainer_rng), envs=envs.get_state(), done=state.done.clone(),
+                    rng=rng_states(trainer_rng), envs=envs.get_state(), done=state.done.clone(),
                     hidden=state.hidden.clone(), ppo_config=asdict(cfg),
                 )
             if on_update is not None:
@@ -420,5 +370,5 @@ def train(
     seeded(cfg)
     files = PolicyFiles(save_expo_checkpoint, read_checkpoint,
                         lambda payload, path: ExpoNetConfig.from_dict(payload.get("net_config"), path), net_config)
-    return train_policy(cfg, make_env, out_dir, ExpoNet(net_config), files, TERMS, resume, stop_after_updates,
-                        on_update, ray_address)
+    return train_policy(cfg, make_env, out_dir, ExpoNet(net_config), files, TERMS, CAMERA_STATS, resume,
+                        stop_after_updates, on_update, ray_address)

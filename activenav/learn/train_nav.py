@@ -10,7 +10,7 @@ from pathlib import Path
 
 from activenav.endtoend.actions import ACTION_SPACES
 from activenav.endtoend.nets import NavNet, NavNetConfig, read_nav_checkpoint, save_nav_checkpoint
-from activenav.learn.nav_env import TERMS, NavEnvConfig
+from activenav.learn.nav_env import STATS, TERMS, NavEnvConfig
 from activenav.learn.ppo import PolicyFiles, PPOConfig, seeded, train_policy
 
 
@@ -40,4 +40,5 @@ def train_nav(cfg: PPOConfig, factory: NavEnvFactory, out_dir: str | Path, agent
     seeded(cfg)
     files = PolicyFiles(save_nav_checkpoint, read_nav_checkpoint,
                         lambda payload, path: NavNetConfig.from_dict(payload.get("net_config"), path), net_config)
-    return train_policy(cfg, factory, out_dir, NavNet(net_config), files, TERMS, resume, stop_after_updates, on_update)
+    return train_policy(cfg, factory, out_dir, NavNet(net_config), files, TERMS, STATS, resume, stop_after_updates,
+                        on_update)

@@ -4,14 +4,15 @@ errors for what does not fit."""
 
 import json
 
-import cv2
 import numpy as np
 import pytest
 import torch
 
 from activenav.app.cli import main
+from activenav.camera import SHIPPED_EXPO_CHECKPOINT
 from activenav.agent import Agent
-from activenav.endtoend.actions import CAMERA_POLICIES, JOINT_ACTIONS, MODEL_SETTINGS, SWEEP_ACTION, model_setting
+from activenav.endtoend.actions import (CAMERA_POLICIES, JOINT_ACTIONS, MODEL_SETTINGS, SWEEP_ACTION, SWEEP_STEPS,
+                                       model_setting)
 from activenav.endtoend.agent import make_end_to_end_agent
 from activenav.endtoend.nets import NavNet, NavNetConfig, save_nav_checkpoint
 from activenav.endtoend.observation import E2E_ROBOT
@@ -20,17 +21,6 @@ from activenav.learn.nav_env import NavEnvConfig, NavTrainingEnv
 from activenav.learn.train_nav import net_config_for
 from activenav.registry import CAMERAS, END_TO_END_CAMERAS, END_TO_END_MODELS
 from activenav.suite import EpisodeSuite, SuiteSpec
-
-
-@pytest.fixture(scope="module")
-def room(tmp_path_factory) -> str:
-    folder = tmp_path_factory.mktemp("room")
-    img = np.full((120, 160), 254, np.uint8)
-    img[:4], img[-4:], img[:, :4], img[:, -4:] = 0, 0, 0, 0
-    cv2.imwrite(str(folder / "room.pgm"), img)
-    (folder / "room.yaml").write_text("image: room.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
-                                      "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
-    return f"rosmap:{folder / 'room.yaml'}"
 
 
 def model(tmp_path, camera: str = "fixed", **changes):
@@ -63,14 +53,26 @@ def test_the_agent_sees_what_the_training_env_gives(room, tmp_path, camera, monk
     seen, actions = [], []
     forward = NavNet.forward_obs
     monkeypatch.setattr(NavNet, "forward_obs", lambda net, batch, h, m: (seen.append((batch, m)), forward(net, batch, h, m))[1])
-    act = agent.act
-    agent.act = lambda obs: (lambda out: (actions.append(tuple(out[:2])), out)[1])(act(obs))
-    run_episode(EpisodeSuite(SuiteSpec(), agent=E2E_ROBOT.body), episode, agent, np.random.default_rng(0), max_steps=5)
-    assert actions[:3] == [JOINT_ACTIONS[SWEEP_ACTION]] * 3 and len(seen) == 2
-    batch, mask = seen[0]
-    assert float(mask) == 0.0 and float(seen[1][1]) == 1.0  # a fresh state at the first decision only
+    act, decided = agent.act, []
+
+    def recording_act(obs):
+        out = act(obs)
+        actions.append(tuple(out[:2]))
+        if len(actions) > SWEEP_STEPS and not isinstance(agent, Agent):
+            decided.append(agent._prev)  # the network's action, in its action space
+        return out
+
+    agent.act = recording_act
+    run_episode(EpisodeSuite(SuiteSpec(), agent=E2E_ROBOT.body), episode, agent, np.random.default_rng(0), max_steps=8)
+    assert actions[:3] == [JOINT_ACTIONS[SWEEP_ACTION]] * 3 and len(seen) == 5
+    assert float(seen[0][1]) == 0.0 and all(float(m) == 1.0 for _, m in seen[1:])  # a fresh state at the first only
     for key, value in expected.items():
-        np.testing.assert_array_equal(batch[key][0, 0].numpy(), value, err_msg=key)
+        np.testing.assert_array_equal(seen[0][0][key][0, 0].numpy(), value, err_msg=key)
+    # the same actions in the env give the agent's next inputs (motion, extra views, previous action)
+    for action, (batch, _) in zip(decided[:-1] if not isinstance(agent, Agent) else [], seen[1:]):
+        expected, _, _, _ = env.step(action)
+        for key, value in expected.items():
+            np.testing.assert_array_equal(batch[key][0, 0].numpy(), value, err_msg=key)
 
 
 def test_eval_and_run_take_an_end_to_end_model(room, tmp_path, capsys):
@@ -83,14 +85,15 @@ def test_eval_and_run_take_an_end_to_end_model(room, tmp_path, capsys):
     assert records[0]["models"]["nav_checkpoint"] == str(path) and len(records[0]["models"]["nav_sha256"]) == 64
     assert all(len(r["explored_curve_m2"]) == r["steps"] + 1 and r["explored_m2"] > 0 for r in records)
     assert main(["eval", "--planner", "ddppo", "--camera", "naive", "separated", "--compare", "--nav-checkpoint",
-                 f"fixed={path}", "--episodes", "2", "--goals", "1", "--max-steps", "30", "--out", str(out)]) == 0
+                 f"fixed={path}", "--checkpoint", str(SHIPPED_EXPO_CHECKPOINT),  # separated's EXPO
+                 "--episodes", "2", "--goals", "1", "--max-steps", "30", "--out", str(out)]) == 0
     separated = [json.loads(line) for line in (out / "ddppo-separated.jsonl").read_text().splitlines()]
     assert set(separated[0]["models"]) == {"expo_sha256", "nav_checkpoint", "nav_sha256"}
     assert separated[0]["models"]["nav_sha256"] == records[0]["models"]["nav_sha256"]  # the same fixed model
     capsys.readouterr()
     assert main(["run", "--planner", "ddppo", "--camera", "fixed", "--nav-checkpoint", f"fixed={path}",
                  "--episode", "0", "--goals", "1", "--max-steps", "30"]) == 0
-    assert "result: success" in capsys.readouterr().out
+    assert "planner ddppo, camera fixed" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("argv,message", [

@@ -76,6 +76,8 @@ def test_checkpoint_round_trip(tmp_path):
     (lambda p: p.update(net_config={"agent": "ddppo"}), "not an end-to-end navigation network configuration"),
     (lambda p: p["net_config"].update(hidden=0), "not a positive integer"),
     (lambda p: p["net_config"].update(agent="rnn"), "not one this version knows"),
+    (lambda p: p["net_config"].update(num_actions=10), "the fixed action space has 4"),
+    (lambda p: p["net_config"].update(views=["left"]), "front first"),
     (lambda p: p["model"].pop("actor.weight"), "does not match the navigation network"),
 ])
 def test_malformed_checkpoints_are_one_line_errors(tmp_path, change, message):

@@ -4,7 +4,6 @@ relies on)."""
 
 import math
 
-import cv2
 import numpy as np
 import pytest
 
@@ -12,18 +11,6 @@ from activenav.learn.nav_env import TERMS, NavEnvConfig, NavTrainingEnv
 from activenav.sim.actions import NavAction
 from activenav.task.episodes import Episode
 from activenav.task.multion import TaskConfig
-
-
-@pytest.fixture(scope="module")
-def room(tmp_path_factory) -> str:
-    """An empty 8 x 6 m room (a ROS map: 5 cm cells, a 20 cm wall ring); its scene id."""
-    folder = tmp_path_factory.mktemp("room")
-    img = np.full((120, 160), 254, np.uint8)
-    img[:4], img[-4:], img[:, :4], img[:, -4:] = 0, 0, 0, 0
-    cv2.imwrite(str(folder / "room.pgm"), img)
-    (folder / "room.yaml").write_text("image: room.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
-                                      "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
-    return f"rosmap:{folder / 'room.yaml'}"
 
 
 def env_on(room: str, episode: Episode | None = None, **config) -> NavTrainingEnv:
@@ -80,6 +67,7 @@ def test_observation_is_the_rendered_views(room):
         np.testing.assert_allclose(obs["depth"][i] / 255.0 * 5.0, view.depth, atol=5.0 / 255 / 2 + 1e-6)
         np.testing.assert_array_equal(obs["goal_mask"][i], (view.semantic == goal + 1).astype(np.uint8))
     assert env.task.steps == 3
+    assert obs["goal_mask"].any()  # the goal is in one of the four views: the mask check above saw it
 
 
 def test_same_seed_and_actions_give_the_same_episode(room):
@@ -123,7 +111,8 @@ def test_the_episode_ends_at_the_budget_with_its_statistics(room):
 
 
 @pytest.mark.parametrize("config,message", [({"camera": "world"}, "camera"), ({"views": ("left",)}, "front first"),
-                                            ({"views": ("front", "front")}, "distinct")])
+                                            ({"views": ("front", "front")}, "distinct"),
+                                            ({"task": TaskConfig(max_steps=3)}, "the forced sweep alone")])
 def test_bad_configs_are_refused(room, config, message):
     with pytest.raises(ValueError, match=message):
         NavTrainingEnv([room], NavEnvConfig(**config))

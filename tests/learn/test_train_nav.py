@@ -3,9 +3,7 @@ learning test, not a smoke test), resume is exact, and `activenav train-nav` che
 
 import json
 
-import cv2
 import numpy as np
-import pytest
 import torch
 
 from activenav.app.cli import main
@@ -16,18 +14,6 @@ from activenav.learn.train_nav import NavEnvFactory, train_nav
 from activenav.task.multion import TaskConfig
 
 
-@pytest.fixture(scope="module")
-def room(tmp_path_factory) -> str:
-    """An empty 8 x 6 m room (a ROS map); its scene id."""
-    folder = tmp_path_factory.mktemp("room")
-    img = np.full((120, 160), 254, np.uint8)
-    img[:4], img[-4:], img[:, :4], img[:, -4:] = 0, 0, 0, 0
-    cv2.imwrite(str(folder / "room.pgm"), img)
-    (folder / "room.yaml").write_text("image: room.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
-                                      "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
-    return f"rosmap:{folder / 'room.yaml'}"
-
-
 def room_factory(room: str) -> NavEnvFactory:
     return NavEnvFactory((room,), NavEnvConfig(num_goals=1, task=TaskConfig(max_steps=60)))
 
@@ -36,7 +22,7 @@ def test_a_short_run_learns_to_find_the_goal(room, tmp_path):
     """1-ON in the room, 60-step episodes, 8 envs x 32 steps x 40 updates (10k env steps, ~30 s):
     the first updates act near-randomly (return ~0.5, about a third of the episodes succeed); by
     the last ones the agent turns to the goal it sees and walks to it (measured with seeds 1, 2, 3:
-    return 5.0-5.9 per episode over the last 8 updates, against -0.7-1.2 over the first 8)."""
+    return 5.0-5.9 per episode over the last 8 updates, against about -0.7-1.2 over the first 10)."""
     cfg = PPOConfig(num_envs=8, num_steps=32, num_minibatches=2, total_env_steps=8 * 32 * 40, start_method=None,
                     learning_rate=1e-3, anneal_lr=False, ent_coef=0.01, seed=1)
     rows = []
@@ -66,6 +52,8 @@ def test_resume_continues_exactly(room, tmp_path):
     for key, value in a["model"].items():
         assert torch.equal(value, b["model"][key]), key
     rows = lambda d: [json.loads(x) for x in (d / "metrics.jsonl").read_text().splitlines()]  # noqa: E731
+    first = rows(straight)[0]  # 32 steps of 60-step episodes: none ended, the statistics are still logged
+    assert first["episodes"] == 0 and all(first[f"episode_{k}"] == [] for k in ("success", "spl", "progress", "goals_found"))
     drop = ("env_steps_per_s", "rollout_env_steps_per_s")
     assert [{k: v for k, v in r.items() if k not in drop} for r in rows(straight)] == \
            [{k: v for k, v in r.items() if k not in drop} for r in rows(split)]
@@ -89,3 +77,6 @@ def test_train_nav_command_runs_and_refuses_bad_input(room, tmp_path, capsys):
     assert "run.json" in err and "camera" in err and len(err.strip().splitlines()) == 1
     assert main(["train-nav", "--out", str(tmp_path / "new"), "--resume"]) == 2
     assert "no checkpoint to resume from" in capsys.readouterr().err
+    assert main(["train-nav", "--out", str(tmp_path / "short"), "--max-steps", "3"]) == 2
+    err = capsys.readouterr().err
+    assert "--max-steps: 3: the forced sweep alone takes 3 steps" in err and len(err.strip().splitlines()) == 1
