@@ -1,5 +1,6 @@
-"""The training curve of a `train-camera` run: reward terms, explored area per episode and policy
-entropy against env steps, from its metrics.jsonl (one line per PPO update).
+"""The training curve of a `train-camera` or `train-nav` run: reward terms, explored area (camera) or
+success and SPL (navigation) per episode, and policy entropy against env steps, from its
+metrics.jsonl (one line per PPO update).
 
 Run: python -m activenav.app.plot_training RUN/metrics.jsonl docs/expo_training.png
 """
@@ -20,7 +21,10 @@ from activenav.io.atomic import replacing
 TERM_LABELS = {"area": "dA (m^2)", "heading": "heading", "turn": "turn penalty", "goal": "goals seen",
                "collision": "collision penalty", "progress": "geodesic progress", "path_area": "dA near the path",
                "total": "total"}
-"""Legend of each reward term (camera.reward.RewardTerms fields) and of their sum."""
+"""Legend of each camera reward term (camera.reward.RewardTerms fields) and of their sum."""
+
+NAV_TERM_LABELS = {"progress": "geodesic progress (m)", "goal": "goals found (3 each)", "slack": "slack", "total": "total"}
+"""Legend of each navigation reward term (learn.nav_env.TERMS) and of their sum."""
 
 
 def read_metrics(path: str | Path) -> list[dict]:
@@ -54,33 +58,47 @@ def plot_training(rows: list[dict], png: str | Path, window: int = 10) -> None:
     import matplotlib.pyplot as plt
 
     steps = np.array([r["env_steps"] for r in rows], dtype=float)
+    camera = any("episode_explored_m2" in r for r in rows)  # else a train-nav run
+    labels = TERM_LABELS if camera else NAV_TERM_LABELS
+    terms = (*(f.name for f in fields(RewardTerms)), "total") if camera else tuple(NAV_TERM_LABELS)
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
     ax = axes[0]
-    for term in (*(f.name for f in fields(RewardTerms)), "total"):
+    for term in terms:
         key = f"reward_{term}"
         vals = np.array([r.get(key, 0.0) for r in rows])  # a term added later is absent from older logs
         if term != "total" and not vals.any():
             continue  # a term whose weight was 0 in this run
-        label = TERM_LABELS[term]
+        label = labels[term]
         ax.plot(steps, vals, alpha=0.2)
         ax.plot(steps, smooth(vals, window), color=ax.lines[-1].get_color(), label=label)
     ax.axhline(0.0, color="k", lw=0.5)
     ax.set(title="reward terms (mean per step)", xlabel="env steps")
     ax.legend(fontsize=8)
     ax = axes[1]
-    ep_steps = [r["env_steps"] for r in rows for _ in r["episode_explored_m2"]]
-    ep_area = np.array([a for r in rows for a in r["episode_explored_m2"]])
-    ax.scatter(ep_steps, ep_area, s=4, alpha=0.3)
-    if len(ep_area):
-        ax.plot(ep_steps, smooth(ep_area, 4 * window), color="C3", label=f"moving mean ({4 * window} episodes)")
+    if camera:
+        ep_steps = [r["env_steps"] for r in rows for _ in r.get("episode_explored_m2", [])]
+        ep_area = np.array([a for r in rows for a in r.get("episode_explored_m2", [])])
+        ax.scatter(ep_steps, ep_area, s=4, alpha=0.3)
+        if len(ep_area):
+            ax.plot(ep_steps, smooth(ep_area, 4 * window), color="C3", label=f"moving mean ({4 * window} episodes)")
+            ax.legend(fontsize=8)
+        ax.set(title="explored area per finished episode", xlabel="env steps", ylabel="m^2")
+    else:
+        for key, label, colour in (("episode_success", "success", "C2"), ("episode_spl", "SPL", "C4")):
+            ep_steps = [r["env_steps"] for r in rows for _ in r.get(key, [])]
+            values = np.array([v for r in rows for v in r.get(key, [])])
+            if len(values):
+                ax.plot(ep_steps, smooth(values, 20 * window), color=colour,
+                        label=f"{label}, moving mean of {20 * window} episodes")
+        ax.set(title="finished training episodes", xlabel="env steps", ylim=(0, 1))
         ax.legend(fontsize=8)
-    ax.set(title="explored area per finished episode", xlabel="env steps", ylabel="m^2")
     ax = axes[2]
     ent = np.array([r["entropy"] for r in rows])
     ax.plot(steps, ent, alpha=0.3)
     ax.plot(steps, smooth(ent, window), color="C0")
-    ax.axhline(np.log(3), color="k", lw=0.5, ls="--")
-    ax.set(title="policy entropy (ln 3 = uniform)", xlabel="env steps", ylabel="nats")
+    if camera:
+        ax.axhline(np.log(3), color="k", lw=0.5, ls="--")
+    ax.set(title="policy entropy (ln 3 = uniform)" if camera else "policy entropy", xlabel="env steps", ylabel="nats")
     fig.tight_layout()
     png = Path(png)
     png.parent.mkdir(parents=True, exist_ok=True)

@@ -7,6 +7,7 @@ import numpy as np
 import torch
 
 from activenav.app.cli import main
+from activenav.app.plot_training import plot_training
 from activenav.endtoend.nets import read_nav_checkpoint
 from activenav.learn.nav_env import NavEnvConfig
 from activenav.learn.ppo import PPOConfig
@@ -52,6 +53,8 @@ def test_resume_continues_exactly(room, tmp_path):
     for key, value in a["model"].items():
         assert torch.equal(value, b["model"][key]), key
     rows = lambda d: [json.loads(x) for x in (d / "metrics.jsonl").read_text().splitlines()]  # noqa: E731
+    plot_training(rows(straight), tmp_path / "curve.png")  # the navigation run's panels (success, SPL)
+    assert (tmp_path / "curve.png").stat().st_size > 10_000
     first = rows(straight)[0]  # 32 steps of 60-step episodes: none ended, the statistics are still logged
     assert first["episodes"] == 0 and all(first[f"episode_{k}"] == [] for k in ("success", "spl", "progress", "goals_found"))
     drop = ("env_steps_per_s", "rollout_env_steps_per_s")
