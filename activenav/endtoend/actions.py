@@ -76,3 +76,9 @@ def sweep_previous_action(space: str) -> int:
     if space == "fixed":
         return next(int(nav) for nav, joint in FIXED_TO_JOINT.items() if joint == SWEEP_ACTION)
     return SWEEP_ACTION
+
+
+def offset_bins(space: str) -> int:
+    """Bins of the camera-offset input of a network of action space `space` (0: none): the joint
+    space moves the camera apart from the body by 30 deg pan steps, 12 to the circle."""
+    return 12 if space == "joint" else 0

@@ -75,7 +75,8 @@ class EndToEndAgent:
         if self._steps <= SWEEP_STEPS:
             nav, camera = JOINT_ACTIONS[SWEEP_ACTION]
             return nav, camera, None
-        self._prev = self._stepper.decide(encode_observation(obs, self._prev, self.robot.camera.max_depth_m))
+        self._prev = self._stepper.decide(encode_observation(obs, self._prev, self.robot.camera.max_depth_m,
+                                                             self.net.config.camera_offsets))
         nav, camera = simulator_action(self.net.config.camera, self._prev)
         return nav, camera, None
 

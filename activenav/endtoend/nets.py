@@ -5,6 +5,8 @@ channels of MultiON's visual encoder: convolutions 8x8 stride 4, 4x4 stride 2, 3
 32, 64, 32 channels, ReLU after each, then an FC layer with ReLU (`simple_cnn.RGBCNNOracle`,
 kaiming-normal init). Views share the encoder and their features are concatenated (the 4-camera
 rig of Table A). The goal category (8) and the previous action are embedded (32 each, MultiON),
+with the joint action space also the camera's offset from the body (12 pan-step bins, 32; not
+in MultiON, whose camera is fixed: without it the agent would have to count its own pans),
 everything is concatenated into a one-layer GRU, whose output feeds the actor (orthogonal init,
 gain 0.01) and the critic (orthogonal, gain 1).
 
@@ -64,14 +66,20 @@ class NavNetConfig:
     """Width of each view's FC output (MultiON 512)."""
     hidden: int = 256
     """GRU hidden size (MultiON 768, DD-PPO 512)."""
+    camera_offsets: int = 0
+    """Bins of the camera-to-body offset input (`observation.camera_offset_bin`; 12 for the joint
+    action space, whose camera moves apart from the body), 0 for none."""
+    offset_embedding: int = 32
+    """Width of the camera-offset embedding."""
 
     @classmethod
     def from_dict(cls, raw, source: str | Path) -> "NavNetConfig":
         """The config stored in a checkpoint; CheckpointError when it is not one."""
         names = {f.name for f in fields(cls)}
-        if not isinstance(raw, dict) or set(raw) != names:
+        optional = {"camera_offsets", "offset_embedding"}  # added after the first fixed-camera runs (none then)
+        if not isinstance(raw, dict) or not names - optional <= set(raw) <= names:
             raise CheckpointError(source, "net_config is not an end-to-end navigation network configuration")
-        values = dict(raw)
+        values = {"camera_offsets": 0, "offset_embedding": 32, **raw}
         for key in ("views", "conv_channels"):
             if not isinstance(values[key], (list, tuple)) or not values[key]:
                 raise CheckpointError(source, f"net_config {key} is not a list")
@@ -79,9 +87,11 @@ class NavNetConfig:
         if values["agent"] != "ddppo" or values["camera"] not in ("fixed", "joint"):
             raise CheckpointError(source, f"net_config is agent {values['agent']!r} with camera {values['camera']!r}, "
                                           "not one this version knows")
-        ints = [v for k, v in values.items() if k not in ("agent", "camera", "views")
+        ints = [v for k, v in values.items() if k not in ("agent", "camera", "views", "camera_offsets")
                 for v in (v if isinstance(v, tuple) else (v,))]
-        if not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in ints):
+        offsets = values["camera_offsets"]
+        if not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in ints) \
+                or isinstance(offsets, bool) or not isinstance(offsets, int) or offsets < 0:
             raise CheckpointError(source, "net_config holds a size that is not a positive integer")
         if values["num_actions"] != ACTION_SPACES[values["camera"]]:
             raise CheckpointError(source, f"net_config has {values['num_actions']} actions; the {values['camera']} "
@@ -117,7 +127,9 @@ class NavNet(nn.Module):
         self.encoder.to(memory_format=torch.channels_last)  # with channels-last input (encode)
         self.goal_embed = nn.Embedding(c.num_goal_categories, c.goal_embedding)
         self.action_embed = nn.Embedding(c.num_actions, c.action_embedding)
-        inputs = len(c.views) * c.visual_features + c.goal_embedding + c.action_embedding
+        self.offset_embed = nn.Embedding(c.camera_offsets, c.offset_embedding) if c.camera_offsets else None
+        inputs = (len(c.views) * c.visual_features + c.goal_embedding + c.action_embedding
+                  + (c.offset_embedding if c.camera_offsets else 0))
         self.gru = nn.GRUCell(inputs, c.hidden)
         for name, p in self.gru.named_parameters():
             (nn.init.orthogonal_ if "weight" in name else nn.init.zeros_)(p)
@@ -131,13 +143,17 @@ class NavNet(nn.Module):
         return torch.zeros(num_envs, self.config.hidden)
 
     def encode(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
-        """(B, features) of B observations: depth, goal_mask (B, V, S, S) uint8; goal, prev_action (B,)."""
+        """(B, features) of B observations: depth, goal_mask (B, V, S, S) uint8; goal, prev_action and,
+        with camera_offsets, camera_offset (B,) int64."""
         b, v, s, _ = obs["depth"].shape
         images = torch.stack([obs["depth"].float() / 255.0, obs["goal_mask"].float()], dim=2)  # (B, V, 2, S, S)
         # channels-last activations and weights: torch's CPU convolutions run them ~1.6x faster
         images = images.reshape(b * v, 2, s, s).contiguous(memory_format=torch.channels_last)
         visual = self.encoder(images).reshape(b, v * self.config.visual_features)
-        return torch.cat([visual, self.goal_embed(obs["goal"]), self.action_embed(obs["prev_action"])], dim=1)
+        parts = [visual, self.goal_embed(obs["goal"]), self.action_embed(obs["prev_action"])]
+        if self.offset_embed is not None:
+            parts.append(self.offset_embed(obs["camera_offset"]))
+        return torch.cat(parts, dim=1)
 
     def forward_obs(self, obs: dict[str, torch.Tensor], hidden: torch.Tensor, masks: torch.Tensor):
         """T steps of N envs (obs values (T, N, ...)) -> (logits (T, N, A), values (T, N), hidden)."""

@@ -11,6 +11,7 @@ rollout of 16 envs x 128 steps x 4 views stays ~67 MB.
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -39,11 +40,23 @@ def encode_views(depths, semantics, goal_category: int, max_depth_m: float) -> d
     return {"depth": depth, "goal_mask": mask}
 
 
-def encode_observation(obs, prev_action: int, max_depth_m: float) -> dict[str, np.ndarray]:
+def camera_offset_bin(pose, num_bins: int) -> int:
+    """The camera's heading relative to the body in `num_bins` equal sectors of the circle (bin 0
+    centred on the body heading, counting anticlockwise): with one pan step per bin, the offset
+    in pan steps, mod the circle."""
+    offset = math.remainder(pose.camera_yaw_rad - pose.yaw_rad, 2 * math.pi)
+    return int(round(offset / (2 * math.pi / num_bins))) % num_bins
+
+
+def encode_observation(obs, prev_action: int, max_depth_m: float, offset_bins: int = 0) -> dict[str, np.ndarray]:
     """The network's input of one step from an agent `Observation` (activenav.agent): its own
-    camera's frame then its extra views (`encode_views`), the goal to find now and the previous
-    action. What the training env returns and what the agents feed their network."""
+    camera's frame then its extra views (`encode_views`), the goal to find now, the previous
+    action and, with `offset_bins`, where the camera looks relative to the body
+    (`camera_offset_bin`: an agent that moves its camera apart from the body is told where it
+    points). What the training env returns and what the agents feed their network."""
     views = encode_views([obs.depth, *(v.depth for v in obs.extra_views)],
                          [obs.semantic, *(v.semantic for v in obs.extra_views)], obs.goal, max_depth_m)
     views["goal"], views["prev_action"] = np.int64(obs.goal), np.int64(prev_action)
+    if offset_bins:
+        views["camera_offset"] = np.int64(camera_offset_bin(obs.pose, offset_bins))
     return views

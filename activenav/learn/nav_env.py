@@ -10,7 +10,8 @@ reset seed) on one of `scene_ids`, in a World rendered by the raycaster through
 Observation (`endtoend.observation.encode_views`): depth and the current goal's mask of each
 view in `views` — the agent's own camera first ("front"), the others rendered at fixed offsets
 from the body (the 4-camera rig) — the current goal's category and the previous action (in the
-agent's action space). The first `SWEEP_STEPS` steps are forced (body left + camera left, as the
+agent's action space) and, with the joint action space, the camera's offset from the body
+(`endtoend.observation.camera_offset_bin`). The first `SWEEP_STEPS` steps are forced (body left + camera left, as the
 official code forces them); `reset()` runs them and returns the observation after them, with
 the sweep's action as the previous one. They count toward the task's step budget.
 
@@ -29,8 +30,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from activenav.endtoend.actions import (ACTION_SPACES, JOINT_ACTIONS, SWEEP_ACTION, SWEEP_STEPS, simulator_action,
-                                       sweep_previous_action)
+from activenav.endtoend.actions import (ACTION_SPACES, JOINT_ACTIONS, SWEEP_ACTION, SWEEP_STEPS, offset_bins,
+                                       simulator_action, sweep_previous_action)
 from activenav.endtoend.observation import E2E_ROBOT, VIEW_OFFSETS_RAD, encode_observation
 from activenav.episode_loop import task_observation
 from activenav.learn.episode_draw import EpisodeDrawer
@@ -74,8 +75,9 @@ class NavTrainingEnv:
         if not config.views or config.views[0] != "front" or not set(config.views) <= set(VIEW_OFFSETS_RAD) \
                 or len(set(config.views)) != len(config.views):
             raise ValueError(f"views {config.views!r}: distinct names of {', '.join(VIEW_OFFSETS_RAD)}, front first")
-        if config.camera == "fixed" and robot.camera.pan_deg != robot.body.turn_deg:
-            raise ValueError("the fixed camera turns with the body by one pan step: it needs pan_deg == turn_deg")
+        if robot.camera.pan_deg != 30.0 or robot.body.turn_deg != 30.0:
+            raise ValueError("the end-to-end action spaces assume the default robot's 30 deg turn and pan steps "
+                             "(the fixed camera turns with the body by one pan step; 12 camera-offset bins)")
         if config.task.max_steps <= SWEEP_STEPS:
             raise ValueError(f"max_steps {config.task.max_steps}: the forced sweep alone takes {SWEEP_STEPS} steps")
         self.config = config
@@ -107,7 +109,7 @@ class NavTrainingEnv:
 
     def _observe(self, frame, prev_action: int) -> dict:
         obs = task_observation(self.task, frame, self._extra_views_rad)
-        return encode_observation(obs, prev_action, self.robot.camera.max_depth_m)
+        return encode_observation(obs, prev_action, self.robot.camera.max_depth_m, offset_bins(self.config.camera))
 
     def step(self, action: int):
         if self.task.done:  # only when the episode ended inside the sweep

@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from activenav.endtoend.actions import ACTION_SPACES
+from activenav.endtoend.actions import ACTION_SPACES, offset_bins
 from activenav.endtoend.nets import NavNet, NavNetConfig, read_nav_checkpoint, save_nav_checkpoint
 from activenav.learn.nav_env import STATS, TERMS, NavEnvConfig
 from activenav.learn.ppo import PolicyFiles, PPOConfig, seeded, train_policy
@@ -29,7 +29,8 @@ class NavEnvFactory:
 
 def net_config_for(env: NavEnvConfig, agent: str = "ddppo") -> NavNetConfig:
     """The network an env's observations and action space ask for."""
-    return NavNetConfig(agent=agent, camera=env.camera, views=env.views, num_actions=ACTION_SPACES[env.camera])
+    return NavNetConfig(agent=agent, camera=env.camera, views=env.views, num_actions=ACTION_SPACES[env.camera],
+                        camera_offsets=offset_bins(env.camera))
 
 
 def train_nav(cfg: PPOConfig, factory: NavEnvFactory, out_dir: str | Path, agent: str = "ddppo", resume: bool = False,

@@ -94,6 +94,29 @@ def test_malformed_checkpoints_are_one_line_errors(tmp_path, change, message):
     assert message in str(err.value) and "bad.pt" in str(err.value) and "\n" not in str(err.value)
 
 
+def test_a_checkpoint_from_before_the_offset_input_loads(tmp_path):
+    from activenav.endtoend.nets import CHECKPOINT_FORMAT
+    from activenav.io.checkpoint import write_checkpoint
+
+    payload = read_nav_checkpoint(_saved(tmp_path, built(0)))
+    payload.pop("format")
+    for key in ("camera_offsets", "offset_embedding"):
+        payload["net_config"].pop(key)
+    write_checkpoint(tmp_path / "old.pt", CHECKPOINT_FORMAT, payload)
+    assert load_nav_net(tmp_path / "old.pt").config == NavNetConfig()
+
+
+def test_the_joint_network_reads_the_camera_offset():
+    net = built(5, NavNetConfig(camera="joint", num_actions=10, camera_offsets=12))
+    obs = observations(1, 2)
+    obs["prev_action"] = torch.tensor([[5, 5]])
+    outs = []
+    for offset in (0, 6):
+        obs["camera_offset"] = torch.full((1, 2), offset)
+        outs.append(net.forward_obs(obs, net.initial_state(2), torch.ones(1, 2))[1])
+    assert not torch.allclose(outs[0], outs[1])
+
+
 def test_an_expo_checkpoint_is_not_a_navigation_network(tmp_path):
     from activenav.camera.expo import ExpoNet, save_expo_checkpoint
 

@@ -92,11 +92,27 @@ def test_joint_actions_move_the_camera_apart_from_the_body(room):
     env = env_on(room, camera="joint")
     obs = env.reset(0)
     assert int(obs["prev_action"]) == 5
+    assert int(obs["camera_offset"]) == 0  # the sweep turned both together
     before = env.task.world.pose
-    env.step(4)  # body left, camera none: the camera keeps its world heading
+    obs, _, _, _ = env.step(4)  # body left, camera none: the camera keeps its world heading
     after = env.task.world.pose
     assert after.yaw_rad == pytest.approx(before.yaw_rad + math.radians(30))
     assert after.camera_yaw_rad == pytest.approx(before.camera_yaw_rad)
+    assert int(obs["camera_offset"]) == 11  # 30 deg right of the body: -1 pan step, mod 12
+    for _ in range(2):
+        obs, _, _, _ = env.step(2)  # forward, camera left
+    assert int(obs["camera_offset"]) == 1
+    assert "camera_offset" not in env_on(room).reset(0)  # the fixed camera has no offset input
+
+
+def test_camera_offset_bins_by_hand():
+    from activenav.endtoend.observation import camera_offset_bin
+    from activenav.sim.world import AgentPose
+
+    for yaw_deg, cam_deg, expected in ((0, 30, 1), (0, -30, 11), (0, 180, 6), (90, -90, 6), (-170, 170, 11),
+                                       (10, 24, 0), (10, 26, 1)):
+        pose = AgentPose(0.0, 0.0, math.radians(yaw_deg), math.radians(cam_deg))
+        assert camera_offset_bin(pose, 12) == expected, (yaw_deg, cam_deg)
 
 
 def test_the_episode_ends_at_the_budget_with_its_statistics(room):
