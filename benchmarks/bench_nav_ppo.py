@@ -8,17 +8,15 @@ Measured on procedural houses (no shared data needed), torch with one thread in 
    update (128 x NUM_ENVS samples, 4 minibatches, 2 epochs) in ms per sample;
 3. train: `activenav.learn.train_nav.train_nav` (DD-PPO agent, fixed camera, 3-ON) and, as the
    reference, `activenav.learn.ppo.train` on the camera-training env (FBE + mapper in the loop),
-   each with NUM_ENVS envs over NUM_WORKERS spawned workers for UPDATES updates (the first, with
-   the workers' start-up, not timed): collection and update ms per env step and the overall
+   each with bench_ppo's NUM_ENVS envs over NUM_WORKERS spawned workers (`bench_ppo.train_throughput`;
+   the first update, with the workers' start-up, not timed): collection and update ms per env step and the overall
    env-steps/s, beside the target (TARGET_STEPS_PER_S).
 The machine's load average is recorded with the figures. ACTIVENAV_RECORD=1 writes
 benchmarks/results/nav_ppo.json.
 Run: pytest benchmarks/bench_nav_ppo.py -s   (or python benchmarks/bench_nav_ppo.py)
 """
 
-import json
 import os
-import tempfile
 import time
 from pathlib import Path
 
@@ -27,17 +25,13 @@ import torch
 
 from activenav.endtoend.nets import NavNet
 from activenav.learn.nav_env import NavEnvConfig, NavTrainingEnv
-from activenav.learn.ppo import PPOConfig, Rollout, ppo_update, train
-from activenav.learn.train_camera import EnvFactory
+from activenav.learn.ppo import PPOConfig, Rollout, ppo_update
 from activenav.learn.train_nav import NavEnvFactory, net_config_for, train_nav
+from bench_ppo import NUM_ENVS, NUM_WORKERS, SCENES, bench_train, train_throughput
 from results_io import write_json
 
 RESULTS = Path(__file__).resolve().parent / "results" / "nav_ppo.json"
-SCENES = tuple(f"procedural:{500_000 + i}" for i in range(4))
-NUM_ENVS = 16
-NUM_WORKERS = 2
 ENV_STEPS = 1000
-UPDATES = 3
 TARGET_STEPS_PER_S = 1000.0
 RIG = ("front", "left", "right", "back")
 
@@ -89,26 +83,13 @@ def bench_net() -> dict:
             "num_envs": n, "update_ms_per_sample": round(update_ms, 3)}
 
 
-def _throughput(run) -> dict:
-    cfg = PPOConfig(num_envs=NUM_ENVS, num_workers=NUM_WORKERS, total_env_steps=UPDATES * 128 * NUM_ENVS,
-                    checkpoint_every=100, seed=0)
-    with tempfile.TemporaryDirectory() as tmp:
-        run(cfg, tmp)
-        rows = [json.loads(x) for x in (Path(tmp) / "metrics.jsonl").read_text().splitlines()][1:]
-    collect_ms = float(np.mean([1e3 / r["rollout_env_steps_per_s"] for r in rows]))
-    overall_ms = float(np.mean([1e3 / r["env_steps_per_s"] for r in rows]))
-    return {"updates_timed": len(rows), "collection_ms_per_env_step": round(collect_ms, 3),
-            "update_ms_per_env_step": round(overall_ms - collect_ms, 3),
-            "rollout_env_steps_per_s": round(1e3 / collect_ms, 1), "overall_env_steps_per_s": round(1e3 / overall_ms, 1)}
-
-
 def test_bench_nav_ppo():
     torch.set_num_threads(1)
     load_before = os.getloadavg()[0]
     env_ms = {"fixed": round(bench_env(("front",)), 3), "multi-fixed": round(bench_env(RIG), 3)}
     net = bench_net()
-    nav = _throughput(lambda cfg, out: train_nav(cfg, NavEnvFactory(SCENES), out))
-    slam = _throughput(lambda cfg, out: train(cfg, EnvFactory(SCENES), out))
+    nav = train_throughput(lambda cfg, out: train_nav(cfg, NavEnvFactory(SCENES), out))
+    slam = bench_train()
     result = {"cpus": os.cpu_count(), "load_average_1min": [round(load_before, 2), round(os.getloadavg()[0], 2)],
               "num_envs": NUM_ENVS, "num_workers": NUM_WORKERS, "env_ms_per_step": env_ms, "net": net,
               "train_end_to_end": nav, "train_slam_camera": slam, "target_env_steps_per_s": TARGET_STEPS_PER_S}

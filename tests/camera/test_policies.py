@@ -156,7 +156,11 @@ def test_factory():
     assert set(CAMERAS) == {"fixed", "naive", "random", "heuristic", "lookahead", "multi-fixed", "expo", "expo-sample"}
     from activenav.app import cli
 
-    assert cli.CAMERAS == tuple(CAMERAS) and cli.PLANNERS == tuple(PLANNERS)  # the CLI offers the registry
+    from activenav.registry import END_TO_END_AGENTS, END_TO_END_CAMERAS
+
+    # the CLI offers the registry: the modular stack's planners and cameras, then the end-to-end ones
+    assert cli.PLANNERS == (*PLANNERS, *END_TO_END_AGENTS)
+    assert cli.CAMERAS == (*CAMERAS, "joint", "separated") and set(END_TO_END_CAMERAS) <= set(cli.CAMERAS)
     with pytest.raises(InputError, match="unknown camera policy 'sideways'"):
         make_camera_policy("sideways")
 
