@@ -43,3 +43,15 @@ def train_nav(cfg: PPOConfig, factory: NavEnvFactory, out_dir: str | Path, agent
                         lambda payload, path: NavNetConfig.from_dict(payload.get("net_config"), path), net_config)
     return train_policy(cfg, factory, out_dir, NavNet(net_config), files, TERMS, STATS, resume, stop_after_updates,
                         on_update)
+
+
+def export_nav_model(run_checkpoint: str | Path, dest: str | Path) -> dict:
+    """Write the network of a train-nav checkpoint without its optimizer / RNG / env state (the
+    files shipped as activenav/data/ddppo_<camera>.pt); returns the metadata kept beside the weights."""
+    from activenav.endtoend.nets import load_nav_net
+
+    payload = read_nav_checkpoint(run_checkpoint)
+    meta = {"update": int(payload["update"]), "env_steps": int(payload["env_steps"]),
+            "ppo_config": payload.get("ppo_config", {})}
+    save_nav_checkpoint(dest, load_nav_net(run_checkpoint), **meta)
+    return meta

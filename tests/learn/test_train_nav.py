@@ -11,7 +11,7 @@ from activenav.app.plot_training import plot_training
 from activenav.endtoend.nets import read_nav_checkpoint
 from activenav.learn.nav_env import NavEnvConfig
 from activenav.learn.ppo import PPOConfig
-from activenav.learn.train_nav import NavEnvFactory, train_nav
+from activenav.learn.train_nav import NavEnvFactory, export_nav_model, train_nav
 from activenav.task.multion import TaskConfig
 
 
@@ -52,6 +52,10 @@ def test_resume_continues_exactly(room, tmp_path):
     assert a["update"] == b["update"] == 4
     for key, value in a["model"].items():
         assert torch.equal(value, b["model"][key]), key
+    meta = export_nav_model(straight / "checkpoint.pt", tmp_path / "model.pt")  # the shipped form: weights only
+    exported = read_nav_checkpoint(tmp_path / "model.pt")
+    assert meta["env_steps"] == 2 * 16 * 4 and "optimizer" not in exported and "envs" not in exported
+    assert all(torch.equal(v, exported["model"][k]) for k, v in a["model"].items())
     rows = lambda d: [json.loads(x) for x in (d / "metrics.jsonl").read_text().splitlines()]  # noqa: E731
     plot_training(rows(straight), tmp_path / "curve.png")  # the navigation run's panels (success, SPL)
     assert (tmp_path / "curve.png").stat().st_size > 10_000
