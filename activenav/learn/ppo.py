@@ -49,6 +49,7 @@ TERMS = tuple(f.name for f in fields(RewardTerms))
 CAMERA_STATS = ("explored_m2",)
 """Episode statistics of the camera-training env logged per update (vec_env.EPISODE_STATS)."""
 
+
 class RecurrentPolicy(Protocol):
     """What PPO trains: an actor-critic with a recurrent state, over a dict of observations."""
 
