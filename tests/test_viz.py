@@ -176,3 +176,49 @@ def test_run_streams_to_stdout_and_to_a_viewer_at_a_url(tmp_path):
                            timeout=120)
     paths = [line for line in stats.stdout.splitlines() if line.startswith("num_entity_paths")]
     assert paths and int(paths[0].split("=")[1]) >= 20, stats.stdout + stats.stderr  # the map layers, agent, camera...
+
+
+@pytest.mark.parametrize("camera", ["joint", "separated"])
+def test_end_to_end_agents_are_drawn(tmp_path, camera):
+    """An end-to-end agent (no navigation policy, no modular decision) and the fixed model inside
+    the modular loop (separated: EXPO moves the camera) draw frames of their 64 px camera: the map
+    of what the camera saw, the pose, no plan overlays; the camera's reward terms only where a
+    camera policy decides."""
+    import torch
+
+    from activenav.camera import SHIPPED_EXPO_CHECKPOINT
+    from activenav.endtoend.actions import MODEL_SETTINGS, model_setting
+    from activenav.endtoend.agent import make_end_to_end_agent
+    from activenav.endtoend.nets import NavNet, save_nav_checkpoint
+    from activenav.endtoend.observation import E2E_ROBOT
+    from activenav.learn.nav_env import NavEnvConfig
+    from activenav.learn.train_nav import net_config_for
+
+    space, views = MODEL_SETTINGS[model_setting(camera)]
+    torch.manual_seed(0)
+    path = tmp_path / "model.pt"
+    save_nav_checkpoint(path, NavNet(net_config_for(NavEnvConfig(camera=space, views=views))))
+    agent = make_end_to_end_agent("ddppo", camera, path, E2E_ROBOT, np.random.default_rng(0), SHIPPED_EXPO_CHECKPOINT)
+    suite = EpisodeSuite(SuiteSpec(num_goals=1, seed=0), agent=E2E_ROBOT.body)
+    episode = suite.episode(0)
+    logger = RerunLogger.open(episode, save=tmp_path / "e2e.rrd")
+    frames, poses = [], []
+
+    def hook(step_index, task, agent_, step):
+        logger(step_index, task, agent_, step)
+        frames.append(logger.last_frame)
+        poses.append(task.world.pose)
+
+    result = run_episode(suite, episode, agent, np.random.default_rng(0), max_steps=6, hook=hook, want_rgb=True)
+    logger.close()
+    assert len(frames) == result.steps + 1 == 7
+    last = frames[-1]
+    assert last.rgb.shape == (64, 64, 3) and last.depth.shape == (64, 64)
+    assert last.path_px is None and last.frontier_cells_px is None and last.target_px is None
+    assert last.scalars["explored_m2"] == pytest.approx(result.explored_m2) and result.explored_m2 > 0
+    assert (last.map_rgb == MAP_COLOURS["explored"]).all(axis=2).any()
+    # the drawn pose is the simulator's at every step (the forced sweep pans the camera left first)
+    for frame, pose in zip(frames, poses):
+        assert frame.pose == pytest.approx((pose.x_m, pose.y_m, pose.yaw_rad, pose.camera_yaw_rad))
+    assert ("reward/total" in last.scalars) == (camera == "separated")
+    assert (tmp_path / "e2e.rrd").stat().st_size > 10_000

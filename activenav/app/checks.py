@@ -71,10 +71,6 @@ def _check_end_to_end(args: argparse.Namespace, planners: list, cameras: list) -
         unused = sorted(set(models) - {model_setting(c) for c in cameras})
         if unused:
             raise InputError("--nav-checkpoint", f"{unused[0]}= is a model no --camera value asked for runs")
-    if agents and args.command == "run" and (args.viz or args.save is not None or args.connect is not None
-                                             or args.stdout or args.serve or args.snapshot is not None):
-        raise InputError("--planner", f"{agents[0]} episodes are not drawn in rerun yet: run it without --viz, --save, "
-                                      "--connect, --stdout, --serve or --snapshot")
     args.nav_checkpoint = models
 
 

@@ -90,7 +90,8 @@ def run_command(args: argparse.Namespace) -> int:
         hook = RerunLogger.open(episode, save=args.save, spawn=args.viz, snapshot=args.snapshot,
                                 connect=args.connect, stdout=args.stdout, serve=args.serve,
                                 serve_ports=tuple(args.serve_ports or (GRPC_PORT, WEB_VIEWER_PORT)))
-        agent.always_heuristic = True  # shown in the view whatever the camera policy
+        if hasattr(agent, "always_heuristic"):  # a modular agent: the heuristic direction is shown whatever
+            agent.always_heuristic = True       # the camera policy (an end-to-end agent has none)
         if hook.viewer_url is not None:
             print(f"viewer: {hook.viewer_url}", file=text, flush=True)
     try:

@@ -8,7 +8,10 @@ is pixel (x = col - c0, y = row - r0); a world heading yaw is the pixel directio
 (cos yaw, -sin yaw), since rows grow southwards.
 
 Planner overlays are the navigation policy's `overlay()` (planners.policy.PlanOverlay: the path,
-and for FBE and the OccAnt variants the frontiers and the frontier target).
+and for FBE and the OccAnt variants the frontiers and the frontier target). An end-to-end agent
+(activenav.endtoend.agent.EndToEndAgent) has no navigation policy, decision or heuristic
+direction: its frames carry no plan overlays or camera-reward terms, and its map is what its
+camera has seen (its mapper measures the explored area; the network never reads it).
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from activenav.agent import step_reward
 from activenav.sim.config import GOAL_COLOURS, GOAL_RGB
 from activenav.task.episodes import Episode
 from mapping.cells import EXPLORED, GOAL, OBSTACLE, goal_bit
+from planners.policy import PlanOverlay
 
 MAP_COLOURS = {"unknown": (40, 40, 40), "explored": (200, 200, 200), "obstacle": (40, 90, 200)}
 """RGB of the map cell classes (goal cells take their GOAL_RGB colour)."""
@@ -147,7 +151,7 @@ class FrameBuilder:
         right = _direction_px(pose.camera_yaw_rad - half_fov, reach)
         frustum = np.array([[agent_px[0] + left[0], agent_px[1] + left[1]], agent_px,
                             [agent_px[0] + right[0], agent_px[1] + right[1]]])
-        decision = agent.decision
+        decision = getattr(agent, "decision", None)  # None for an end-to-end agent
         heuristic = decision.heuristic if decision is not None else None
         heuristic_vec, heuristic_label = None, ""
         if heuristic is not None:
@@ -157,7 +161,8 @@ class FrameBuilder:
                 length = math.hypot(hx - agent_px[0], hy - agent_px[1])
             heuristic_vec = _direction_px(heuristic.world_yaw_rad, length)
             heuristic_label = "heuristic" if heuristic.index >= 0 else "heuristic (fallback)"
-        overlay = agent.nav_policy.overlay()
+        nav_policy = getattr(agent, "nav_policy", None)
+        overlay = nav_policy.overlay() if nav_policy is not None else PlanOverlay()
         path, target_cell = overlay.path, overlay.target_cell
         cells_px = centroids_px = None
         if overlay.frontier_cells:
