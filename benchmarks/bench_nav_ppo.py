@@ -27,7 +27,7 @@ from activenav.endtoend.nets import NavNet
 from activenav.learn.nav_env import NavEnvConfig, NavTrainingEnv
 from activenav.learn.ppo import PPOConfig, Rollout, ppo_update
 from activenav.learn.train_nav import NavEnvFactory, net_config_for, train_nav
-from bench_ppo import NUM_ENVS, NUM_WORKERS, SCENES, bench_train, train_throughput
+from bench_ppo import NUM_ENVS, NUM_WORKERS, SCENES, bench_train, inference_ms_per_step, train_throughput
 from results_io import write_json
 
 RESULTS = Path(__file__).resolve().parent / "results" / "nav_ppo.json"
@@ -66,12 +66,7 @@ def bench_net() -> dict:
     buf.obs["prev_action"][:] = torch.randint(0, 4, (t, n), generator=g)
     buf.dones[:] = (torch.rand(t, n, generator=g) < 0.004).float()
     buf.logprobs[:] = -1.386
-    with torch.no_grad():
-        h = net.initial_state(n)
-        t0 = time.perf_counter()
-        for i in range(t):
-            _, _, h = net.forward_obs({k: v[i][None] for k, v in buf.obs.items()}, h, torch.ones(1, n))
-        infer_ms = (time.perf_counter() - t0) / t * 1e3
+    infer_ms = inference_ms_per_step(net, buf)
     cfg = PPOConfig(num_envs=n)
     opt = torch.optim.Adam(net.parameters(), lr=cfg.learning_rate, eps=1e-5)
     adv, ret = torch.randn(t, n, generator=g), torch.randn(t, n, generator=g)

@@ -98,6 +98,17 @@ def random_rollout(t: int, n: int) -> Rollout:
     return buf
 
 
+@torch.no_grad()
+def inference_ms_per_step(net, buf: Rollout) -> float:
+    """Mean time of one batched policy forward over the rollout's N envs, step after step."""
+    t, n = buf.rewards.shape
+    h = net.initial_state(n)
+    t0 = time.perf_counter()
+    for i in range(t):
+        _, _, h = net.forward_obs({k: v[i][None] for k, v in buf.obs.items()}, h, torch.ones(1, n))
+    return (time.perf_counter() - t0) / t * 1e3
+
+
 def update_ms_per_sample(net: ExpoNet, buf: Rollout) -> float:
     """One PPO update (PPOConfig defaults: 4 minibatches, 2 epochs) after one untimed minibatch."""
     t, n = buf.rewards.shape
@@ -121,12 +132,7 @@ def bench_net() -> dict:
     reference.load_state_dict(net.state_dict())
     t, n = 128, NUM_ENVS
     buf = random_rollout(t, n)
-    with torch.no_grad():
-        h = net.initial_state(n)
-        t0 = time.perf_counter()
-        for i in range(t):
-            _, _, h = net.forward_obs({k: v[i][None] for k, v in buf.obs.items()}, h, torch.ones(1, n))
-        infer_ms = (time.perf_counter() - t0) / t * 1e3
+    infer_ms = inference_ms_per_step(net, buf)
     reference_ms = update_ms_per_sample(reference, buf)
     new_ms = update_ms_per_sample(net, buf)
     keep_freed_memory_in_the_heap()
