@@ -3,6 +3,8 @@ success and SPL (navigation) per episode, and policy entropy against env steps, 
 metrics.jsonl (one line per PPO update).
 
 Run: python -m activenav.app.plot_training RUN/metrics.jsonl docs/expo_training.png
+     python -m activenav.app.plot_training RUN/metrics.jsonl --table 250000   (a train-nav run:
+     success and SPL of the training episodes that ended in each window of env steps, markdown)
 """
 
 from __future__ import annotations
@@ -107,13 +109,52 @@ def plot_training(rows: list[dict], png: str | Path, window: int = 10) -> None:
     plt.close(fig)
 
 
+def episode_windows(rows: list[dict], window_steps: int) -> list[dict]:
+    """Per window (lo, hi] of env steps of a train-nav run: the episodes that ended in it (the
+    updates whose env_steps fall in it), their mean success and SPL (percent, each episode
+    weighing the same) and the updates' mean env-steps/s. Windows without an update are left out."""
+    out = []
+    last = rows[-1]["env_steps"]
+    for lo in range(0, last, window_steps):
+        sel = [r for r in rows if lo < r["env_steps"] <= lo + window_steps]
+        if not sel:
+            continue
+        success = [v for r in sel for v in r.get("episode_success", [])]
+        spl = [v for r in sel for v in r.get("episode_spl", [])]
+        out.append({"from_steps": lo, "to_steps": lo + window_steps, "episodes": len(success),
+                    "success": 100.0 * float(np.mean(success)) if success else float("nan"),
+                    "spl": 100.0 * float(np.mean(spl)) if spl else float("nan"),
+                    "env_steps_per_s": float(np.mean([r["env_steps_per_s"] for r in sel]))})
+    return out
+
+
+def windows_table(windows: list[dict]) -> str:
+    lines = ["| env steps | episodes | success | SPL | env-steps/s |", "|---|---:|---:|---:|---:|"]
+    for w in windows:
+        lines.append(f"| {w['from_steps'] / 1e6:g}-{w['to_steps'] / 1e6:g} M | {w['episodes']} | {w['success']:.1f} "
+                     f"| {w['spl']:.1f} | {w['env_steps_per_s']:.0f} |")
+    return "\n".join(lines)
+
+
+USAGE = "usage: python -m activenav.app.plot_training METRICS.jsonl (OUT.png | --table WINDOW_STEPS)"
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if len(argv) != 2:
-        print("usage: python -m activenav.app.plot_training METRICS.jsonl OUT.png", file=sys.stderr)
+    table = len(argv) == 3 and argv[1] == "--table"
+    if len(argv) != 2 and not table:
+        print(USAGE, file=sys.stderr)
         return 2
     try:
-        plot_training(read_metrics(argv[0]), argv[1])
+        rows = read_metrics(argv[0])
+        if table:
+            if not argv[2].isdigit() or int(argv[2]) < 1:
+                raise InputError("--table", f"{argv[2]!r} is not a positive number of env steps")
+            if not any("episode_success" in r for r in rows):
+                raise InputError(argv[0], "has no episode success: not a train-nav run")
+            print(windows_table(episode_windows(rows, int(argv[2]))))
+        else:
+            plot_training(rows, argv[1])
     except InputError as err:
         print(f"plot_training: error: {err}", file=sys.stderr)
         return 2

@@ -2,8 +2,10 @@
 learning test, not a smoke test), resume is exact, and `activenav train-nav` checks its input."""
 
 import json
+import math
 
 import numpy as np
+import pytest
 import torch
 
 from activenav.app.cli import main
@@ -87,3 +89,22 @@ def test_train_nav_command_runs_and_refuses_bad_input(room, tmp_path, capsys):
     assert main(["train-nav", "--out", str(tmp_path / "short"), "--max-steps", "3"]) == 2
     err = capsys.readouterr().err
     assert "--max-steps: 3: the forced sweep alone takes 3 steps" in err and len(err.strip().splitlines()) == 1
+
+
+def test_training_windows_by_hand(tmp_path, capsys):
+    """Episodes counted in the window their update ends in, each episode weighing the same."""
+    from activenav.app.plot_training import episode_windows
+    from activenav.app.plot_training import main as plot_main
+
+    log = [{"env_steps": 100, "env_steps_per_s": 10.0, "episode_success": [1.0, 0.0], "episode_spl": [0.5, 0.0]},
+           {"env_steps": 200, "env_steps_per_s": 30.0, "episode_success": [1.0], "episode_spl": [0.8]},
+           {"env_steps": 300, "env_steps_per_s": 50.0, "episode_success": [], "episode_spl": []}]
+    windows = episode_windows(log, 200)
+    assert [(w["from_steps"], w["to_steps"], w["episodes"]) for w in windows] == [(0, 200, 3), (200, 400, 0)]
+    assert windows[0]["success"] == pytest.approx(200 / 3) and windows[0]["spl"] == pytest.approx(130 / 3)
+    assert windows[0]["env_steps_per_s"] == 20.0 and math.isnan(windows[1]["success"])
+    path = tmp_path / "metrics.jsonl"
+    path.write_text("".join(json.dumps(r) + "\n" for r in log))
+    assert plot_main([str(path), "--table", "200"]) == 0
+    assert "| 0-0.0002 M | 3 | 66.7 | 43.3 | 20 |" in capsys.readouterr().out
+    assert plot_main([str(path), "--table", "0"]) == 2 and "--table: '0' is not a positive" in capsys.readouterr().err
