@@ -243,6 +243,10 @@ def build_parser() -> argparse.ArgumentParser:
                          "right and back views; joint: the official code's 10 body x camera actions")
     tn.add_argument("--num-goals", type=_positive_int, default=3, help="goals per training episode (default 3)")
     tn.add_argument("--entropy-coef", type=_non_negative_float, default=0.01, help="entropy bonus weight (MultiON: 0.01)")
+    tn.add_argument("--init-from", type=_existing_path, default=None, metavar="FIXED_MODEL",
+                    help="with --camera joint: start the joint network as this fixed-camera ddppo model (its "
+                         "actions mapped as the official code does, the camera variants less likely; "
+                         "default: a fresh network)")
 
     to = sub.add_parser("train-occant", help="train the OccAnt-style anticipation model on simulator ground truth")
     _add_train_occant_args(to)

@@ -166,6 +166,16 @@ def train_nav_command(args: argparse.Namespace) -> int:
                 "scenes": len(ids), "scenes_sha256": hashlib.sha256("\n".join(ids).encode()).hexdigest(),
                 "total_steps": args.total_steps, "learning_rate": args.learning_rate, "anneal_lr": not args.constant_lr,
                 "ent_coef": args.entropy_coef}
+    init_from = None
+    if args.init_from is not None:
+        from activenav.endtoend.agent import load_setting_model
+        from activenav.endtoend.observation import E2E_ROBOT
+        from activenav.io.model_files import file_digest
+
+        if args.camera != "joint":
+            raise InputError("--init-from", f"starts a joint network from a fixed-camera model; --camera is {args.camera}")
+        init_from = load_setting_model(args.agent, "fixed", args.init_from, E2E_ROBOT)
+        settings["init_from_sha256"] = file_digest(args.init_from)
     done_steps = _prepare_run(args, settings, read_nav_checkpoint)
     cfg = PPOConfig(num_envs=args.num_envs, num_workers=workers, num_minibatches=minibatches_for(args.num_envs),
                     total_env_steps=args.total_steps, checkpoint_every=args.checkpoint_every, seed=args.seed,
@@ -176,7 +186,8 @@ def train_nav_command(args: argparse.Namespace) -> int:
     on_update, bar = started
     log.info("training %s (%s camera) on %d scenes", args.agent, args.camera, len(ids))
     try:
-        train_nav(cfg, NavEnvFactory(tuple(ids), env), args.out, args.agent, resume=args.resume, on_update=on_update)
+        train_nav(cfg, NavEnvFactory(tuple(ids), env), args.out, args.agent, resume=args.resume, on_update=on_update,
+                  init_from=init_from)
     finally:
         bar.close()
     print(f"checkpoint: {Path(args.out) / 'checkpoint.pt'}\nmetrics: {Path(args.out) / 'metrics.jsonl'}")

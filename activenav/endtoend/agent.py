@@ -81,18 +81,13 @@ class EndToEndAgent:
         return nav, camera, None
 
 
-def make_end_to_end_agent(agent: str, camera: str, checkpoint: Path | None, robot, rng: np.random.Generator,
-                          expo_checkpoint: Path | None = None):
-    """The agent of one episode: `agent` ("ddppo") with the camera setting `camera` from
-    `checkpoint` (None: the shipped one of the setting's model, `actions.model_setting`). The
-    naive and separated settings are an `activenav.agent.Agent` running the fixed-camera model as
-    its navigation policy (`endtoend.policy`) beside the naive or EXPO camera policy
-    (`expo_checkpoint`, None: the shipped one); the others an `EndToEndAgent`. InputError when
-    the model is missing or was trained for another agent, camera setting or robot camera."""
-    setting = model_setting(camera)
+def load_setting_model(agent: str, setting: str, checkpoint: Path | None, robot) -> NavNet:
+    """The network of `agent` for the camera setting `setting` (a MODEL_SETTINGS key) from
+    `checkpoint` (None: the shipped one), on `robot`'s camera. InputError when the model is
+    missing or was trained for another agent, camera setting or robot camera."""
     path = shipped_checkpoint(agent, setting) if checkpoint is None else Path(checkpoint)
     if not path.is_file():
-        raise InputError(path, f"no {agent} model for --camera {camera}" + (
+        raise InputError(path, f"no {agent} model for --camera {setting}" + (
             f"; train one with activenav train-nav --camera {setting} and pass --nav-checkpoint {setting}=PATH"
             if checkpoint is None else ""))
     net = load_nav_net(path)  # CheckpointError (an InputError) when it is not a navigation network
@@ -104,6 +99,17 @@ def make_end_to_end_agent(agent: str, camera: str, checkpoint: Path | None, robo
     if (robot.camera.width_px, robot.camera.height_px) != (config.image_px, config.image_px):
         raise InputError(path, f"sees {config.image_px} px images; this robot's camera has "
                                f"{robot.camera.width_px} x {robot.camera.height_px}")
+    return net
+
+
+def make_end_to_end_agent(agent: str, camera: str, checkpoint: Path | None, robot, rng: np.random.Generator,
+                          expo_checkpoint: Path | None = None):
+    """The agent of one episode: `agent` ("ddppo") with the camera setting `camera` from
+    `checkpoint` (`load_setting_model` of the setting's model, `actions.model_setting`). The
+    naive and separated settings are an `activenav.agent.Agent` running the fixed-camera model as
+    its navigation policy (`endtoend.policy`) beside the naive or EXPO camera policy
+    (`expo_checkpoint`, None: the shipped one); the others an `EndToEndAgent`."""
+    net = load_setting_model(agent, model_setting(camera), checkpoint, robot)
     torch.set_num_threads(1)
     if camera not in CAMERA_POLICIES:
         return EndToEndAgent(net, robot)

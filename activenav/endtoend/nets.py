@@ -27,7 +27,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from activenav.endtoend.actions import ACTION_SPACES
+from activenav.endtoend.actions import ACTION_SPACES, FIXED_TO_JOINT, JOINT_ACTIONS, offset_bins
 from activenav.endtoend.observation import VIEW_OFFSETS_RAD
 from activenav.errors import CheckpointError
 from activenav.io.checkpoint import read_checkpoint as read_versioned
@@ -182,6 +182,44 @@ class NetStepper:
         self._first = False
         probs = torch.softmax(logits[0, 0].double(), dim=0).numpy()
         return int(self.rng.choice(len(probs), p=probs / probs.sum()))
+
+
+CAMERA_VARIANT_LOGIT_OFFSET = -3.0
+"""Logit of a joint action that moves the camera apart from the body, relative to its body
+motion's fixed-camera action, in a network started from a fixed-camera one (`joint_from_fixed`):
+e^-3, the two camera variants of a motion take ~9% of its probability at the start."""
+
+
+@torch.no_grad()
+def joint_from_fixed(fixed: NavNet) -> NavNet:
+    """A joint-action network that starts as the fixed-camera network `fixed` (its warm start,
+    `train-nav --camera joint --init-from`): the same encoder, embeddings, GRU and critic; joint
+    action FIXED_TO_JOINT[a] takes the actor row and the previous-action embedding of fixed action
+    a, the other joint actions of the same body motion the same row with
+    `CAMERA_VARIANT_LOGIT_OFFSET` added to its bias and that motion's embedding; the camera-offset
+    input starts unread (its GRU input weights zero). So, fed the same frames and the joint
+    counterparts of the same previous actions, it has the fixed network's recurrent state and
+    value, and its logits of the FIXED_TO_JOINT actions are the fixed network's."""
+    c = fixed.config
+    if (c.camera, c.views, c.camera_offsets) != ("fixed", ("front",), 0):
+        raise ValueError("a joint network starts from a one-view fixed-camera network")
+    joint = NavNet(NavNetConfig(**{**asdict(c), "camera": "joint", "num_actions": ACTION_SPACES["joint"],
+                                   "camera_offsets": offset_bins("joint")}))
+    for name in ("encoder", "goal_embed", "critic"):
+        getattr(joint, name).load_state_dict(getattr(fixed, name).state_dict())
+    joint.gru.weight_hh.copy_(fixed.gru.weight_hh)
+    joint.gru.bias_ih.copy_(fixed.gru.bias_ih)
+    joint.gru.bias_hh.copy_(fixed.gru.bias_hh)
+    width = fixed.gru.weight_ih.shape[1]  # the fixed network's inputs come first; the offset's after
+    joint.gru.weight_ih.zero_()
+    joint.gru.weight_ih[:, :width] = fixed.gru.weight_ih
+    for j, (nav, _) in enumerate(JOINT_ACTIONS):
+        source = int(nav)  # the fixed-camera action of the same body motion (actions.simulator_action)
+        variant = FIXED_TO_JOINT[nav] != j
+        joint.actor.weight[j] = fixed.actor.weight[source]
+        joint.actor.bias[j] = fixed.actor.bias[source] + (CAMERA_VARIANT_LOGIT_OFFSET if variant else 0.0)
+        joint.action_embed.weight[j] = fixed.action_embed.weight[source]
+    return joint
 
 
 def save_nav_checkpoint(path: str | Path, net: NavNet, **extra) -> None:

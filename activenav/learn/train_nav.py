@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from activenav.endtoend.actions import ACTION_SPACES, offset_bins
-from activenav.endtoend.nets import NavNet, NavNetConfig, read_nav_checkpoint, save_nav_checkpoint
+from activenav.endtoend.nets import NavNet, NavNetConfig, joint_from_fixed, read_nav_checkpoint, save_nav_checkpoint
 from activenav.learn.nav_env import STATS, TERMS, NavEnvConfig
 from activenav.learn.ppo import PolicyFiles, PPOConfig, seeded, train_policy
 
@@ -34,15 +34,20 @@ def net_config_for(env: NavEnvConfig, agent: str = "ddppo") -> NavNetConfig:
 
 
 def train_nav(cfg: PPOConfig, factory: NavEnvFactory, out_dir: str | Path, agent: str = "ddppo", resume: bool = False,
-              stop_after_updates: int | None = None, on_update=None) -> NavNet:
+              stop_after_updates: int | None = None, on_update=None, init_from: NavNet | None = None) -> NavNet:
     """Train (or resume) an end-to-end agent; files as `train_policy`'s (checkpoint.pt of format
-    nets.CHECKPOINT_FORMAT, metrics.jsonl)."""
+    nets.CHECKPOINT_FORMAT, metrics.jsonl). `init_from`: a fixed-camera network the joint network
+    of a new run starts as (`nets.joint_from_fixed`; a resumed run starts from its checkpoint)."""
     net_config = net_config_for(factory.config, agent)
     seeded(cfg)
+    net = NavNet(net_config)
+    if init_from is not None:
+        net = joint_from_fixed(init_from)
+        if net.config != net_config:
+            raise ValueError(f"the warm-started network {net.config} is not the one the env asks for ({net_config})")
     files = PolicyFiles(save_nav_checkpoint, read_nav_checkpoint,
                         lambda payload, path: NavNetConfig.from_dict(payload.get("net_config"), path), net_config)
-    return train_policy(cfg, factory, out_dir, NavNet(net_config), files, TERMS, STATS, resume, stop_after_updates,
-                        on_update)
+    return train_policy(cfg, factory, out_dir, net, files, TERMS, STATS, resume, stop_after_updates, on_update)
 
 
 def export_nav_model(run_checkpoint: str | Path, dest: str | Path) -> dict:

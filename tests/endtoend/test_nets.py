@@ -128,3 +128,35 @@ def test_an_expo_checkpoint_is_not_a_navigation_network(tmp_path):
 def _saved(tmp_path, net):
     save_nav_checkpoint(tmp_path / "good.pt", net)
     return tmp_path / "good.pt"
+
+
+def test_a_joint_network_started_from_a_fixed_one_acts_as_it():
+    """joint_from_fixed: fed the same frames, the joint counterparts of the same previous actions
+    and any camera offset, the warm-started joint network has the fixed one's state and value; its
+    logits of the official code's fixed-camera actions (0, 1, 5, 9) are the fixed network's, and
+    the two camera variants of each body motion sit exactly 3 below it (~9% of its mass together)."""
+    from activenav.endtoend.actions import FIXED_TO_JOINT
+    from activenav.endtoend.nets import CAMERA_VARIANT_LOGIT_OFFSET, joint_from_fixed
+
+    fixed = built(3)
+    with torch.no_grad():  # non-zero biases, as after training
+        for p in fixed.parameters():
+            p.add_(0.05 * torch.randn(p.shape, generator=torch.Generator().manual_seed(p.numel())))
+    joint = joint_from_fixed(fixed)
+    assert joint.config.camera == "joint" and joint.config.num_actions == 10 and joint.config.camera_offsets == 12
+    t, n = 7, 3
+    obs = observations(t, n, seed=5)
+    masks = torch.ones(t, n)
+    masks[3, 1] = 0.0  # an episode start inside the sequence
+    to_joint = torch.tensor([FIXED_TO_JOINT[nav] for nav in sorted(FIXED_TO_JOINT)])
+    joint_obs = {**obs, "prev_action": to_joint[obs["prev_action"]],
+                 "camera_offset": torch.randint(0, 12, (t, n), generator=torch.Generator().manual_seed(9))}
+    f_logits, f_values, f_hidden = fixed.forward_obs(obs, fixed.initial_state(n), masks)
+    j_logits, j_values, j_hidden = joint.forward_obs(joint_obs, joint.initial_state(n), masks)
+    torch.testing.assert_close(j_values, f_values)
+    torch.testing.assert_close(j_hidden, f_hidden)
+    torch.testing.assert_close(j_logits[..., to_joint], f_logits)
+    for j, nav_action in ((2, 1), (3, 1), (4, 2), (6, 2), (7, 3), (8, 3)):
+        torch.testing.assert_close(j_logits[..., j], f_logits[..., nav_action] + CAMERA_VARIANT_LOGIT_OFFSET)
+    with pytest.raises(ValueError, match="one-view fixed-camera"):
+        joint_from_fixed(joint)

@@ -108,3 +108,32 @@ def test_training_windows_by_hand(tmp_path, capsys):
     assert plot_main([str(path), "--table", "200"]) == 0
     assert "| 0-0.0002 M | 3 | 66.7 | 43.3 | 20 |" in capsys.readouterr().out
     assert plot_main([str(path), "--table", "0"]) == 2 and "--table: '0' is not a positive" in capsys.readouterr().err
+
+
+def test_a_joint_run_starts_from_a_fixed_model(room, tmp_path, capsys):
+    """--init-from: the joint run's network after one update is the warm start moved by one PPO
+    update, far closer to it than to a fresh network; run.json names the model's SHA-256; a
+    model of another setting, or --init-from without --camera joint, is a one-line error."""
+    from activenav.endtoend.agent import shipped_checkpoint
+    from activenav.endtoend.nets import joint_from_fixed, load_nav_net
+    from activenav.io.model_files import file_digest
+
+    fixed_path = shipped_checkpoint("ddppo", "fixed")
+    out = tmp_path / "joint"
+    args = ["train-nav", "--out", str(out), "--total-steps", "256", "--num-envs", "2", "--workers", "1",
+            "--procedural", "2", "--num-goals", "1", "--camera", "joint"]
+    assert main([*args, "--init-from", str(fixed_path)]) == 0
+    assert json.loads((out / "run.json").read_text())["init_from_sha256"] == file_digest(fixed_path)
+    start = joint_from_fixed(load_nav_net(fixed_path)).state_dict()
+    trained = read_nav_checkpoint(out / "checkpoint.pt")["model"]
+    assert main([*args, "--out", str(tmp_path / "fresh")]) == 0
+    fresh = read_nav_checkpoint(tmp_path / "fresh" / "checkpoint.pt")["model"]
+    for key in ("encoder.0.weight", "gru.weight_hh", "actor.weight"):
+        moved = (trained[key] - start[key]).abs().mean()
+        assert moved < 0.1 * (fresh[key] - start[key]).abs().mean(), key
+    capsys.readouterr()
+    assert main([*args, "--out", str(tmp_path / "x"), "--camera", "fixed", "--init-from", str(fixed_path)]) == 2
+    err = capsys.readouterr().err
+    assert "--init-from: starts a joint network from a fixed-camera model" in err and len(err.strip().splitlines()) == 1
+    assert main([*args, "--out", str(tmp_path / "y"), "--init-from", str(out / "checkpoint.pt")]) == 2
+    assert "not ddppo with --camera fixed" in capsys.readouterr().err
