@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The end-to-end rows of Table D and Table C (issue 14) on the house benchmark's test split: the
-# DD-PPO agent with the fixed camera, the naive camera and the separated EXPO camera, paired with
+# DD-PPO agent with the fixed camera, the naive camera, the separated EXPO camera and (when its model
+# exists) the joint active camera, paired with
 # the modular rows of scripts/paper_tables.sh (the same episodes: same source, seed and budget).
 # Each eval folder resumes; `activenav report` writes the paired tables.
 #
@@ -10,18 +11,27 @@
 #   GOALS     which m-ON, in order (default "1 3")
 #   MODULAR   folder of paper_tables.sh's runs to pair with (default runs/test; skipped when absent)
 #   NAV_FIXED (environment) the fixed-camera model (default the shipped activenav/data/ddppo_fixed.pt)
+#   NAV_JOINT (environment) the joint model (default the shipped activenav/data/ddppo_joint.pt;
+#             its row is skipped when the file is absent)
 set -euo pipefail
 n=${1:-200}
 out=${2:-runs/test-e2e}
 goals=${3:-1 3}
 modular=${4:-runs/test}
 model=${NAV_FIXED:-activenav/data/ddppo_fixed.pt}
+joint=${NAV_JOINT:-activenav/data/ddppo_joint.pt}
+cameras=(fixed naive separated)
+models=(--nav-checkpoint "fixed=$model")
+if [ -f "$joint" ]; then
+  cameras+=(joint)
+  models+=(--nav-checkpoint "joint=$joint")
+fi
 workers=${ACTIVENAV_WORKERS:-2}
 
 for m in $goals; do
   dir="$out/house-${m}on"
   activenav eval --scenes house:test --goals "$m" --episodes "$n" --workers "$workers" --compare \
-    --planner ddppo --camera fixed naive separated --nav-checkpoint "fixed=$model" --out "$dir"
+    --planner ddppo --camera "${cameras[@]}" "${models[@]}" --out "$dir"
   activenav report "$dir" --out "$dir/paired_camera.md"
   if [ -f "$modular/house-${m}on/fbe-fixed.jsonl" ]; then
     activenav report "$dir" "$modular/house-${m}on" --against planner --out "$dir/paired_vs_fbe.md"

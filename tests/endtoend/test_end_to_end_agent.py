@@ -116,3 +116,21 @@ def test_a_bad_nav_checkpoint_value_is_refused(capsys):
     with pytest.raises(SystemExit) as exit_:
         main(["eval", "--planner", "ddppo", "--nav-checkpoint", "front=x.pt"])
     assert exit_.value.code == 2 and "CAMERA=PATH" in capsys.readouterr().err
+
+
+def test_the_shipped_models_are_their_settings_and_their_logs_name_them():
+    """The package's end-to-end models load as the model of their --camera setting (the eval
+    default), each beside the run settings and log that made it; the joint model's run started
+    from the shipped fixed model, byte for byte."""
+    from activenav.endtoend.agent import DATA, load_setting_model, shipped_checkpoint
+    from activenav.io.model_files import file_digest
+
+    for setting in ("fixed", "joint"):
+        net = load_setting_model("ddppo", setting, None, E2E_ROBOT)
+        assert net.config.camera == MODEL_SETTINGS[setting][0]
+        run = json.loads((DATA / f"ddppo_{setting}_run.json").read_text())
+        log = (DATA / f"ddppo_{setting}_train_log.jsonl").read_text().splitlines()
+        assert (run["agent"], run["camera"], run["num_goals"]) == ("ddppo", setting, 1)
+        assert run["total_steps"] - 2048 < json.loads(log[-1])["env_steps"] <= run["total_steps"]
+    joint_run = json.loads((DATA / "ddppo_joint_run.json").read_text())
+    assert joint_run["init_from_sha256"] == file_digest(shipped_checkpoint("ddppo", "fixed"))
