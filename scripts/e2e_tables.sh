@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The end-to-end rows of Table D and Table C (issue 14) on the house benchmark's test split: the
-# DD-PPO agent with the fixed camera, the naive camera, the separated EXPO camera and (when its model
-# exists) the joint active camera, paired with
+# DD-PPO agent with the fixed camera, the naive camera, the separated EXPO camera and (when their
+# models exist) 4 fixed cameras and the joint active camera, paired with
 # the modular rows of scripts/paper_tables.sh (the same episodes: same source, seed and budget).
 # Each eval folder resumes; `activenav report` writes the paired tables.
 #
@@ -11,21 +11,24 @@
 #   GOALS     which m-ON, in order (default "1 3")
 #   MODULAR   folder of paper_tables.sh's runs to pair with (default runs/test; skipped when absent)
 #   NAV_FIXED (environment) the fixed-camera model (default the shipped activenav/data/ddppo_fixed.pt)
-#   NAV_JOINT (environment) the joint model (default the shipped activenav/data/ddppo_joint.pt;
-#             its row is skipped when the file is absent)
+#   NAV_MULTI, NAV_JOINT (environment) the 4-fixed-camera and joint models (default the shipped
+#             activenav/data/ddppo_multi_fixed.pt, ddppo_joint.pt; a row is skipped when its file is absent)
 set -euo pipefail
 n=${1:-200}
 out=${2:-runs/test-e2e}
 goals=${3:-1 3}
 modular=${4:-runs/test}
 model=${NAV_FIXED:-activenav/data/ddppo_fixed.pt}
-joint=${NAV_JOINT:-activenav/data/ddppo_joint.pt}
 cameras=(fixed naive separated)
 models=(--nav-checkpoint "fixed=$model")
-if [ -f "$joint" ]; then
-  cameras+=(joint)
-  models+=(--nav-checkpoint "joint=$joint")
-fi
+for setting in multi-fixed joint; do
+  default="activenav/data/ddppo_${setting//-/_}.pt"
+  if [ "$setting" = joint ]; then path=${NAV_JOINT:-$default}; else path=${NAV_MULTI:-$default}; fi
+  if [ -f "$path" ]; then
+    cameras+=("$setting")
+    models+=(--nav-checkpoint "$setting=$path")
+  fi
+done
 workers=${ACTIVENAV_WORKERS:-2}
 
 for m in $goals; do

@@ -112,6 +112,10 @@ def test_records_older_than_models_must_name_the_checkpoint(tmp_path):
     assert list(ResultLog(path).open(RUN, {"expo_sha256": "x"}, "b.pt")) == [0]  # a copy of the same file
     with pytest.raises(InputError, match="other model files"):
         ResultLog(path).open(RUN, {"expo_sha256": "y"}, "b.pt")
+    path.write_text(json.dumps(record(0, models={"nav_checkpoint": None, "nav_sha256": "x"})) + "\n")
+    assert list(ResultLog(path).open(RUN, {"nav_checkpoint": "shipped.pt", "nav_sha256": "x"})) == [0]
+    with pytest.raises(InputError, match="other model files"):
+        ResultLog(path).open(RUN, {"nav_checkpoint": None, "nav_sha256": "y"})
 
 
 def test_write_text_leaves_no_temporary(tmp_path):

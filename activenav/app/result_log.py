@@ -41,6 +41,12 @@ def source_key(source):
         return source
 
 
+def _contents(models: dict) -> dict:
+    """The model files of a record by content (their SHA-256), not by the path they were given as:
+    the shipped file named explicitly or by default, or a copy of it, runs the same episodes."""
+    return {key: value for key, value in models.items() if key.endswith("_sha256")}
+
+
 class ResultLog:
     """The append-only JSONL of one method (module docstring)."""
 
@@ -67,7 +73,7 @@ class ResultLog:
                 if not same_run(record, run_config, checkpoint):
                     raise InputError(self.path, f"holds episodes run with other settings ({record.get('run')} vs "
                                                 f"{run_config}); use another --out or delete the file")
-                if models is not None and record.get("models", models) != models:
+                if models is not None and _contents(record.get("models", models)) != _contents(models):
                     raise InputError(self.path, f"holds episodes of other model files ({record['models']} vs "
                                                 f"{models}); use another --out or delete the file")
             if torn:

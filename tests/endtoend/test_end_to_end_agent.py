@@ -125,11 +125,12 @@ def test_the_shipped_models_are_their_settings_and_their_logs_name_them():
     from activenav.endtoend.agent import DATA, load_setting_model, shipped_checkpoint
     from activenav.io.model_files import file_digest
 
-    for setting in ("fixed", "joint"):
+    for setting in ("fixed", "multi-fixed", "joint"):
         net = load_setting_model("ddppo", setting, None, E2E_ROBOT)
-        assert net.config.camera == MODEL_SETTINGS[setting][0]
-        run = json.loads((DATA / f"ddppo_{setting}_run.json").read_text())
-        log = (DATA / f"ddppo_{setting}_train_log.jsonl").read_text().splitlines()
+        assert (net.config.camera, net.config.views) == MODEL_SETTINGS[setting]
+        stem = shipped_checkpoint("ddppo", setting).stem
+        run = json.loads((DATA / f"{stem}_run.json").read_text())
+        log = (DATA / f"{stem}_train_log.jsonl").read_text().splitlines()
         assert (run["agent"], run["camera"], run["num_goals"]) == ("ddppo", setting, 1)
         assert run["total_steps"] - 2048 < json.loads(log[-1])["env_steps"] <= run["total_steps"]
     joint_run = json.loads((DATA / "ddppo_joint_run.json").read_text())
