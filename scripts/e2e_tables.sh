@@ -8,7 +8,7 @@
 # Usage: bash scripts/e2e_tables.sh [EPISODES] [OUT] [GOALS] [MODULAR]
 #   EPISODES  episodes per cell (default 200)
 #   OUT       folder of the eval runs (default runs/test-e2e)
-#   GOALS     which m-ON, in order (default "1 3")
+#   GOALS     which m-ON, in order (default "1 2 3")
 #   MODULAR   folder of paper_tables.sh's runs to pair with (default runs/test; skipped when absent)
 #   NAV_FIXED (environment) the fixed-camera model (default the shipped activenav/data/ddppo_fixed.pt)
 #   NAV_MULTI, NAV_JOINT (environment) the 4-fixed-camera and joint models (default the shipped
@@ -16,7 +16,7 @@
 set -euo pipefail
 n=${1:-200}
 out=${2:-runs/test-e2e}
-goals=${3:-1 3}
+goals=${3:-1 2 3}
 modular=${4:-runs/test}
 model=${NAV_FIXED:-activenav/data/ddppo_fixed.pt}
 cameras=(fixed naive separated)
