@@ -4,7 +4,8 @@
         --scenes house:val --goals 1 --episodes 40
 
 Runs the episodes `activenav eval --planner ddppo --camera CAMERA` runs, with its agent (same
---scenes / --goals / --seed: episode N, agent rng seeded with (seed, N)), and counts the model's actions after the forced sweep.
+--scenes / --goals / --seed: episode N, agent rng seeded with (seed, N)), and counts the model's
+actions after the forced sweep.
 "camera with the body" is the camera action a fixed camera would take (FORWARD + NONE, TURN_LEFT +
 LEFT, TURN_RIGHT + RIGHT: camera actions pan in the world frame); every other pair of a body
 motion moves the camera against the body. Prints the shares and the episodes' success.

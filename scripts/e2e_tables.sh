@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The end-to-end rows of Table D and Table C (issue 14) on the house benchmark's test split: the
+# The end-to-end rows of Tables D, C and A (issue 14) on the house benchmark's test split: the
 # DD-PPO agent with the fixed camera, the naive camera, the separated EXPO camera and (when their
 # models exist) 4 fixed cameras and the joint active camera, paired with
 # the modular rows of scripts/paper_tables.sh (the same episodes: same source, seed and budget).
@@ -21,14 +21,14 @@ modular=${4:-runs/test}
 model=${NAV_FIXED:-activenav/data/ddppo_fixed.pt}
 cameras=(fixed naive separated)
 models=(--nav-checkpoint "fixed=$model")
-for setting in multi-fixed joint; do
-  default="activenav/data/ddppo_${setting//-/_}.pt"
-  if [ "$setting" = joint ]; then path=${NAV_JOINT:-$default}; else path=${NAV_MULTI:-$default}; fi
-  if [ -f "$path" ]; then
-    cameras+=("$setting")
-    models+=(--nav-checkpoint "$setting=$path")
+add_model() {  # SETTING PATH: the setting's row, when its model file exists
+  if [ -f "$2" ]; then
+    cameras+=("$1")
+    models+=(--nav-checkpoint "$1=$2")
   fi
-done
+}
+add_model multi-fixed "${NAV_MULTI:-activenav/data/ddppo_multi_fixed.pt}"
+add_model joint "${NAV_JOINT:-activenav/data/ddppo_joint.pt}"
 workers=${ACTIVENAV_WORKERS:-2}
 
 for m in $goals; do

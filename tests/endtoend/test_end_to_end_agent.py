@@ -124,6 +124,9 @@ def test_the_shipped_models_are_their_settings_and_their_logs_name_them():
     from the shipped fixed model, byte for byte."""
     from activenav.endtoend.agent import DATA, load_setting_model, shipped_checkpoint
     from activenav.io.model_files import file_digest
+    from activenav.learn.ppo import PPOConfig
+
+    per_update = PPOConfig().num_envs * PPOConfig().num_steps  # the runs' settings: train-nav's defaults
 
     for setting in ("fixed", "multi-fixed", "joint"):
         net = load_setting_model("ddppo", setting, None, E2E_ROBOT)
@@ -132,6 +135,6 @@ def test_the_shipped_models_are_their_settings_and_their_logs_name_them():
         run = json.loads((DATA / f"{stem}_run.json").read_text())
         log = (DATA / f"{stem}_train_log.jsonl").read_text().splitlines()
         assert (run["agent"], run["camera"], run["num_goals"]) == ("ddppo", setting, 1)
-        assert run["total_steps"] - 2048 < json.loads(log[-1])["env_steps"] <= run["total_steps"]
+        assert run["total_steps"] - per_update < json.loads(log[-1])["env_steps"] <= run["total_steps"]
     joint_run = json.loads((DATA / "ddppo_joint_run.json").read_text())
     assert joint_run["init_from_sha256"] == file_digest(shipped_checkpoint("ddppo", "fixed"))
