@@ -54,6 +54,8 @@ CAMERAS: dict[str, Entry] = {
 END_TO_END_AGENTS: dict[str, str] = {
     "ddppo": "the DD-PPO no-map end-to-end agent: depth + goal mask -> CNN -> GRU, no map, no planner "
              "(--nav-checkpoint; trained by train-nav)",
+    "multion": "MultiON's learned-map agent (ProjNeural): ddppo plus a map of image features projected with depth "
+               "and pose, read by a small CNN (--nav-checkpoint; trained by train-nav --agent multion)",
 }
 """End-to-end agent name -> one line for --help: --planner values that are a whole agent
 (`activenav.endtoend.agent.make_end_to_end_agent`), taking the cameras of END_TO_END_CAMERAS."""

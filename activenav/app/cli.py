@@ -133,7 +133,7 @@ def _add_model_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--nav-checkpoint", type=_camera_model, action="append", default=None, metavar="CAMERA=PATH",
                    help="model of an end-to-end --planner for one of its cameras, e.g. fixed=runs/nav/checkpoint.pt "
                         "(repeat for several; naive and separated run the fixed one; default: the shipped "
-                        "activenav/data/ddppo_<camera>.pt, where one is shipped)")
+                        "activenav/data/<agent>_<camera>.pt, where one is shipped)")
 
 
 def _camera_model(text: str) -> tuple[str, Path]:
@@ -235,9 +235,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     tn = sub.add_parser("train-nav", help="train an end-to-end navigation agent with PPO (no map, no planner; resumable)")
     _add_ppo_run_args(tn, 2_000_000)
-    tn.add_argument("--agent", choices=("ddppo",), default="ddppo",
+    tn.add_argument("--agent", choices=tuple(registry.END_TO_END_AGENTS), default="ddppo",
                     help="ddppo: the DD-PPO no-map agent (depth + goal mask -> CNN, goal and previous-action "
-                         "embeddings, GRU)")
+                         "embeddings, GRU); multion: the same with a map of projected image features (ProjNeural; "
+                         "--camera fixed or joint)")
     tn.add_argument("--camera", choices=registry.END_TO_END_MODELS, default="fixed",
                     help="fixed: MultiON's 4 actions, camera fixed to the body; multi-fixed: the same with front, left, "
                          "right and back views; joint: the official code's 10 body x camera actions")

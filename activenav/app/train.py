@@ -161,7 +161,10 @@ def train_nav_command(args: argparse.Namespace) -> int:
     workers = _workers(args)
     ids = training_scene_ids(args.scenes, args.procedural, args.houses)
     camera, views = MODEL_SETTINGS[args.camera]
-    env = NavEnvConfig(num_goals=args.num_goals, task=TaskConfig(max_steps=args.max_steps), camera=camera, views=views)
+    if args.agent == "multion" and len(views) > 1:
+        raise InputError("--camera", f"{args.camera}: the multion agent maps one view (--camera fixed or joint)")
+    env = NavEnvConfig(num_goals=args.num_goals, task=TaskConfig(max_steps=args.max_steps), camera=camera, views=views,
+                       pose=args.agent == "multion")
     settings = {"agent": args.agent, "camera": args.camera, "num_goals": args.num_goals, "max_steps": args.max_steps,
                 "scenes": len(ids), "scenes_sha256": hashlib.sha256("\n".join(ids).encode()).hexdigest(),
                 "total_steps": args.total_steps, "learning_rate": args.learning_rate, "anneal_lr": not args.constant_lr,
@@ -172,8 +175,9 @@ def train_nav_command(args: argparse.Namespace) -> int:
         from activenav.endtoend.observation import E2E_ROBOT
         from activenav.io.model_files import file_digest
 
-        if args.camera != "joint":
-            raise InputError("--init-from", f"starts a joint network from a fixed-camera model; --camera is {args.camera}")
+        if args.camera != "joint" or args.agent != "ddppo":
+            raise InputError("--init-from", f"starts a joint ddppo network from a fixed-camera one; --agent is "
+                                            f"{args.agent}, --camera {args.camera}")
         init_from = load_setting_model(args.agent, "fixed", args.init_from, E2E_ROBOT)
         settings["init_from_sha256"] = file_digest(args.init_from)
     done_steps = _prepare_run(args, settings, read_nav_checkpoint)

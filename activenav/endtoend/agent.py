@@ -1,7 +1,8 @@
 """An end-to-end navigation agent in episodes: a trained `NavNet` driving `episode_loop.run_episode`.
 
 It offers what the episode loop asks of `activenav.agent.Agent` (reset, observe, act, `robot`,
-`extra_views_rad`, `mapper`), but decides from its own observations only: the network's action
+`extra_views_rad`, `mapper`), but decides from its own observations only (the multion agent's
+also the pose relative to the episode's first observation, as in training): the network's action
 (sampled from its distribution, as habitat-baselines evaluates, with the episode's rng) maps to
 the simulator's (nav, camera) pair by the network's action space (`endtoend.actions`). The first
 `SWEEP_STEPS` steps are the forced sweep, as in training (the network does not see them; its
@@ -52,6 +53,7 @@ class EndToEndAgent:
         self._stepper = NetStepper(self.net, rng)
         self._prev = sweep_previous_action(self.net.config.camera)
         self._observed = None
+        self._origin_m = None
 
     def observe(self, obs) -> None:
         """The frame and its extra views go to the mapper (explored area); once per observation."""
@@ -64,6 +66,8 @@ class EndToEndAgent:
                              f"{len(obs.extra_views)}")
         self._observed = obs
         pose = obs.pose
+        if self._origin_m is None and self.net.config.map_cells:
+            self._origin_m = (pose.x_m, pose.y_m)
         self.mapper.update(obs.depth, obs.semantic, (pose.x_m, pose.y_m, pose.camera_yaw_rad))
         for view in obs.extra_views:
             self.mapper.update(view.depth, view.semantic, (pose.x_m, pose.y_m, view.camera_yaw_rad))
@@ -76,7 +80,7 @@ class EndToEndAgent:
             nav, camera = JOINT_ACTIONS[SWEEP_ACTION]
             return nav, camera, None
         self._prev = self._stepper.decide(encode_observation(obs, self._prev, self.robot.camera.max_depth_m,
-                                                             self.net.config.camera_offsets))
+                                                             self.net.config.camera_offsets, self._origin_m))
         nav, camera = simulator_action(self.net.config.camera, self._prev)
         return nav, camera, None
 
@@ -99,12 +103,17 @@ def load_setting_model(agent: str, setting: str, checkpoint: Path | None, robot)
     if (robot.camera.width_px, robot.camera.height_px) != (config.image_px, config.image_px):
         raise InputError(path, f"sees {config.image_px} px images; this robot's camera has "
                                f"{robot.camera.width_px} x {robot.camera.height_px}")
+    camera = (robot.camera.hfov_deg, robot.camera.min_depth_m, robot.camera.max_depth_m)
+    if config.map_cells and camera != (config.hfov_deg, config.min_depth_m, config.max_depth_m):
+        raise InputError(path, f"projects images of a {config.hfov_deg} deg camera clipped to {config.min_depth_m}.."
+                               f"{config.max_depth_m} m; this robot's camera has {camera[0]} deg, "
+                               f"{camera[1]}..{camera[2]} m")
     return net
 
 
 def make_end_to_end_agent(agent: str, camera: str, checkpoint: Path | None, robot, rng: np.random.Generator,
                           expo_checkpoint: Path | None = None):
-    """The agent of one episode: `agent` ("ddppo") with the camera setting `camera` from
+    """The agent of one episode: `agent` (nets.AGENTS) with the camera setting `camera` from
     `checkpoint` (`load_setting_model` of the setting's model, `actions.model_setting`). The
     naive and separated settings are an `activenav.agent.Agent` running the fixed-camera model as
     its navigation policy (`endtoend.policy`) beside the naive or EXPO camera policy

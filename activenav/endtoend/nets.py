@@ -16,6 +16,15 @@ features 256 instead of 512 and a GRU of 256 instead of MultiON's 768 (DD-PPO's 
 no RGB (the goal mask carries what RGB would tell about the goal's colour).
 
 Recurrent state as EXPO's (`activenav.recurrent`): one GRU cell, a sequence over episode segments.
+
+`multion` (MultiON's ProjNeural learned-map agent) is the same network with one more input to the
+GRU: the encoding of an egocentric crop of a map of image features projected with depth and pose
+(`endtoend.projmap`; its map follows the GRU state in the recurrent state). It observes the body's
+pose relative to the episode's first observation besides (MultiON's GPS + compass). Smaller than
+MultiON's for the same CPU budget: 16 map features instead of 32, a 80 x 80 map of 0.5 m cells and
+a 33 x 33 crop (16.5 m) instead of 275 x 275 of 0.8 m and 51 x 51 (41 m; the houses here are
+smaller than Matterport3D's), image features projected from a 16 x 16 grid of the image (upsampled
+from the encoder's 4 x 4) instead of its 28 x 28 feature map.
 """
 
 from __future__ import annotations
@@ -29,6 +38,7 @@ from torch import nn
 
 from activenav.endtoend.actions import ACTION_SPACES, FIXED_TO_JOINT, JOINT_ACTIONS, offset_bins
 from activenav.endtoend.observation import VIEW_OFFSETS_RAD
+from activenav.endtoend.projmap import ProjectedMap
 from activenav.errors import CheckpointError
 from activenav.io.checkpoint import read_checkpoint as read_versioned
 from activenav.io.checkpoint import write_checkpoint
@@ -41,11 +51,20 @@ CHECKPOINT_FORMAT = "activenav-navnet-v1"
 KERNELS, STRIDES = (8, 4, 3), (4, 2, 1)
 """The visual encoder's convolutions (MultiON / DD-PPO)."""
 
+AGENTS = ("ddppo", "multion")
+"""The end-to-end agents: without a map, and with the projected feature map (`projmap`)."""
+
+MAP_DEFAULTS = {"map_cells": 80, "map_resolution_m": 0.6, "map_crop": 25, "map_channels": 16, "map_points": 16,
+                "map_features": 256}
+"""The `multion` agent's map settings (module docstring; `net_config_for` of train-nav)."""
+
+_FLOATS = ("map_resolution_m", "hfov_deg", "min_depth_m", "max_depth_m")
+
 
 @dataclass(frozen=True)
 class NavNetConfig:
     agent: str = "ddppo"
-    """Which end-to-end agent ("ddppo")."""
+    """Which end-to-end agent (`AGENTS`); "multion" has a map (map_cells > 0), "ddppo" none."""
     camera: str = "fixed"
     """Camera mode of the action space (`endtoend.actions.ACTION_SPACES`)."""
     views: tuple[str, ...] = ("front",)
@@ -71,28 +90,49 @@ class NavNetConfig:
     action space, whose camera moves apart from the body), 0 for none."""
     offset_embedding: int = 32
     """Width of the camera-offset embedding."""
+    map_cells: int = 0
+    """Side of the projected feature map in cells (`projmap`; 0: no map, the ddppo agent)."""
+    map_resolution_m: float = 0.5
+    """Side of a map cell."""
+    map_crop: int = 33
+    """Side of the egocentric crop the network reads (odd)."""
+    map_channels: int = 16
+    """Features per map cell."""
+    map_points: int = 16
+    """Side of the grid of image points projected per frame."""
+    map_features: int = 256
+    """Width of the map encoder's output."""
+    hfov_deg: float = 79.0
+    """The camera's horizontal field of view (the projection's; that of `observation.E2E_CAMERA`)."""
+    min_depth_m: float = 0.5
+    """The camera's near clip (pixels at it project nothing)."""
+    max_depth_m: float = 5.0
+    """The camera's far clip, the depth input's full scale (pixels at it project nothing)."""
 
     @classmethod
     def from_dict(cls, raw, source: str | Path) -> "NavNetConfig":
         """The config stored in a checkpoint; CheckpointError when it is not one."""
-        names = {f.name for f in fields(cls)}
-        optional = {"camera_offsets", "offset_embedding"}  # added after the first fixed-camera runs (none then)
-        if not isinstance(raw, dict) or not names - optional <= set(raw) <= names:
+        defaults = {f.name: f.default for f in fields(cls)}
+        # added after the first fixed-camera runs (none then), and with the multion agent (no map)
+        optional = {"camera_offsets", "offset_embedding", *(k for k in defaults if k.startswith("map_")), *_FLOATS}
+        if not isinstance(raw, dict) or not set(defaults) - optional <= set(raw) <= set(defaults):
             raise CheckpointError(source, "net_config is not an end-to-end navigation network configuration")
-        values = {"camera_offsets": 0, "offset_embedding": 32, **raw}
+        values = {**{k: defaults[k] for k in optional}, **raw}
         for key in ("views", "conv_channels"):
             if not isinstance(values[key], (list, tuple)) or not values[key]:
                 raise CheckpointError(source, f"net_config {key} is not a list")
             values[key] = tuple(values[key])
-        if values["agent"] != "ddppo" or values["camera"] not in ("fixed", "joint"):
+        if values["agent"] not in AGENTS or values["camera"] not in ("fixed", "joint"):
             raise CheckpointError(source, f"net_config is agent {values['agent']!r} with camera {values['camera']!r}, "
                                           "not one this version knows")
-        ints = [v for k, v in values.items() if k not in ("agent", "camera", "views", "camera_offsets")
+        ints = [v for k, v in values.items() if k not in ("agent", "camera", "views", "camera_offsets", "map_cells", *_FLOATS)
                 for v in (v if isinstance(v, tuple) else (v,))]
-        offsets = values["camera_offsets"]
+        counts = [values["camera_offsets"], values["map_cells"]]
         if not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in ints) \
-                or isinstance(offsets, bool) or not isinstance(offsets, int) or offsets < 0:
-            raise CheckpointError(source, "net_config holds a size that is not a positive integer")
+                or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in counts) \
+                or not all(isinstance(values[k], (int, float)) and not isinstance(values[k], bool) and values[k] > 0
+                           for k in _FLOATS):
+            raise CheckpointError(source, "net_config holds a size that is not a positive number")
         if values["num_actions"] != ACTION_SPACES[values["camera"]]:
             raise CheckpointError(source, f"net_config has {values['num_actions']} actions; the {values['camera']} "
                                           f"action space has {ACTION_SPACES[values['camera']]}")
@@ -103,7 +143,23 @@ class NavNetConfig:
         if unknown or len(set(values["views"])) != len(values["views"]) or values["views"][0] != "front":
             raise CheckpointError(source, f"net_config views {list(values['views'])} are not distinct names of "
                                           f"{', '.join(VIEW_OFFSETS_RAD)}, front first")
-        return cls(**values)
+        config = cls(**values)
+        try:
+            config.check_map()
+        except ValueError as err:
+            raise CheckpointError(source, f"net_config: {err}") from None
+        return config
+
+    def check_map(self) -> None:
+        """ValueError unless the map settings fit the agent: a multion agent has a map (on its one
+        view, an odd crop no larger than an even map), a ddppo agent none."""
+        if (self.agent == "multion") != (self.map_cells > 0):
+            raise ValueError(f"agent {self.agent} with a map of {self.map_cells} cells (multion has a map, ddppo none)")
+        if self.map_cells and (self.views != ("front",) or self.map_cells % 2 or self.map_crop % 2 == 0
+                               or self.map_crop > self.map_cells or self.image_px % self.map_points):
+            raise ValueError(f"a {self.map_cells}-cell map with a {self.map_crop}-cell crop and {self.map_points} "
+                             f"points of {self.image_px} px images on views {list(self.views)}: the map needs one "
+                             "view, an even side, an odd crop no larger and points dividing the image")
 
 
 class NavNet(nn.Module):
@@ -128,8 +184,12 @@ class NavNet(nn.Module):
         self.goal_embed = nn.Embedding(c.num_goal_categories, c.goal_embedding)
         self.action_embed = nn.Embedding(c.num_actions, c.action_embedding)
         self.offset_embed = nn.Embedding(c.camera_offsets, c.offset_embedding) if c.camera_offsets else None
+        c.check_map()
+        self.map = ProjectedMap(channels, c.map_channels, c.map_cells, c.map_resolution_m, c.map_crop, c.map_points,
+                                c.map_features, c.image_px, c.hfov_deg, c.min_depth_m, c.max_depth_m) \
+            if c.map_cells else None
         inputs = (len(c.views) * c.visual_features + c.goal_embedding + c.action_embedding
-                  + (c.offset_embedding if c.camera_offsets else 0))
+                  + (c.offset_embedding if c.camera_offsets else 0) + (c.map_features if c.map_cells else 0))
         self.gru = nn.GRUCell(inputs, c.hidden)
         for name, p in self.gru.named_parameters():
             (nn.init.orthogonal_ if "weight" in name else nn.init.zeros_)(p)
@@ -140,26 +200,37 @@ class NavNet(nn.Module):
             nn.init.zeros_(head.bias)
 
     def initial_state(self, num_envs: int) -> torch.Tensor:
-        return torch.zeros(num_envs, self.config.hidden)
+        """The GRU state, then (multion) the flattened map: zero."""
+        return torch.zeros(num_envs, self.config.hidden + (self.map.state_size if self.map is not None else 0))
 
-    def encode(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
-        """(B, features) of B observations: depth, goal_mask (B, V, S, S) uint8; goal, prev_action and,
-        with camera_offsets, camera_offset (B,) int64."""
+    def encode(self, obs: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+        """(B, features) of B observations (depth, goal_mask (B, V, S, S) uint8; goal, prev_action and,
+        with camera_offsets, camera_offset (B,) int64) and the visual trunk's (B * V, F, h, w)
+        feature maps (before the encoder's FC layer)."""
         b, v, s, _ = obs["depth"].shape
         images = torch.stack([obs["depth"].float() / 255.0, obs["goal_mask"].float()], dim=2)  # (B, V, 2, S, S)
         # channels-last activations and weights: torch's CPU convolutions run them ~1.6x faster
         images = images.reshape(b * v, 2, s, s).contiguous(memory_format=torch.channels_last)
-        visual = self.encoder(images).reshape(b, v * self.config.visual_features)
+        convs = 2 * len(KERNELS)  # each convolution and its ReLU; then Flatten, Linear, ReLU
+        trunk = self.encoder[:convs](images)
+        visual = self.encoder[convs:](trunk).reshape(b, v * self.config.visual_features)
         parts = [visual, self.goal_embed(obs["goal"]), self.action_embed(obs["prev_action"])]
         if self.offset_embed is not None:
             parts.append(self.offset_embed(obs["camera_offset"]))
-        return torch.cat(parts, dim=1)
+        return torch.cat(parts, dim=1), trunk
 
     def forward_obs(self, obs: dict[str, torch.Tensor], hidden: torch.Tensor, masks: torch.Tensor):
-        """T steps of N envs (obs values (T, N, ...)) -> (logits (T, N, A), values (T, N), hidden)."""
+        """T steps of N envs (obs values (T, N, ...)) -> (logits (T, N, A), values (T, N), hidden).
+        multion also takes "pose" (T, N, 4) float32 (`projmap.POSE_KEYS`)."""
         t_len, n = masks.shape
-        feats = self.encode({k: v.reshape(t_len * n, *v.shape[2:]) for k, v in obs.items()}).reshape(t_len, n, -1)
-        out, hidden = recurrent_steps(self.gru, feats, hidden, masks, self.training)
+        flat = {k: v.reshape(t_len * n, *v.shape[2:]) for k, v in obs.items()}
+        feats, trunk = self.encode(flat)
+        gru_state = hidden[:, :self.config.hidden]
+        if self.map is not None:
+            mapped, map_state = self.map(trunk, flat["depth"][:, 0], flat["pose"], hidden[:, self.config.hidden:], masks)
+            feats = torch.cat([feats, mapped], dim=1)
+        out, gru_state = recurrent_steps(self.gru, feats.reshape(t_len, n, -1), gru_state, masks, self.training)
+        hidden = torch.cat([gru_state, map_state], dim=1) if self.map is not None else gru_state
         return self.actor(out), self.critic(out).squeeze(-1), hidden
 
 
@@ -201,8 +272,8 @@ def joint_from_fixed(fixed: NavNet) -> NavNet:
     counterparts of the same previous actions, it has the fixed network's recurrent state and
     value, and its logits of the FIXED_TO_JOINT actions are the fixed network's."""
     c = fixed.config
-    if (c.camera, c.views, c.camera_offsets) != ("fixed", ("front",), 0):
-        raise ValueError("a joint network starts from a one-view fixed-camera network")
+    if (c.agent, c.camera, c.views, c.camera_offsets) != ("ddppo", "fixed", ("front",), 0):
+        raise ValueError("a joint network starts from a one-view fixed-camera ddppo network")
     joint = NavNet(NavNetConfig(**{**asdict(c), "camera": "joint", "num_actions": ACTION_SPACES["joint"],
                                    "camera_offsets": offset_bins("joint")}))
     for name in ("encoder", "goal_embed", "critic"):

@@ -1,5 +1,5 @@
 """What the end-to-end agents observe: small depth and goal-mask images of each view, the current
-goal's category and the previous action.
+goal's category, the previous action and, for the map agent, the pose.
 
 The agents see the world through `E2E_CAMERA`, the robot's camera at 64 x 64 pixels (same field
 of view, height and depth range): the DD-PPO / MultiON encoders downsample their 256 x 256 input
@@ -48,15 +48,27 @@ def camera_offset_bin(pose, num_bins: int) -> int:
     return int(round(offset / (2 * math.pi / num_bins))) % num_bins
 
 
-def encode_observation(obs, prev_action: int, max_depth_m: float, offset_bins: int = 0) -> dict[str, np.ndarray]:
+def relative_pose(x_m: float, y_m: float, yaw_rad: float, camera_yaw_rad: float, origin_m) -> np.ndarray:
+    """float32 (4,) "pose" input of the map agent (`projmap.POSE_KEYS`): the body's position
+    relative to `origin_m` (x, y of the body at the episode's first observation; world axes,
+    MultiON's GPS) and the body's and camera's world headings."""
+    return np.array([x_m - origin_m[0], y_m - origin_m[1], yaw_rad, camera_yaw_rad], dtype=np.float32)
+
+
+def encode_observation(obs, prev_action: int, max_depth_m: float, offset_bins: int = 0,
+                       origin_m=None) -> dict[str, np.ndarray]:
     """The network's input of one step from an agent `Observation` (activenav.agent): its own
     camera's frame then its extra views (`encode_views`), the goal to find now, the previous
-    action and, with `offset_bins`, where the camera looks relative to the body
+    action, with `offset_bins` where the camera looks relative to the body
     (`camera_offset_bin`: an agent that moves its camera apart from the body is told where it
-    points). What the training env returns and what the agents feed their network."""
+    points) and, with an `origin_m` (x, y), the pose relative to it (`relative_pose`). What the
+    training env returns and what the agents feed their network."""
     views = encode_views([obs.depth, *(v.depth for v in obs.extra_views)],
                          [obs.semantic, *(v.semantic for v in obs.extra_views)], obs.goal, max_depth_m)
     views["goal"], views["prev_action"] = np.int64(obs.goal), np.int64(prev_action)
     if offset_bins:
         views["camera_offset"] = np.int64(camera_offset_bin(obs.pose, offset_bins))
+    if origin_m is not None:
+        p = obs.pose
+        views["pose"] = relative_pose(p.x_m, p.y_m, p.yaw_rad, p.camera_yaw_rad, origin_m)
     return views

@@ -4,10 +4,11 @@
 it runs FBE, and a camera policy of the modular stack chooses the camera apart (the paper's naive
 camera, and "separated": the EXPO policy on the agent's map, crop and heuristic direction). The
 network sees the agent's own camera frame (`observe_frame`, the latest before its decision), the
-goal to find and its previous navigation action, exactly as in training; it gets no map (and the
-camera policy beside it must take no extra views: every frame is the agent's own camera). The
-agent's forced sweep comes before its first decision, which starts from a zero state with the
-sweep's action as the previous one. Actions are sampled from the network's distribution with the
+goal to find and its previous navigation action and, the multion model, the pose relative to the
+first frame's, exactly as in training; it gets no map of the agent's (and the camera policy beside
+it must take no extra views: every frame is the agent's own camera). The agent's forced sweep
+comes before its first decision, which starts from a zero state with the sweep's action as the
+previous one. Actions are sampled from the network's distribution with the
 episode's rng.
 """
 
@@ -19,7 +20,7 @@ import numpy as np
 
 from activenav.endtoend.actions import sweep_previous_action
 from activenav.endtoend.nets import NavNet, NetStepper
-from activenav.endtoend.observation import encode_views
+from activenav.endtoend.observation import encode_views, relative_pose
 from planners.policy import NavigationPolicy
 
 
@@ -34,9 +35,12 @@ class NetNavigationPolicy(NavigationPolicy):
         self._stepper = NetStepper(self.net, self.rng)
         self._prev = sweep_previous_action("fixed")
         self._frame: tuple | None = None
+        self._origin_m: tuple | None = None
 
     def observe_frame(self, depth: np.ndarray, semantic: np.ndarray | None, camera_pose: Sequence[float]) -> None:
-        self._frame = (depth, semantic)
+        self._frame = (depth, semantic, camera_pose[2])
+        if self._origin_m is None:
+            self._origin_m = (camera_pose[0], camera_pose[1])
 
     def observe_result(self, collided: bool, moved_m: float) -> None:
         pass
@@ -48,8 +52,10 @@ class NetNavigationPolicy(NavigationPolicy):
     def act(self, maps: np.ndarray, pose: Sequence[float], goal: int, window=None) -> int:
         if self._frame is None:
             raise RuntimeError("NetNavigationPolicy.act before any frame")
-        depth, semantic = self._frame
+        depth, semantic, camera_yaw_rad = self._frame
         obs = encode_views([depth], [semantic], goal, self.max_depth_m)
         obs["goal"], obs["prev_action"] = np.int64(goal), np.int64(self._prev)
+        if self.net.config.map_cells:
+            obs["pose"] = relative_pose(pose[0], pose[1], pose[2], camera_yaw_rad, self._origin_m)
         self._prev = self._stepper.decide(obs)
         return self._prev

@@ -11,7 +11,9 @@ Observation (`endtoend.observation.encode_views`): depth and the current goal's 
 view in `views` — the agent's own camera first ("front"), the others rendered at fixed offsets
 from the body (the 4-camera rig) — the current goal's category and the previous action (in the
 agent's action space) and, with the joint action space, the camera's offset from the body
-(`endtoend.observation.camera_offset_bin`). The first `SWEEP_STEPS` steps are forced (body left + camera left, as the
+(`endtoend.observation.camera_offset_bin`) and, with `pose`, the body's pose relative to the
+episode's first observation (`endtoend.observation.relative_pose`: the map agent's input). The
+first `SWEEP_STEPS` steps are forced (body left + camera left, as the
 official code forces them); `reset()` runs them and returns the observation after them, with
 the sweep's action as the previous one. They count toward the task's step budget.
 
@@ -58,6 +60,8 @@ class NavEnvConfig:
     """Action space (`endtoend.actions.ACTION_SPACES`)."""
     views: tuple[str, ...] = ("front",)
     """Views observed; the first must be "front" (the agent's own camera)."""
+    pose: bool = False
+    """Observe the pose relative to the episode's first observation (the multion agent)."""
     slack_reward: float = -0.01
     """Reward of every step (MultiON's SLACK_REWARD)."""
     goal_reward: float = 3.0
@@ -85,6 +89,7 @@ class NavTrainingEnv:
         self._extra_views_rad = tuple(VIEW_OFFSETS_RAD[name] for name in config.views[1:])
         self._drawer = EpisodeDrawer(scene_ids, config.num_goals, config.task, config.episodes, robot.body, robot.camera)
         self._goal_left_m = 0.0
+        self._origin_m = None
 
     @property
     def task(self):
@@ -94,6 +99,7 @@ class NavTrainingEnv:
         rng = np.random.default_rng(seed)
         episode = self._drawer.draw(rng)
         frame = self.task.reset(episode)
+        self._origin_m = (frame.pose.x_m, frame.pose.y_m) if self.config.pose else None
         for _ in range(SWEEP_STEPS):
             if self.task.done:
                 break
@@ -109,7 +115,8 @@ class NavTrainingEnv:
 
     def _observe(self, frame, prev_action: int) -> dict:
         obs = task_observation(self.task, frame, self._extra_views_rad)
-        return encode_observation(obs, prev_action, self.robot.camera.max_depth_m, offset_bins(self.config.camera))
+        return encode_observation(obs, prev_action, self.robot.camera.max_depth_m, offset_bins(self.config.camera),
+                                  self._origin_m)
 
     def step(self, action: int):
         if self.task.done:  # only when the episode ended inside the sweep

@@ -74,7 +74,10 @@ def test_checkpoint_round_trip(tmp_path):
 
 @pytest.mark.parametrize("change,message", [
     (lambda p: p.update(net_config={"agent": "ddppo"}), "not an end-to-end navigation network configuration"),
-    (lambda p: p["net_config"].update(hidden=0), "not a positive integer"),
+    (lambda p: p["net_config"].update(hidden=0), "not a positive number"),
+    (lambda p: p["net_config"].update(map_resolution_m=-0.5), "not a positive number"),
+    (lambda p: p["net_config"].update(map_cells=80), "ddppo none"),
+    (lambda p: p["net_config"].update(agent="multion"), "multion has a map"),
     (lambda p: p["net_config"].update(agent="rnn"), "not one this version knows"),
     (lambda p: p["net_config"].update(num_actions=10), "the fixed action space has 4"),
     (lambda p: p["net_config"].update(views=["left"]), "front first"),

@@ -1,0 +1,167 @@
+"""The learned map of the `multion` agent (MultiON's ProjNeural): image features projected with
+depth and pose into an allocentric map of the episode, read back as an egocentric crop.
+
+Per step, a 1 x 1 convolution turns the visual encoder's last feature map (4 x 4 at 64 px) into
+`channels` non-negative features, bilinearly upsampled to a `points` x `points` grid of the image;
+each grid point is placed on the floor plane by the depth of the pixel at its centre and the
+camera's pose (planar depth z: z ahead, z * -(u + 0.5 - W/2) / f to the left, f = (W/2) /
+tan(hfov/2), as `mapping.projection`). A frame's points are averaged per cell they fall in
+(MultiON max-pools them: the mean's gradient is a gather, several times cheaper on a CPU), and the
+map keeps the maximum over frames of each cell's features (MultiON). Pixels without a return (at
+or past the depth clip, or at the near clip) project nothing.
+
+The map: `cells` x `cells` cells of `resolution_m`, centred on the body's position at the
+episode's first observation, axes those of the world (MultiON: 275 x 275 cells of 0.8 m, 32
+features). The network reads a `crop` x `crop` window of it centred on the body, heading up (row
+0 ahead, column 0 to the left; MultiON: 51 x 51), sampled bilinearly at the crop cells' centres,
+and max-pooled with the current frame's projection placed directly in crop cells; a small CNN
+(MultiON's MapCNN: 4 x 4 stride 2, 3 x 3, 2 x 2 convolutions with 32, 64, 32 channels, then an FC
+layer with ReLU) encodes it. As in MultiON, gradients reach the projection only through the
+current frame: the map of earlier frames is memory, not differentiated (the official update
+reuses the maps of the rollout; here the trainer's replay rebuilds it from the rollout's frames
+with the network of the moment, as it rebuilds the GRU state).
+
+The map is part of the recurrent state: `initial_state` of the network is the GRU state followed
+by the flattened map (zero: nothing seen), and the masks that reset the GRU reset it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+MAP_KERNELS, MAP_STRIDES, MAP_CHANNELS = (4, 3, 2), (2, 1, 1), (32, 64, 32)
+"""The map encoder's convolutions (MultiON's MapCNN)."""
+
+POSE_KEYS = ("x_m", "y_m", "yaw_rad", "camera_yaw_rad")
+"""The order of the "pose" observation: body position relative to the episode's first
+observation (world axes), the body's and the camera's world headings."""
+
+
+class ProjectedMap(nn.Module):
+    """See the module docstring. forward: one sequence's map inputs and the map after it."""
+
+    def __init__(self, in_channels: int, channels: int, cells: int, resolution_m: float, crop: int, points: int,
+                 features: int, image_px: int, hfov_deg: float, min_depth_m: float, max_depth_m: float):
+        super().__init__()
+        if crop % 2 == 0 or crop > cells or image_px % points:
+            raise ValueError(f"map crop {crop} must be odd and at most the map's {cells} cells; {points} points "
+                             f"must divide {image_px} px")
+        self.channels, self.cells, self.resolution_m, self.crop, self.points = channels, cells, resolution_m, crop, points
+        self.features = nn.Sequential(nn.Conv2d(in_channels, channels, 1), nn.ReLU(inplace=True))
+        layers, c_in, size = [], channels, crop
+        for kernel, stride, out in zip(MAP_KERNELS, MAP_STRIDES, MAP_CHANNELS):
+            layers += [nn.Conv2d(c_in, out, kernel, stride), nn.ReLU(inplace=True)]
+            c_in, size = out, (size - kernel) // stride + 1
+        if size < 1:
+            raise ValueError(f"a map crop of {crop} cells is too small for the map encoder")
+        self.encoder = nn.Sequential(*layers, nn.Flatten(), nn.Linear(c_in * size * size, features), nn.ReLU(inplace=True))
+        for m in (*self.features, *self.encoder):
+            if isinstance(m, (nn.Conv2d, nn.Linear)):
+                nn.init.kaiming_normal_(m.weight, nn.init.calculate_gain("relu"))
+                nn.init.zeros_(m.bias)
+        self.encoder.to(memory_format=torch.channels_last)  # its input is channels-last (forward)
+        stride = image_px // points
+        px = torch.arange(points) * stride + stride // 2  # the pixel at the centre of each grid cell
+        f = (image_px / 2.0) / math.tan(math.radians(hfov_deg) / 2.0)
+        self.register_buffer("pixels", px, persistent=False)
+        self.register_buffer("left_per_m", -(px + 0.5 - image_px / 2.0) / f, persistent=False)
+        self.depth_scale_m = max_depth_m / 255.0  # observation.encode_views' quantisation
+        self.min_code = round(min_depth_m / max_depth_m * 255.0)
+        m = crop // 2
+        ahead = (m - torch.arange(crop, dtype=torch.float32)) * resolution_m
+        self.register_buffer("crop_ahead_m", ahead[:, None].expand(crop, crop).clone(), persistent=False)
+        self.register_buffer("crop_left_m", ahead[None, :].expand(crop, crop).clone(), persistent=False)
+
+    @property
+    def state_size(self) -> int:
+        return self.channels * self.cells * self.cells
+
+    def ground_points(self, depth: torch.Tensor):
+        """(B, P, P) forward and left offsets in metres from the camera of the grid points of B
+        uint8 depth images (B, S, S), and whether each has a return."""
+        code = depth[:, self.pixels][:, :, self.pixels]
+        valid = (code > self.min_code) & (code < 255)
+        ahead = code.float() * self.depth_scale_m
+        return ahead, ahead * self.left_per_m, valid
+
+    def frame_features(self, trunk: torch.Tensor) -> torch.Tensor:
+        """(B * P * P, C) features of the grid points (row-major per image) from the visual trunk's
+        (B, F, h, w) output."""
+        up = F.interpolate(self.features(trunk), size=(self.points, self.points), mode="bilinear", align_corners=False)
+        return up.permute(0, 2, 3, 1).reshape(-1, self.channels)
+
+    def _world_cells(self, ahead, left, valid, pose):
+        """(B, P * P) flat map cells of the points (0 where they project nothing) and the validity."""
+        yaw = pose[:, 3, None, None]
+        x = pose[:, 0, None, None] + ahead * torch.cos(yaw) - left * torch.sin(yaw)
+        y = pose[:, 1, None, None] + ahead * torch.sin(yaw) + left * torch.cos(yaw)
+        half = self.cells // 2
+        col = torch.floor(x / self.resolution_m).long() + half
+        row = torch.floor(y / self.resolution_m).long() + half
+        ok = valid & (col >= 0) & (col < self.cells) & (row >= 0) & (row < self.cells)
+        return torch.where(ok, row * self.cells + col, 0).flatten(1), ok.flatten(1)
+
+    def _crop_cells(self, ahead, left, valid, pose):
+        """(B, P * P) flat crop cells of the points (0 where outside) and the validity."""
+        turn = (pose[:, 3] - pose[:, 2])[:, None, None]  # camera heading relative to the body
+        fwd = ahead * torch.cos(turn) - left * torch.sin(turn)
+        lft = ahead * torch.sin(turn) + left * torch.cos(turn)
+        m = self.crop // 2
+        row = torch.floor(m - fwd / self.resolution_m + 0.5).long()
+        col = torch.floor(m - lft / self.resolution_m + 0.5).long()
+        ok = valid & (row >= 0) & (row < self.crop) & (col >= 0) & (col < self.crop)
+        return torch.where(ok, row * self.crop + col, 0).flatten(1), ok.flatten(1)
+
+    def _sample_crop(self, maps: torch.Tensor, pose: torch.Tensor) -> torch.Tensor:
+        """(B, C, crop, crop) egocentric crops of (B, C, cells, cells) maps at the body poses."""
+        yaw = pose[:, 2, None, None]
+        ahead, left = self.crop_ahead_m, self.crop_left_m
+        x = pose[:, 0, None, None] + ahead * torch.cos(yaw) - left * torch.sin(yaw)
+        y = pose[:, 1, None, None] + ahead * torch.sin(yaw) + left * torch.cos(yaw)
+        scale = 2.0 / (self.resolution_m * self.cells)  # grid_sample's [-1, 1] over the map's width
+        grid = torch.stack([x * scale, y * scale], dim=-1)
+        return F.grid_sample(maps, grid, mode="bilinear", padding_mode="zeros", align_corners=False)
+
+    def forward(self, trunk: torch.Tensor, depth: torch.Tensor, pose: torch.Tensor, state: torch.Tensor,
+                masks: torch.Tensor):
+        """T steps of N envs: trunk (T * N, F, h, w) visual trunk outputs, depth (T * N, S, S) uint8,
+        pose (T * N, 4) (`POSE_KEYS`), state (N, state_size) the map before the first step, masks
+        (T, N) -> ((T * N, features) map encodings, (N, state_size) the map after the last step).
+        The map's layout in the state: (channels, cells, cells) per env, rows along world y."""
+        t_len, n = masks.shape
+        c, g, k = self.channels, self.cells, self.crop
+        points = self.frame_features(trunk)  # (T * N * P * P, C)
+        with torch.no_grad():
+            ahead, left, valid = self.ground_points(depth)
+            cells, in_map = self._world_cells(ahead, left, valid, pose)
+            crop_cells, in_crop = self._crop_cells(ahead, left, valid, pose)
+            rows, in_map = cells.view(t_len, n, -1), in_map.view(t_len, n, -1)
+            envs = torch.arange(n)[:, None].expand(n, rows.shape[-1])
+            written, poses = points.detach().view(t_len, n, -1, c), pose.view(t_len, n, 4)
+            maps = state.reshape(n, c, g * g).clone()
+            before = []
+            for t in range(t_len):
+                maps.mul_(masks[t].view(n, 1, 1))
+                before.append(self._sample_crop(maps.view(n, c, g, g), poses[t]))
+                sel = in_map[t]
+                hit, slot = torch.unique(envs[sel] * (g * g) + rows[t][sel], return_inverse=True)
+                pooled, _ = _mean_into(len(hit), slot, written[t][sel])
+                env, cell = hit // (g * g), hit % (g * g)
+                maps[env, :, cell] = torch.maximum(maps[env, :, cell], pooled)
+            before = torch.cat(before).contiguous(memory_format=torch.channels_last)
+            frame_rows = (crop_cells + torch.arange(t_len * n)[:, None] * k * k)[in_crop]
+        frame, _ = _mean_into(t_len * n * k * k, frame_rows, points[in_crop.flatten()])
+        frame = frame.view(t_len * n, k, k, c).permute(0, 3, 1, 2)  # channels-last strides, as `before`
+        return self.encoder(torch.maximum(before, frame)), maps.reshape(n, -1)
+
+
+def _mean_into(rows: int, index: torch.Tensor, values: torch.Tensor):
+    """(rows, C) means of the `values` (M, C) falling in each row `index` (M,) (0 where none) and
+    the (rows,) counts."""
+    sums = torch.zeros(rows, values.shape[1], dtype=values.dtype).index_add(0, index, values)
+    count = torch.zeros(rows, dtype=values.dtype).index_add_(0, index, torch.ones_like(index, dtype=values.dtype))
+    return sums / count.clamp(min=1.0)[:, None], count
