@@ -5,8 +5,9 @@ Measured on procedural houses (no shared data needed), torch with one thread in 
 1. env: `NavTrainingEnv` (raycast world at 64 x 64 -> depth + goal mask; no mapping, no planner)
    in this process, ms per step, for the fixed camera and the 4-camera rig;
 2. net: `NavNet` inference per rollout step (one batch of NUM_ENVS observations) and one PPO
-   update (128 x NUM_ENVS samples, 4 minibatches, 2 epochs) in ms per sample;
-3. train: `activenav.learn.train_nav.train_nav` (DD-PPO agent, fixed camera, 3-ON) and, as the
+   update (128 x NUM_ENVS samples, 4 minibatches, 2 epochs) in ms per sample, for the ddppo agent
+   and the multion one (its projected feature map in the loop);
+3. train: `activenav.learn.train_nav.train_nav` (ddppo and multion agents, fixed camera, 3-ON) and, as the
    reference, `activenav.learn.ppo.train` on the camera-training env (FBE + mapper in the loop),
    each with bench_ppo's NUM_ENVS envs over NUM_WORKERS spawned workers (`bench_ppo.train_throughput`;
    the first update, with the workers' start-up, not timed): collection and update ms per env step and the overall
@@ -16,6 +17,7 @@ benchmarks/results/nav_ppo.json.
 Run: pytest benchmarks/bench_nav_ppo.py -s   (or python benchmarks/bench_nav_ppo.py)
 """
 
+import math
 import os
 import time
 from pathlib import Path
@@ -34,6 +36,7 @@ RESULTS = Path(__file__).resolve().parent / "results" / "nav_ppo.json"
 ENV_STEPS = 1000
 TARGET_STEPS_PER_S = 1000.0
 RIG = ("front", "left", "right", "back")
+AGENTS = ("ddppo", "multion")
 
 
 def bench_env(views) -> float:
@@ -51,19 +54,25 @@ def bench_env(views) -> float:
     return ms
 
 
-def bench_net() -> dict:
+def bench_net(agent: str) -> dict:
     torch.manual_seed(0)
-    env_cfg = NavEnvConfig()
-    net = NavNet(net_config_for(env_cfg))
+    env_cfg = NavEnvConfig(pose=agent == "multion")
+    net = NavNet(net_config_for(env_cfg, agent))
     t, n = 128, NUM_ENVS
     g = torch.Generator().manual_seed(0)
     obs = {"depth": np.zeros((n, 1, 64, 64), np.uint8), "goal_mask": np.zeros((n, 1, 64, 64), np.uint8),
            "goal": np.zeros(n, np.int64), "prev_action": np.zeros(n, np.int64)}
-    buf = Rollout.empty(t, obs, 256, 3)
+    if agent == "multion":
+        obs["pose"] = np.zeros((n, 4), np.float32)
+    buf = Rollout.empty(t, obs, net.initial_state(1).shape[1], 3)
     buf.obs["depth"][:] = torch.randint(0, 256, buf.obs["depth"].shape, generator=g, dtype=torch.uint8)
     buf.obs["goal_mask"][:] = (torch.rand(buf.obs["goal_mask"].shape, generator=g) < 0.02).to(torch.uint8)
     buf.obs["goal"][:] = torch.randint(0, 8, (t, n), generator=g)
     buf.obs["prev_action"][:] = torch.randint(0, 4, (t, n), generator=g)
+    if agent == "multion":  # a walk: 0.25 m steps, turns of 30 deg
+        turns = torch.randint(-1, 2, (t, n), generator=g).float().mul(math.pi / 6).cumsum(0)
+        step = 0.25 * torch.stack([turns.cos(), turns.sin()], dim=-1)
+        buf.obs["pose"][:] = torch.cat([step.cumsum(0), turns[..., None], turns[..., None]], dim=-1)
     buf.dones[:] = (torch.rand(t, n, generator=g) < 0.004).float()
     buf.logprobs[:] = -1.386
     infer_ms = inference_ms_per_step(net, buf)
@@ -82,23 +91,28 @@ def test_bench_nav_ppo():
     torch.set_num_threads(1)
     load_before = os.getloadavg()[0]
     env_ms = {"fixed": round(bench_env(("front",)), 3), "multi-fixed": round(bench_env(RIG), 3)}
-    net = bench_net()
-    nav = train_throughput(lambda cfg, out: train_nav(cfg, NavEnvFactory(SCENES), out))
+    nets = {agent: bench_net(agent) for agent in AGENTS}
+    trained = {agent: train_throughput(lambda cfg, out, agent=agent: train_nav(
+        cfg, NavEnvFactory(SCENES, NavEnvConfig(pose=agent == "multion")), out, agent)) for agent in AGENTS}
     slam = bench_train()
     result = {"cpus": os.cpu_count(), "load_average_1min": [round(load_before, 2), round(os.getloadavg()[0], 2)],
-              "num_envs": NUM_ENVS, "num_workers": NUM_WORKERS, "env_ms_per_step": env_ms, "net": net,
-              "train_end_to_end": nav, "train_slam_camera": slam, "target_env_steps_per_s": TARGET_STEPS_PER_S}
+              "num_envs": NUM_ENVS, "num_workers": NUM_WORKERS, "env_ms_per_step": env_ms, "net": nets["ddppo"],
+              "train_end_to_end": trained["ddppo"], "net_multion": nets["multion"],
+              "train_multion": trained["multion"], "train_slam_camera": slam,
+              "target_env_steps_per_s": TARGET_STEPS_PER_S}
     write_json(RESULTS, result)
     print(f"\nEnd-to-end training throughput ({os.cpu_count()} CPUs, load {load_before:.1f} -> {os.getloadavg()[0]:.1f})")
     print(f"  env step (one process): fixed camera {env_ms['fixed']:.2f} ms, 4 views {env_ms['multi-fixed']:.2f} ms")
-    print(f"  net ({net['parameters']} params): inference {net['inference_ms_per_step']:.2f} ms per step of "
-          f"{net['num_envs']} envs; PPO update {net['update_ms_per_sample']:.3f} ms per sample (2 epochs)")
-    for name, tr in (("end-to-end (ddppo, fixed)", nav), ("SLAM loop (EXPO camera)", slam)):
+    for agent, net in nets.items():
+        print(f"  {agent} net ({net['parameters']} params): inference {net['inference_ms_per_step']:.2f} ms per step "
+              f"of {net['num_envs']} envs; PPO update {net['update_ms_per_sample']:.3f} ms per sample (2 epochs)")
+    for name, tr in (("end-to-end (ddppo, fixed)", trained["ddppo"]), ("end-to-end (multion, fixed)", trained["multion"]),
+                     ("SLAM loop (EXPO camera)", slam)):
         print(f"  {name:<26} collection {tr['collection_ms_per_env_step']:.2f} + update "
               f"{tr['update_ms_per_env_step']:.2f} ms per env step = {tr['overall_env_steps_per_s']:.0f} env-steps/s "
               f"(collection alone {tr['rollout_env_steps_per_s']:.0f})")
     print(f"  target for the end-to-end loop: {TARGET_STEPS_PER_S:.0f} env-steps/s")
-    assert nav["overall_env_steps_per_s"] > 0 and slam["overall_env_steps_per_s"] > 0
+    assert all(tr["overall_env_steps_per_s"] > 0 for tr in (*trained.values(), slam))
 
 
 if __name__ == "__main__":

@@ -23,12 +23,12 @@ from activenav.registry import CAMERAS, END_TO_END_CAMERAS, END_TO_END_MODELS
 from activenav.suite import EpisodeSuite, SuiteSpec
 
 
-def model(tmp_path, camera: str = "fixed", **changes):
+def model(tmp_path, camera: str = "fixed", agent: str = "ddppo", **changes):
     space, views = MODEL_SETTINGS[camera]
     torch.manual_seed(0)
-    config = net_config_for(NavEnvConfig(camera=space, views=views))
+    config = net_config_for(NavEnvConfig(camera=space, views=views, pose=agent == "multion"), agent)
     net = NavNet(NavNetConfig(**{**config.__dict__, **changes}))
-    path = tmp_path / f"{camera}.pt"
+    path = tmp_path / f"{agent}-{camera}.pt"
     save_nav_checkpoint(path, net)
     return path
 
@@ -38,16 +38,20 @@ def test_the_camera_settings_are_the_registry_s():
     assert set(END_TO_END_CAMERAS) == set(MODEL_SETTINGS) | set(CAMERA_POLICIES)
 
 
-@pytest.mark.parametrize("camera", ["fixed", "multi-fixed", "joint", "naive", "separated"])
-def test_the_agent_sees_what_the_training_env_gives(room, tmp_path, camera, monkeypatch):
+@pytest.mark.parametrize("agent_name,camera", [*(("ddppo", c) for c in ("fixed", "multi-fixed", "joint", "naive",
+                                                                         "separated")),
+                                               ("multion", "fixed"), ("multion", "joint"), ("multion", "naive")])
+def test_the_agent_sees_what_the_training_env_gives(room, tmp_path, agent_name, camera, monkeypatch):
     """Same episode: the batch the agent feeds its network at its first decision (after the sweep)
-    equals the training env's observation after reset; the sweep's three steps are body + camera
-    left. naive and separated run the fixed model inside the modular agent loop."""
+    equals the training env's observation after reset (multion's pose included); the sweep's three
+    steps are body + camera left. naive and separated run the fixed model inside the modular agent
+    loop."""
     space, views = MODEL_SETTINGS[model_setting(camera)]
-    env = NavTrainingEnv([room], NavEnvConfig(num_goals=1, camera=space, views=views))
+    env = NavTrainingEnv([room], NavEnvConfig(num_goals=1, camera=space, views=views, pose=agent_name == "multion"))
     expected = env.reset(4)
+    assert ("pose" in expected) == (agent_name == "multion")
     episode = env.task.episode
-    agent = make_end_to_end_agent("ddppo", camera, model(tmp_path, model_setting(camera)), E2E_ROBOT,
+    agent = make_end_to_end_agent(agent_name, camera, model(tmp_path, model_setting(camera), agent_name), E2E_ROBOT,
                                   np.random.default_rng(0))
     assert isinstance(agent, Agent) == (camera in CAMERA_POLICIES)
     seen, actions = [], []
@@ -104,9 +108,12 @@ def test_eval_and_run_take_an_end_to_end_model(room, tmp_path, capsys):
     (["--planner", "ddppo", "--camera", "fixed", "--nav-checkpoint", "fixed=/nonexistent/m.pt"], "no ddppo model"),
     (["--planner", "ddppo", "--camera", "joint", "--nav-checkpoint", "joint=FIXED"], "not ddppo with --camera joint"),
     (["--planner", "ddppo", "--camera", "fixed", "--nav-checkpoint", "fixed=SMALL"], "sees 48 px images"),
+    (["--planner", "multion", "--camera", "fixed", "--nav-checkpoint", "fixed=FIXED"], "not multion with --camera fixed"),
+    (["--planner", "multion", "--camera", "fixed", "--nav-checkpoint", "fixed=NARROW"], "projects images of a 60.0 deg"),
 ])
 def test_misfits_are_one_line_errors(tmp_path, capsys, argv, message):
-    argv = [a.replace("FIXED", str(model(tmp_path))).replace("SMALL", str(model(tmp_path, image_px=48))) for a in argv]
+    argv = [a.replace("FIXED", str(model(tmp_path))).replace("SMALL", str(model(tmp_path, image_px=48)))
+            .replace("NARROW", str(model(tmp_path, agent="multion", hfov_deg=60.0))) for a in argv]
     assert main(["eval", *argv, "--episodes", "1", "--out", str(tmp_path / "e")]) == 2
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1

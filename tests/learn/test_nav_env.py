@@ -105,6 +105,23 @@ def test_joint_actions_move_the_camera_apart_from_the_body(room):
     assert "camera_offset" not in env_on(room).reset(0)  # the fixed camera has no offset input
 
 
+def test_the_map_agent_observes_its_pose_from_the_first_frame(room):
+    env = env_on(room, pose=True)
+    obs = env.reset(2)
+    start_x_m, start_y_m = env.task.episode.start_xy_m  # the sweep turned in place: still there
+    world = env.task.world
+    pose = world.pose
+    np.testing.assert_allclose(obs["pose"], [0.0, 0.0, pose.yaw_rad, pose.camera_yaw_rad], atol=1e-6)
+    assert obs["pose"].dtype == np.float32
+    for _ in range(3):
+        obs, _, _, _ = env.step(1)  # forward
+    pose = world.pose
+    moved = [pose.x_m - start_x_m, pose.y_m - start_y_m]
+    assert np.hypot(*moved) > 0.2  # it walked
+    np.testing.assert_allclose(obs["pose"], [*moved, pose.yaw_rad, pose.camera_yaw_rad], atol=1e-5)
+    assert "pose" not in env_on(room).reset(2)  # the no-map agent takes no pose
+
+
 def test_camera_offset_bins_by_hand():
     from activenav.endtoend.observation import camera_offset_bin
     from activenav.sim.world import AgentPose

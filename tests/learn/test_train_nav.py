@@ -17,19 +17,21 @@ from activenav.learn.train_nav import NavEnvFactory, export_nav_model, train_nav
 from activenav.task.multion import TaskConfig
 
 
-def room_factory(room: str) -> NavEnvFactory:
-    return NavEnvFactory((room,), NavEnvConfig(num_goals=1, task=TaskConfig(max_steps=60)))
+def room_factory(room: str, agent: str = "ddppo") -> NavEnvFactory:
+    return NavEnvFactory((room,), NavEnvConfig(num_goals=1, task=TaskConfig(max_steps=60), pose=agent == "multion"))
 
 
-def test_a_short_run_learns_to_find_the_goal(room, tmp_path):
+@pytest.mark.parametrize("agent", ["ddppo", "multion"])
+def test_a_short_run_learns_to_find_the_goal(room, tmp_path, agent):
     """1-ON in the room, 60-step episodes, 8 envs x 32 steps x 40 updates (10k env steps, ~30 s):
     the first updates act near-randomly (return ~0.5, about a third of the episodes succeed); by
     the last ones the agent turns to the goal it sees and walks to it (measured with seeds 1, 2, 3:
-    return 5.0-5.9 per episode over the last 8 updates, against about -0.7-1.2 over the first 10)."""
+    return 5.0-5.9 per episode over the last 8 updates, against about -0.7-1.2 over the first 10;
+    multion: 5.1-5.5 against -0.5-0.9, success 96-98% against 7-29%)."""
     cfg = PPOConfig(num_envs=8, num_steps=32, num_minibatches=2, total_env_steps=8 * 32 * 40, start_method=None,
                     learning_rate=1e-3, anneal_lr=False, ent_coef=0.01, seed=1)
     rows = []
-    train_nav(cfg, room_factory(room), tmp_path, on_update=rows.append)
+    train_nav(cfg, room_factory(room, agent), tmp_path, agent, on_update=rows.append)
     assert len(rows) == 40
 
     def episodes(part):

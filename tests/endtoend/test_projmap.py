@@ -1,0 +1,125 @@
+"""The multion agent's projected feature map: points land where the pinhole geometry puts them,
+the crop turns with the body, the map remembers earlier frames (without differentiating them) and
+forgets them at an episode start; a sequence equals its steps."""
+
+import math
+
+import pytest
+import torch
+
+from activenav.endtoend.nets import MAP_DEFAULTS, NavNet, NavNetConfig
+from activenav.endtoend.projmap import ProjectedMap
+
+CELLS, RES_M, CROP = 80, 0.6, 25
+MID = CROP // 2
+
+
+def projected_map(channels: int = 4) -> ProjectedMap:
+    torch.manual_seed(0)
+    return ProjectedMap(32, channels, CELLS, RES_M, CROP, 16, 64, 64, 79.0, 0.5, 5.0)
+
+
+def wall(depth_m: float) -> torch.Tensor:
+    """A 64 x 64 uint8 depth image (observation.encode_views' coding) of a flat wall."""
+    return torch.full((1, 64, 64), round(depth_m / 5.0 * 255), dtype=torch.uint8)
+
+
+def test_a_wall_ahead_lands_in_the_cells_the_pinhole_model_gives():
+    m = projected_map()
+    code = round(3.0 / 5.0 * 255)  # 153 -> 3.0 m exactly
+    ahead, left, valid = m.ground_points(wall(3.0))
+    assert valid.all() and torch.allclose(ahead, torch.full_like(ahead, code * 5.0 / 255))
+    f = 32 / math.tan(math.radians(39.5))  # 64 px, 79 deg
+    # grid point j looks through pixel 4 j + 2: left = -(u + 0.5 - 32) / f * depth
+    expected_left = torch.tensor([-(4 * j + 2 + 0.5 - 32) / f * 3.0 for j in range(16)])
+    torch.testing.assert_close(left[0, 5], expected_left)
+    # facing +y from the origin: the wall is the row 3 m up, x = -left
+    cells, ok = m._world_cells(ahead, left, valid, torch.tensor([[0.0, 0.0, math.pi / 2, math.pi / 2]]))
+    assert ok.all()
+    rows, cols = cells[0] // CELLS, cells[0] % CELLS
+    assert set(rows.tolist()) == {math.floor(3.0 / RES_M) + CELLS // 2}
+    assert set(cols.tolist()) == {math.floor(-x / RES_M) + CELLS // 2 for x in expected_left.tolist()}
+
+
+def test_without_a_return_nothing_is_projected():
+    m = projected_map()
+    for depth in (wall(5.0), wall(0.5), torch.zeros(1, 64, 64, dtype=torch.uint8)):
+        assert not m.ground_points(depth)[2].any()
+
+
+def test_a_camera_turned_left_of_the_body_puts_the_wall_left_in_the_crop():
+    m = projected_map()
+    ahead, left, valid = m.ground_points(wall(3.0))
+    cells, ok = m._crop_cells(ahead, left, valid, torch.tensor([[0.0, 0.0, 0.0, math.pi / 2]]))
+    rows, cols = cells[0][ok[0]] // CROP, cells[0][ok[0]] % CROP
+    assert set(cols.tolist()) == {MID - 5}  # 3 m to the left
+    assert rows.min() < MID < rows.max()  # spread along the body's heading, around it
+
+
+@pytest.mark.parametrize("yaw_rad,cell", [(math.pi / 2, (MID - 5, MID)), (0.0, (MID, MID - 5)),
+                                          (-math.pi / 2, (MID + 5, MID)), (math.pi, (MID, MID + 5))])
+def test_the_crop_turns_with_the_body(yaw_rad, cell):
+    """A feature 3 m north of the body (+y) is ahead when the body faces north, to its left facing
+    east (+x), behind facing south, to its right facing west; the body stands at a cell centre so
+    the bilinear crop reads it whole."""
+    m = projected_map()
+    maps = torch.zeros(1, 4, CELLS, CELLS)
+    maps[0, :, CELLS // 2 + 5, CELLS // 2] = 1.0  # the cell whose centre is (0.3, 3.3)
+    crop = m._sample_crop(maps, torch.tensor([[0.3, 0.3, yaw_rad, 0.0]]))[0, 0]
+    assert crop[cell] == pytest.approx(1.0, abs=1e-5) and crop.sum() == pytest.approx(1.0, abs=1e-4)
+
+
+def multion(seed: int = 0) -> NavNet:
+    torch.manual_seed(seed)
+    return NavNet(NavNetConfig(agent="multion", **MAP_DEFAULTS))
+
+
+def observations(t: int, n: int, depth: torch.Tensor | None = None) -> dict:
+    g = torch.Generator().manual_seed(1)
+    d = torch.randint(30, 250, (t, n, 1, 64, 64), generator=g, dtype=torch.uint8) if depth is None else depth
+    return {"depth": d, "goal_mask": (torch.rand(t, n, 1, 64, 64, generator=g) < 0.05).to(torch.uint8),
+            "goal": torch.randint(0, 8, (t, n), generator=g), "prev_action": torch.randint(0, 4, (t, n), generator=g),
+            "pose": torch.randn(t, n, 4, generator=g)}
+
+
+def test_a_sequence_equals_its_steps_and_an_episode_start_clears_the_map():
+    net = multion()
+    t, n = 6, 2
+    obs, masks = observations(t, n), torch.ones(t, n)
+    masks[3, 1] = 0.0
+    h0 = net.initial_state(n)
+    assert h0.shape == (n, 256 + 16 * 80 * 80) and not h0.any()
+    logits, values, h = net.forward_obs(obs, h0, masks)
+    assert h[:, 256:].gt(0).sum() > 100  # the frames were written into the map
+    hs, steps = h0, []
+    for i in range(t):
+        lo, _, hs = net.forward_obs({k: v[i : i + 1] for k, v in obs.items()}, hs, masks[i : i + 1])
+        steps.append(lo[0])
+    torch.testing.assert_close(torch.stack(steps), logits, rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(hs, h, rtol=1e-5, atol=1e-6)
+    # another map (and GRU state) before the sequence changes env 1's outputs until its episode starts
+    other = net.forward_obs(obs, h0 + torch.rand_like(h0), masks)[0]
+    torch.testing.assert_close(other[3:, 1], logits[3:, 1], rtol=1e-5, atol=1e-6)
+    assert not torch.allclose(other[:3, 1], logits[:3, 1])
+
+
+def test_the_map_remembers_a_frame_but_is_not_differentiated_through_it():
+    """Step 1 sees nothing (no return): its map encoding reads step 0's frame from the memory, yet
+    sends no gradient into the projection's features (MultiON's update differentiates the current
+    frame only)."""
+    m = projected_map(channels=16)
+    trunk = torch.rand(2, 32, 4, 4)
+    depth = torch.cat([wall(3.0), wall(5.0)])
+    pose = torch.tensor([[0.0, 0.0, 0.0, 0.0]] * 2)
+    state = torch.zeros(1, m.state_size)
+    encoded, after = m(trunk, depth, pose, state, torch.ones(2, 1))
+    blind, _ = m(trunk, torch.cat([wall(5.0), wall(5.0)]), pose, state, torch.ones(2, 1))
+    assert after.gt(0).any() and not torch.allclose(encoded[1], blind[1])
+    encoded[1].sum().backward(retain_graph=True)
+    assert m.features[0].weight.grad.abs().max() == 0.0 and m.encoder[0].weight.grad.abs().max() > 0.0
+    m.zero_grad()
+    encoded[0].sum().backward()  # the current frame is differentiated
+    assert m.features[0].weight.grad.abs().max() > 0.0
+    # an episode start clears the memory: step 1 reads nothing of step 0
+    restarted, _ = m(trunk, depth, pose, state, torch.tensor([[1.0], [0.0]]))
+    torch.testing.assert_close(restarted[1], blind[1])
