@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The end-to-end rows of Tables D, C and A (issue 14) on the house benchmark's test split: the
 # DD-PPO agent with the fixed camera, the naive camera, the separated EXPO camera and (when their
-# models exist) 4 fixed cameras and the joint active camera, paired with
+# models exist) 4 fixed cameras and the joint active camera, and the multion (ProjNeural) agent with
+# the fixed camera when its model exists (paired with ddppo's fixed row), all paired with
 # the modular rows of scripts/paper_tables.sh (the same episodes: same source, seed and budget).
 # Each eval folder resumes; `activenav report` writes the paired tables.
 #
@@ -13,6 +14,8 @@
 #   NAV_FIXED (environment) the fixed-camera model (default the shipped activenav/data/ddppo_fixed.pt)
 #   NAV_MULTI, NAV_JOINT (environment) the 4-fixed-camera and joint models (default the shipped
 #             activenav/data/ddppo_multi_fixed.pt, ddppo_joint.pt; a row is skipped when its file is absent)
+#   NAV_MULTION (environment) the multion fixed-camera model (default the shipped
+#             activenav/data/multion_fixed.pt; skipped when absent)
 set -euo pipefail
 n=${1:-200}
 out=${2:-runs/test-e2e}
@@ -29,12 +32,18 @@ add_model() {  # SETTING PATH: the setting's row, when its model file exists
 }
 add_model multi-fixed "${NAV_MULTI:-activenav/data/ddppo_multi_fixed.pt}"
 add_model joint "${NAV_JOINT:-activenav/data/ddppo_joint.pt}"
+multion=${NAV_MULTION:-activenav/data/multion_fixed.pt}
 workers=${ACTIVENAV_WORKERS:-2}
 
 for m in $goals; do
   dir="$out/house-${m}on"
   activenav eval --scenes house:test --goals "$m" --episodes "$n" --workers "$workers" --compare \
     --planner ddppo --camera "${cameras[@]}" "${models[@]}" --out "$dir"
+  if [ -f "$multion" ]; then
+    activenav eval --scenes house:test --goals "$m" --episodes "$n" --workers "$workers" \
+      --planner multion --camera fixed --nav-checkpoint "fixed=$multion" --out "$dir"
+    activenav report "$dir" --against planner --reference-planner ddppo --out "$dir/paired_vs_ddppo.md"
+  fi
   activenav report "$dir" --out "$dir/paired_camera.md"
   if [ -f "$modular/house-${m}on/fbe-fixed.jsonl" ]; then
     activenav report "$dir" "$modular/house-${m}on" --against planner --out "$dir/paired_vs_fbe.md"

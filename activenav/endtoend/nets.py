@@ -21,10 +21,11 @@ Recurrent state as EXPO's (`activenav.recurrent`): one GRU cell, a sequence over
 GRU: the encoding of an egocentric crop of a map of image features projected with depth and pose
 (`endtoend.projmap`; its map follows the GRU state in the recurrent state). It observes the body's
 pose relative to the episode's first observation besides (MultiON's GPS + compass). Smaller than
-MultiON's for the same CPU budget: 16 map features instead of 32, a 80 x 80 map of 0.5 m cells and
-a 33 x 33 crop (16.5 m) instead of 275 x 275 of 0.8 m and 51 x 51 (41 m; the houses here are
-smaller than Matterport3D's), image features projected from a 16 x 16 grid of the image (upsampled
-from the encoder's 4 x 4) instead of its 28 x 28 feature map.
+MultiON's for the same CPU budget: 16 map features instead of 32, an 80 x 80 map of 0.6 m cells
+(48 m) and a 25 x 25 crop (15 m) instead of 275 x 275 of 0.8 m and 51 x 51 (41 m; the houses here
+are smaller than Matterport3D's; a 33-cell crop doubled the update's cost), image features
+projected from a 16 x 16 grid of the image (upsampled from the encoder's 4 x 4) instead of its
+28 x 28 feature map, averaged per cell within a frame instead of max-pooled (`projmap`).
 """
 
 from __future__ import annotations
@@ -54,9 +55,9 @@ KERNELS, STRIDES = (8, 4, 3), (4, 2, 1)
 AGENTS = ("ddppo", "multion")
 """The end-to-end agents: without a map, and with the projected feature map (`projmap`)."""
 
-MAP_DEFAULTS = {"map_cells": 80, "map_resolution_m": 0.6, "map_crop": 25, "map_channels": 16, "map_points": 16,
-                "map_features": 256}
-"""The `multion` agent's map settings (module docstring; `net_config_for` of train-nav)."""
+MULTION_MAP_CELLS = 80
+"""The side of the `multion` agent's map (`NavNetConfig.map_cells`; its other map settings are
+the config's defaults): 48 m at 0.6 m, the episode's start in the middle."""
 
 _FLOATS = ("map_resolution_m", "hfov_deg", "min_depth_m", "max_depth_m")
 
@@ -92,9 +93,9 @@ class NavNetConfig:
     """Width of the camera-offset embedding."""
     map_cells: int = 0
     """Side of the projected feature map in cells (`projmap`; 0: no map, the ddppo agent)."""
-    map_resolution_m: float = 0.5
+    map_resolution_m: float = 0.6
     """Side of a map cell."""
-    map_crop: int = 33
+    map_crop: int = 25
     """Side of the egocentric crop the network reads (odd)."""
     map_channels: int = 16
     """Features per map cell."""
@@ -125,8 +126,8 @@ class NavNetConfig:
         if values["agent"] not in AGENTS or values["camera"] not in ("fixed", "joint"):
             raise CheckpointError(source, f"net_config is agent {values['agent']!r} with camera {values['camera']!r}, "
                                           "not one this version knows")
-        ints = [v for k, v in values.items() if k not in ("agent", "camera", "views", "camera_offsets", "map_cells", *_FLOATS)
-                for v in (v if isinstance(v, tuple) else (v,))]
+        not_ints = ("agent", "camera", "views", "camera_offsets", "map_cells", *_FLOATS)
+        ints = [v for k, v in values.items() if k not in not_ints for v in (v if isinstance(v, tuple) else (v,))]
         counts = [values["camera_offsets"], values["map_cells"]]
         if not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in ints) \
                 or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in counts) \

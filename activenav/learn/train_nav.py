@@ -10,7 +10,7 @@ from pathlib import Path
 
 from activenav.endtoend.actions import ACTION_SPACES, offset_bins
 from activenav.endtoend.observation import E2E_ROBOT
-from activenav.endtoend.nets import (MAP_DEFAULTS, NavNet, NavNetConfig, joint_from_fixed, read_nav_checkpoint,
+from activenav.endtoend.nets import (MULTION_MAP_CELLS, NavNet, NavNetConfig, joint_from_fixed, read_nav_checkpoint,
                                     save_nav_checkpoint)
 from activenav.learn.nav_env import STATS, TERMS, NavEnvConfig
 from activenav.learn.ppo import PolicyFiles, PPOConfig, seeded, train_policy
@@ -31,11 +31,11 @@ class NavEnvFactory:
 
 def net_config_for(env: NavEnvConfig, agent: str = "ddppo") -> NavNetConfig:
     """The network an env's observations and action space ask for (multion: the env must observe
-    the pose; the map as `nets.MAP_DEFAULTS`, on the end-to-end camera `E2E_ROBOT.camera`)."""
+    the pose; a map of `nets.MULTION_MAP_CELLS`, on the end-to-end camera `E2E_ROBOT.camera`)."""
     if env.pose != (agent == "multion"):
         raise ValueError(f"the {agent} agent {'needs' if agent == 'multion' else 'takes no'} pose observations")
     camera = E2E_ROBOT.camera
-    mapped = {**MAP_DEFAULTS, "hfov_deg": camera.hfov_deg, "min_depth_m": camera.min_depth_m,
+    mapped = {"map_cells": MULTION_MAP_CELLS, "hfov_deg": camera.hfov_deg, "min_depth_m": camera.min_depth_m,
               "max_depth_m": camera.max_depth_m} if agent == "multion" else {}
     return NavNetConfig(agent=agent, camera=env.camera, views=env.views, num_actions=ACTION_SPACES[env.camera],
                         camera_offsets=offset_bins(env.camera), image_px=E2E_ROBOT.camera.width_px, **mapped)

@@ -7,7 +7,7 @@ import math
 import pytest
 import torch
 
-from activenav.endtoend.nets import MAP_DEFAULTS, NavNet, NavNetConfig
+from activenav.endtoend.nets import MULTION_MAP_CELLS, NavNet, NavNetConfig
 from activenav.endtoend.projmap import ProjectedMap
 
 CELLS, RES_M, CROP = 80, 0.6, 25
@@ -71,7 +71,7 @@ def test_the_crop_turns_with_the_body(yaw_rad, cell):
 
 def multion(seed: int = 0) -> NavNet:
     torch.manual_seed(seed)
-    return NavNet(NavNetConfig(agent="multion", **MAP_DEFAULTS))
+    return NavNet(NavNetConfig(agent="multion", map_cells=MULTION_MAP_CELLS))
 
 
 def observations(t: int, n: int, depth: torch.Tensor | None = None) -> dict:
