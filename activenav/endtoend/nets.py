@@ -19,8 +19,9 @@ Recurrent state as EXPO's (`activenav.recurrent`): one GRU cell, a sequence over
 
 `multion` (MultiON's ProjNeural learned-map agent) is the same network with one more input to the
 GRU: the encoding of an egocentric crop of a map of image features projected with depth and pose
-(`endtoend.projmap`; its map follows the GRU state in the recurrent state). It observes the body's
-pose relative to the episode's first observation besides (MultiON's GPS + compass). Smaller than
+(`endtoend.projmap`; its map follows the GRU state in the recurrent state). The pose (relative to
+the episode's first observation, MultiON's GPS + compass) places the features in the map and the
+crop, as in MultiON; the network has no other input of it. Smaller than
 MultiON's for the same CPU budget: 16 map features instead of 32, an 80 x 80 map of 0.6 m cells
 (48 m) and a 25 x 25 crop (15 m) instead of 275 x 275 of 0.8 m and 51 x 51 (41 m; the houses here
 are smaller than Matterport3D's; a 33-cell crop doubled the update's cost), image features
@@ -30,8 +31,10 @@ projected from a 16 x 16 grid of the image (upsampled from the encoder's 4 x 4) 
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
+
+import math
 
 import numpy as np
 import torch
@@ -39,12 +42,13 @@ from torch import nn
 
 from activenav.endtoend.actions import ACTION_SPACES, FIXED_TO_JOINT, JOINT_ACTIONS, offset_bins
 from activenav.endtoend.observation import VIEW_OFFSETS_RAD
-from activenav.endtoend.projmap import ProjectedMap
+from activenav.endtoend.projmap import FrameGeometry, ProjectedMap
 from activenav.errors import CheckpointError
 from activenav.io.checkpoint import read_checkpoint as read_versioned
 from activenav.io.checkpoint import write_checkpoint
 from activenav.recurrent import recurrent_steps
-from activenav.sim.config import GOAL_COLOURS
+from activenav.sim.camera import pixel_ray_slopes
+from activenav.sim.config import GOAL_COLOURS, CameraConfig
 
 CHECKPOINT_FORMAT = "activenav-navnet-v1"
 """Value of the "format" key of every checkpoint holding an end-to-end navigation network."""
@@ -131,9 +135,12 @@ class NavNetConfig:
         counts = [values["camera_offsets"], values["map_cells"]]
         if not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in ints) \
                 or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in counts) \
-                or not all(isinstance(values[k], (int, float)) and not isinstance(values[k], bool) and values[k] > 0
-                           for k in _FLOATS):
+                or not all(isinstance(values[k], (int, float)) and not isinstance(values[k], bool)
+                           and math.isfinite(values[k]) and values[k] > 0 for k in _FLOATS):
             raise CheckpointError(source, "net_config holds a size that is not a positive number")
+        if not values["min_depth_m"] < values["max_depth_m"] or not values["hfov_deg"] < 180.0:
+            raise CheckpointError(source, f"net_config's camera ({values['hfov_deg']} deg, {values['min_depth_m']}.."
+                                          f"{values['max_depth_m']} m) is not a pinhole camera's")
         if values["num_actions"] != ACTION_SPACES[values["camera"]]:
             raise CheckpointError(source, f"net_config has {values['num_actions']} actions; the {values['camera']} "
                                           f"action space has {ACTION_SPACES[values['camera']]}")
@@ -163,6 +170,18 @@ class NavNetConfig:
                              "view, an even side, an odd crop no larger and points dividing the image")
 
 
+def frame_geometry(c: NavNetConfig, trunk_cells: int) -> FrameGeometry:
+    """The camera of a config (the simulator's pixel rays at its image size and field of view)
+    and its visual encoder's feature map, for the map agent's projection."""
+    camera = replace(CameraConfig(), width_px=c.image_px, height_px=c.image_px, hfov_deg=c.hfov_deg,
+                     min_depth_m=c.min_depth_m, max_depth_m=c.max_depth_m)
+    stride, field = 1, 1
+    for kernel, step in zip(KERNELS, STRIDES):
+        field, stride = field + (kernel - 1) * stride, stride * step
+    return FrameGeometry(tuple(float(v) for v in pixel_ray_slopes(camera)[0]), c.min_depth_m, c.max_depth_m,
+                         trunk_cells, stride, field)
+
+
 class NavNet(nn.Module):
     """See the module docstring. forward_obs: learn.ppo.RecurrentPolicy."""
 
@@ -187,8 +206,7 @@ class NavNet(nn.Module):
         self.offset_embed = nn.Embedding(c.camera_offsets, c.offset_embedding) if c.camera_offsets else None
         c.check_map()
         self.map = ProjectedMap(channels, c.map_channels, c.map_cells, c.map_resolution_m, c.map_crop, c.map_points,
-                                c.map_features, c.image_px, c.hfov_deg, c.min_depth_m, c.max_depth_m) \
-            if c.map_cells else None
+                                c.map_features, frame_geometry(c, size)) if c.map_cells else None
         inputs = (len(c.views) * c.visual_features + c.goal_embedding + c.action_embedding
                   + (c.offset_embedding if c.camera_offsets else 0) + (c.map_features if c.map_cells else 0))
         self.gru = nn.GRUCell(inputs, c.hidden)
@@ -307,7 +325,10 @@ def read_nav_checkpoint(path: str | Path) -> dict:
 def load_nav_net(path: str | Path) -> NavNet:
     """The network of a checkpoint written by save_nav_checkpoint (or the PPO trainer), in eval mode."""
     payload = read_nav_checkpoint(path)
-    net = NavNet(NavNetConfig.from_dict(payload.get("net_config"), path))
+    try:
+        net = NavNet(NavNetConfig.from_dict(payload.get("net_config"), path))
+    except ValueError as err:  # sizes that do not build a network (e.g. a crop too small for the map encoder)
+        raise CheckpointError(path, f"net_config does not build a network: {err}") from None
     try:
         net.load_state_dict(payload["model"])
     except (KeyError, TypeError, RuntimeError) as err:

@@ -2,10 +2,12 @@
 depth and pose into an allocentric map of the episode, read back as an egocentric crop.
 
 Per step, a 1 x 1 convolution turns the visual encoder's last feature map (4 x 4 at 64 px) into
-`channels` non-negative features, bilinearly upsampled to a `points` x `points` grid of the image;
-each grid point is placed on the floor plane by the depth of the pixel at its centre and the
-camera's pose (planar depth z: z ahead, z * -(u + 0.5 - W/2) / f to the left, f = (W/2) /
-tan(hfov/2), as `mapping.projection`). A frame's points are averaged per cell they fall in
+`channels` non-negative features, read at a `points` x `points` grid of image pixels: each
+pixel takes the features of the encoder cells whose receptive fields are centred nearest it
+(bilinear in the centres, 8 px apart 18 px in from the image's edge at 64 px; pixels outside the
+centres' span take the edge cells'); each grid point is placed on the floor plane by the
+pixel's depth, its ray (`FrameGeometry.left_per_m`, the simulator's camera model
+`sim.camera.pixel_ray_slopes`) and the camera's pose. A frame's points are averaged per cell they fall in
 (MultiON max-pools them: the mean's gradient is a gather, several times cheaper on a CPU), and the
 map keeps the maximum over frames of each cell's features (MultiON). Pixels without a return (at
 or past the depth clip, or at the near clip) project nothing.
@@ -27,7 +29,7 @@ by the flattened map (zero: nothing seen), and the masks that reset the GRU rese
 
 from __future__ import annotations
 
-import math
+from dataclasses import dataclass
 
 import torch
 import torch.nn.functional as F
@@ -41,12 +43,31 @@ POSE_KEYS = ("x_m", "y_m", "yaw_rad", "camera_yaw_rad")
 observation (world axes), the body's and the camera's world headings."""
 
 
+@dataclass(frozen=True)
+class FrameGeometry:
+    """What the map needs to know of the camera and the visual encoder's last feature map."""
+
+    left_per_m: tuple[float, ...]
+    """Per image column, the leftward offset of its ray per metre of planar depth (square images)."""
+    min_depth_m: float
+    """Near clip: pixels at it project nothing."""
+    max_depth_m: float
+    """Far clip and the uint8 depth's full scale: pixels at it project nothing."""
+    trunk_cells: int
+    """Side of the encoder's feature map."""
+    trunk_stride_px: int
+    """Pixels between the receptive fields of neighbouring feature-map cells."""
+    trunk_field_px: int
+    """Side of a feature-map cell's receptive field (cell j sees pixels [stride j, stride j + field))."""
+
+
 class ProjectedMap(nn.Module):
     """See the module docstring. forward: one sequence's map inputs and the map after it."""
 
     def __init__(self, in_channels: int, channels: int, cells: int, resolution_m: float, crop: int, points: int,
-                 features: int, image_px: int, hfov_deg: float, min_depth_m: float, max_depth_m: float):
+                 features: int, frame: FrameGeometry):
         super().__init__()
+        image_px = len(frame.left_per_m)
         if crop % 2 == 0 or crop > cells or image_px % points:
             raise ValueError(f"map crop {crop} must be odd and at most the map's {cells} cells; {points} points "
                              f"must divide {image_px} px")
@@ -66,11 +87,15 @@ class ProjectedMap(nn.Module):
         self.encoder.to(memory_format=torch.channels_last)  # its input is channels-last (forward)
         stride = image_px // points
         px = torch.arange(points) * stride + stride // 2  # the pixel at the centre of each grid cell
-        f = (image_px / 2.0) / math.tan(math.radians(hfov_deg) / 2.0)
         self.register_buffer("pixels", px, persistent=False)
-        self.register_buffer("left_per_m", -(px + 0.5 - image_px / 2.0) / f, persistent=False)
-        self.depth_scale_m = max_depth_m / 255.0  # observation.encode_views' quantisation
-        self.min_code = round(min_depth_m / max_depth_m * 255.0)
+        self.register_buffer("left_per_m", torch.tensor(frame.left_per_m, dtype=torch.float32)[px], persistent=False)
+        # the pixels' places among the feature-map cells' receptive-field centres, as grid_sample's [-1, 1]
+        cell = (px + 0.5 - frame.trunk_field_px / 2.0) / frame.trunk_stride_px  # cell j's centre at j
+        at = cell * (2.0 / max(frame.trunk_cells - 1, 1)) - 1.0
+        grid = torch.stack([at[None, :].expand(points, points), at[:, None].expand(points, points)], dim=-1)
+        self.register_buffer("trunk_grid", grid[None].float().contiguous(), persistent=False)
+        self.depth_scale_m = frame.max_depth_m / 255.0  # observation.encode_views' quantisation
+        self.min_code = round(frame.min_depth_m / frame.max_depth_m * 255.0)
         m = crop // 2
         ahead = (m - torch.arange(crop, dtype=torch.float32)) * resolution_m
         self.register_buffer("crop_ahead_m", ahead[:, None].expand(crop, crop).clone(), persistent=False)
@@ -91,8 +116,10 @@ class ProjectedMap(nn.Module):
     def frame_features(self, trunk: torch.Tensor) -> torch.Tensor:
         """(B * P * P, C) features of the grid points (row-major per image) from the visual trunk's
         (B, F, h, w) output."""
-        up = F.interpolate(self.features(trunk), size=(self.points, self.points), mode="bilinear", align_corners=False)
-        return up.permute(0, 2, 3, 1).reshape(-1, self.channels)
+        feats = self.features(trunk)
+        grid = self.trunk_grid.expand(len(feats), -1, -1, -1)
+        at_points = F.grid_sample(feats, grid, mode="bilinear", padding_mode="border", align_corners=True)
+        return at_points.permute(0, 2, 3, 1).reshape(-1, self.channels)
 
     def _world_cells(self, ahead, left, valid, pose):
         """(B, P * P) flat map cells of the points (0 where they project nothing) and the validity."""

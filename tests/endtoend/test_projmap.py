@@ -7,7 +7,7 @@ import math
 import pytest
 import torch
 
-from activenav.endtoend.nets import MULTION_MAP_CELLS, NavNet, NavNetConfig
+from activenav.endtoend.nets import MULTION_MAP_CELLS, NavNet, NavNetConfig, frame_geometry
 from activenav.endtoend.projmap import ProjectedMap
 
 CELLS, RES_M, CROP = 80, 0.6, 25
@@ -16,7 +16,7 @@ MID = CROP // 2
 
 def projected_map(channels: int = 4) -> ProjectedMap:
     torch.manual_seed(0)
-    return ProjectedMap(32, channels, CELLS, RES_M, CROP, 16, 64, 64, 79.0, 0.5, 5.0)
+    return ProjectedMap(32, channels, CELLS, RES_M, CROP, 16, 64, frame_geometry(NavNetConfig(), 4))
 
 
 def wall(depth_m: float) -> torch.Tensor:
@@ -30,8 +30,8 @@ def test_a_wall_ahead_lands_in_the_cells_the_pinhole_model_gives():
     ahead, left, valid = m.ground_points(wall(3.0))
     assert valid.all() and torch.allclose(ahead, torch.full_like(ahead, code * 5.0 / 255))
     f = 32 / math.tan(math.radians(39.5))  # 64 px, 79 deg
-    # grid point j looks through pixel 4 j + 2: left = -(u + 0.5 - 32) / f * depth
-    expected_left = torch.tensor([-(4 * j + 2 + 0.5 - 32) / f * 3.0 for j in range(16)])
+    # grid point j looks through pixel u = 4 j + 2, whose ray the raycaster casts at -(u - 32) / f
+    expected_left = torch.tensor([-(4 * j + 2 - 32) / f * 3.0 for j in range(16)])
     torch.testing.assert_close(left[0, 5], expected_left)
     # facing +y from the origin: the wall is the row 3 m up, x = -left
     cells, ok = m._world_cells(ahead, left, valid, torch.tensor([[0.0, 0.0, math.pi / 2, math.pi / 2]]))
@@ -39,6 +39,26 @@ def test_a_wall_ahead_lands_in_the_cells_the_pinhole_model_gives():
     rows, cols = cells[0] // CELLS, cells[0] % CELLS
     assert set(rows.tolist()) == {math.floor(3.0 / RES_M) + CELLS // 2}
     assert set(cols.tolist()) == {math.floor(-x / RES_M) + CELLS // 2 for x in expected_left.tolist()}
+
+
+def test_each_point_takes_the_features_of_the_receptive_fields_centred_near_it():
+    """The encoder's 4 x 4 cells see pixels [8 j, 8 j + 36): centres 18, 26, 34, 42. A feature in
+    cell column 1 only reaches the grid points (pixels 4 i + 2, centres 4 i + 2.5) within 8 px of
+    26, linearly; points left of 18 or right of 42 take the edge columns' features."""
+    m = projected_map(channels=1)
+    with torch.no_grad():
+        m.features[0].weight.zero_()
+        m.features[0].weight[0, 0] = 1.0
+        m.features[0].bias.zero_()
+    trunk = torch.zeros(1, 32, 4, 4)
+    trunk[0, 0, :, 1] = 1.0
+    at_points = m.frame_features(trunk).view(16, 16)
+    centres = torch.arange(16) * 4 + 2.5
+    expected = (1.0 - (centres - 26.0).abs() / 8.0).clamp(min=0.0)
+    torch.testing.assert_close(at_points, expected.expand(16, 16))
+    trunk[0, 0, :, 1], trunk[0, 0, :, 0] = 0.0, 1.0
+    at_points = m.frame_features(trunk).view(16, 16)[0]
+    assert (at_points[centres <= 18] == 1.0).all() and (at_points[centres >= 26] == 0.0).all()
 
 
 def test_without_a_return_nothing_is_projected():
