@@ -245,7 +245,7 @@ def build_parser() -> argparse.ArgumentParser:
     tn.add_argument("--num-goals", type=_positive_int, default=3, help="goals per training episode (default 3)")
     tn.add_argument("--entropy-coef", type=_non_negative_float, default=0.01, help="entropy bonus weight (MultiON: 0.01)")
     tn.add_argument("--init-from", type=_existing_path, default=None, metavar="FIXED_MODEL",
-                    help="with --camera joint: start the joint network as this fixed-camera ddppo model (its "
+                    help="with --camera joint: start the joint network as this fixed-camera model of --agent (its "
                          "actions mapped as the official code does, the camera variants less likely; "
                          "default: a fresh network)")
 

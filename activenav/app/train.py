@@ -175,9 +175,8 @@ def train_nav_command(args: argparse.Namespace) -> int:
         from activenav.endtoend.observation import E2E_ROBOT
         from activenav.io.model_files import file_digest
 
-        if args.camera != "joint" or args.agent != "ddppo":
-            raise InputError("--init-from", f"starts a joint ddppo network from a fixed-camera one; --agent is "
-                                            f"{args.agent}, --camera {args.camera}")
+        if args.camera != "joint":
+            raise InputError("--init-from", f"starts a joint network from a fixed-camera model; --camera is {args.camera}")
         init_from = load_setting_model(args.agent, "fixed", args.init_from, E2E_ROBOT)
         settings["init_from_sha256"] = file_digest(args.init_from)
     done_steps = _prepare_run(args, settings, read_nav_checkpoint)

@@ -283,26 +283,29 @@ e^-3, the two camera variants of a motion take ~9% of its probability at the sta
 @torch.no_grad()
 def joint_from_fixed(fixed: NavNet) -> NavNet:
     """A joint-action network that starts as the fixed-camera network `fixed` (its warm start,
-    `train-nav --camera joint --init-from`): the same encoder, embeddings, GRU and critic; joint
-    action FIXED_TO_JOINT[a] takes the actor row and the previous-action embedding of fixed action
-    a, the other joint actions of the same body motion the same row with
+    `train-nav --camera joint --init-from`): the same encoder, embeddings, map (multion), GRU and
+    critic; joint action FIXED_TO_JOINT[a] takes the actor row and the previous-action embedding
+    of fixed action a, the other joint actions of the same body motion the same row with
     `CAMERA_VARIANT_LOGIT_OFFSET` added to its bias and that motion's embedding; the camera-offset
-    input starts unread (its GRU input weights zero). So, fed the same frames and the joint
-    counterparts of the same previous actions, it has the fixed network's recurrent state and
+    input starts unread (its GRU input weights zero). So, fed the same frames (and poses) and the
+    joint counterparts of the same previous actions, it has the fixed network's recurrent state and
     value, and its logits of the FIXED_TO_JOINT actions are the fixed network's."""
     c = fixed.config
-    if (c.agent, c.camera, c.views, c.camera_offsets) != ("ddppo", "fixed", ("front",), 0):
-        raise ValueError("a joint network starts from a one-view fixed-camera ddppo network")
+    if (c.camera, c.views, c.camera_offsets) != ("fixed", ("front",), 0):
+        raise ValueError("a joint network starts from a one-view fixed-camera network")
     joint = NavNet(NavNetConfig(**{**asdict(c), "camera": "joint", "num_actions": ACTION_SPACES["joint"],
                                    "camera_offsets": offset_bins("joint")}))
-    for name in ("encoder", "goal_embed", "critic"):
+    for name in ("encoder", "goal_embed", "critic", *(("map",) if c.map_cells else ())):
         getattr(joint, name).load_state_dict(getattr(fixed, name).state_dict())
     joint.gru.weight_hh.copy_(fixed.gru.weight_hh)
     joint.gru.bias_ih.copy_(fixed.gru.bias_ih)
     joint.gru.bias_hh.copy_(fixed.gru.bias_hh)
-    width = fixed.gru.weight_ih.shape[1]  # the fixed network's inputs come first; the offset's after
+    # GRU inputs (encode, forward_obs): visual, goal, action, [offset, joint only], [map, multion]
+    width = fixed.gru.weight_ih.shape[1] - (c.map_features if c.map_cells else 0)
     joint.gru.weight_ih.zero_()
-    joint.gru.weight_ih[:, :width] = fixed.gru.weight_ih
+    joint.gru.weight_ih[:, :width] = fixed.gru.weight_ih[:, :width]
+    if c.map_cells:
+        joint.gru.weight_ih[:, -c.map_features:] = fixed.gru.weight_ih[:, width:]
     for j, (nav, _) in enumerate(JOINT_ACTIONS):
         source = int(nav)  # the fixed-camera action of the same body motion (actions.simulator_action)
         variant = FIXED_TO_JOINT[nav] != j

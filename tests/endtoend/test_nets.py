@@ -137,15 +137,17 @@ def _saved(tmp_path, net):
     return tmp_path / "good.pt"
 
 
-def test_a_joint_network_started_from_a_fixed_one_acts_as_it():
-    """joint_from_fixed: fed the same frames, the joint counterparts of the same previous actions
-    and any camera offset, the warm-started joint network has the fixed one's state and value; its
-    logits of the official code's fixed-camera actions (0, 1, 5, 9) are the fixed network's, and
-    the two camera variants of each body motion sit exactly 3 below it (~9% of its mass together)."""
+@pytest.mark.parametrize("agent", ["ddppo", "multion"])
+def test_a_joint_network_started_from_a_fixed_one_acts_as_it(agent):
+    """joint_from_fixed: fed the same frames (and poses: multion's map), the joint counterparts of
+    the same previous actions and any camera offset, the warm-started joint network has the fixed
+    one's state and value; its logits of the official code's fixed-camera actions (0, 1, 5, 9) are
+    the fixed network's, and the two camera variants of each body motion sit exactly 3 below it
+    (~9% of its mass together)."""
     from activenav.endtoend.actions import FIXED_TO_JOINT
-    from activenav.endtoend.nets import CAMERA_VARIANT_LOGIT_OFFSET, joint_from_fixed
+    from activenav.endtoend.nets import CAMERA_VARIANT_LOGIT_OFFSET, MULTION_MAP_CELLS, joint_from_fixed
 
-    fixed = built(3)
+    fixed = built(3, NavNetConfig(agent=agent, map_cells=MULTION_MAP_CELLS if agent == "multion" else 0))
     with torch.no_grad():  # non-zero biases, as after training
         for p in fixed.parameters():
             p.add_(0.05 * torch.randn(p.shape, generator=torch.Generator().manual_seed(p.numel())))
@@ -153,6 +155,8 @@ def test_a_joint_network_started_from_a_fixed_one_acts_as_it():
     assert joint.config.camera == "joint" and joint.config.num_actions == 10 and joint.config.camera_offsets == 12
     t, n = 7, 3
     obs = observations(t, n, seed=5)
+    if agent == "multion":
+        obs["pose"] = torch.randn(t, n, 4, generator=torch.Generator().manual_seed(4))
     masks = torch.ones(t, n)
     masks[3, 1] = 0.0  # an episode start inside the sequence
     to_joint = torch.tensor([FIXED_TO_JOINT[nav] for nav in sorted(FIXED_TO_JOINT)])
