@@ -33,15 +33,28 @@ def test_forward_is_deterministic_under_a_seed():
     assert out_a[0].shape == (5, 3, 4) and out_a[1].shape == (5, 3) and out_a[2].shape == (3, 256)
 
 
-def test_a_sequence_equals_its_steps_and_masks_reset_the_state():
-    net = built(1, NavNetConfig(camera="joint", num_actions=10, views=("front", "left", "right", "back")))
+@pytest.mark.parametrize("agent", ["ddppo", "multion"])
+def test_a_sequence_equals_its_steps_and_masks_reset_the_state(agent):
+    """The PPO update's sequence path equals the rollout's step-by-step path (the GRU and, multion,
+    the projected map of its recurrent state), and an episode start cuts off the state before it."""
+    from activenav.endtoend.nets import MULTION_MAP_CELLS
+
+    if agent == "ddppo":
+        net = built(1, NavNetConfig(camera="joint", num_actions=10, views=("front", "left", "right", "back")))
+    else:
+        net = built(1, NavNetConfig(agent="multion", map_cells=MULTION_MAP_CELLS, camera="joint", num_actions=10))
     t, n = 6, 2
-    obs = observations(t, n, views=4)
+    obs = observations(t, n, views=len(net.config.views))
     obs["prev_action"] = torch.randint(0, 10, (t, n))
+    if agent == "multion":
+        obs["pose"] = torch.randn(t, n, 4, generator=torch.Generator().manual_seed(2))
     masks = torch.ones(t, n)
     masks[3, 1] = 0.0  # env 1 starts an episode at step 3
-    h0 = torch.randn(n, 256)
+    h0 = torch.rand_like(net.initial_state(n))
     logits, values, h = net.forward_obs(obs, h0, masks)
+    if agent == "multion":  # the GRU's 256 values, then the 16 x 80 x 80 map, which the frames wrote into
+        assert h.shape == (n, 256 + 16 * 80 * 80) and not net.initial_state(n).any()
+        assert (h[1, 256:] > 0).sum() > 100 and (h[1, 256:] != h0[1, 256:]).any()
     hs, step_logits = h0, []
     for i in range(t):
         lo, _, hs = net.forward_obs({k: v[i : i + 1] for k, v in obs.items()}, hs, masks[i : i + 1])
@@ -49,7 +62,7 @@ def test_a_sequence_equals_its_steps_and_masks_reset_the_state():
     torch.testing.assert_close(torch.stack(step_logits), logits, rtol=1e-5, atol=1e-6)
     torch.testing.assert_close(hs, h, rtol=1e-5, atol=1e-6)
     # after the reset, env 1's outputs do not depend on its state before
-    other = net.forward_obs(obs, h0 + torch.randn(n, 256), masks)[0]
+    other = net.forward_obs(obs, h0 + torch.rand_like(h0), masks)[0]
     torch.testing.assert_close(other[3:, 1], logits[3:, 1], rtol=1e-5, atol=1e-6)
     assert not torch.allclose(other[:3, 1], logits[:3, 1])
 

@@ -1,13 +1,13 @@
 """The multion agent's projected feature map: points land where the pinhole geometry puts them,
 the crop turns with the body, the map remembers earlier frames (without differentiating them) and
-forgets them at an episode start; a sequence equals its steps."""
+forgets them at an episode start (the whole network's sequence = steps: tests/endtoend/test_nets.py)."""
 
 import math
 
 import pytest
 import torch
 
-from activenav.endtoend.nets import MULTION_MAP_CELLS, NavNet, NavNetConfig, frame_geometry
+from activenav.endtoend.nets import NavNetConfig, frame_geometry
 from activenav.endtoend.projmap import ProjectedMap
 
 CELLS, RES_M, CROP = 80, 0.6, 25
@@ -87,40 +87,6 @@ def test_the_crop_turns_with_the_body(yaw_rad, cell):
     maps[0, :, CELLS // 2 + 5, CELLS // 2] = 1.0  # the cell whose centre is (0.3, 3.3)
     crop = m._sample_crop(maps, torch.tensor([[0.3, 0.3, yaw_rad, 0.0]]))[0, 0]
     assert crop[cell] == pytest.approx(1.0, abs=1e-5) and crop.sum() == pytest.approx(1.0, abs=1e-4)
-
-
-def multion(seed: int = 0) -> NavNet:
-    torch.manual_seed(seed)
-    return NavNet(NavNetConfig(agent="multion", map_cells=MULTION_MAP_CELLS))
-
-
-def observations(t: int, n: int, depth: torch.Tensor | None = None) -> dict:
-    g = torch.Generator().manual_seed(1)
-    d = torch.randint(30, 250, (t, n, 1, 64, 64), generator=g, dtype=torch.uint8) if depth is None else depth
-    return {"depth": d, "goal_mask": (torch.rand(t, n, 1, 64, 64, generator=g) < 0.05).to(torch.uint8),
-            "goal": torch.randint(0, 8, (t, n), generator=g), "prev_action": torch.randint(0, 4, (t, n), generator=g),
-            "pose": torch.randn(t, n, 4, generator=g)}
-
-
-def test_a_sequence_equals_its_steps_and_an_episode_start_clears_the_map():
-    net = multion()
-    t, n = 6, 2
-    obs, masks = observations(t, n), torch.ones(t, n)
-    masks[3, 1] = 0.0
-    h0 = net.initial_state(n)
-    assert h0.shape == (n, 256 + 16 * 80 * 80) and not h0.any()
-    logits, values, h = net.forward_obs(obs, h0, masks)
-    assert h[:, 256:].gt(0).sum() > 100  # the frames were written into the map
-    hs, steps = h0, []
-    for i in range(t):
-        lo, _, hs = net.forward_obs({k: v[i : i + 1] for k, v in obs.items()}, hs, masks[i : i + 1])
-        steps.append(lo[0])
-    torch.testing.assert_close(torch.stack(steps), logits, rtol=1e-5, atol=1e-6)
-    torch.testing.assert_close(hs, h, rtol=1e-5, atol=1e-6)
-    # another map (and GRU state) before the sequence changes env 1's outputs until its episode starts
-    other = net.forward_obs(obs, h0 + torch.rand_like(h0), masks)[0]
-    torch.testing.assert_close(other[3:, 1], logits[3:, 1], rtol=1e-5, atol=1e-6)
-    assert not torch.allclose(other[:3, 1], logits[:3, 1])
 
 
 def test_the_map_remembers_a_frame_but_is_not_differentiated_through_it():
