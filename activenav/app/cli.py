@@ -233,7 +233,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="put the --workers env workers on Ray actors: a local Ray instance, or the cluster at "
                          "ADDRESS (as for eval); the same envs and results; needs pip install 'activenav[ray]'")
 
-    tn = sub.add_parser("train-nav", help="train an end-to-end navigation agent with PPO (no map, no planner; resumable)")
+    tn = sub.add_parser("train-nav", help="train an end-to-end navigation agent with PPO (no planner; resumable)")
     _add_ppo_run_args(tn, 2_000_000)
     tn.add_argument("--agent", choices=tuple(registry.END_TO_END_AGENTS), default="ddppo",
                     help="ddppo: the DD-PPO no-map agent (depth + goal mask -> CNN, goal and previous-action "

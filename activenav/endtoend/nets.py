@@ -151,23 +151,15 @@ class NavNetConfig:
         if unknown or len(set(values["views"])) != len(values["views"]) or values["views"][0] != "front":
             raise CheckpointError(source, f"net_config views {list(values['views'])} are not distinct names of "
                                           f"{', '.join(VIEW_OFFSETS_RAD)}, front first")
-        config = cls(**values)
-        try:
-            config.check_map()
-        except ValueError as err:
-            raise CheckpointError(source, f"net_config: {err}") from None
-        return config
+        return cls(**values)  # settings that build no network (a map on a ddppo agent...): load_nav_net refuses them
 
     def check_map(self) -> None:
-        """ValueError unless the map settings fit the agent: a multion agent has a map (on its one
-        view, an odd crop no larger than an even map), a ddppo agent none."""
+        """ValueError unless the map fits the agent: a multion agent has a map, of its one view (the
+        map's own sizes: `projmap.ProjectedMap`), a ddppo agent none."""
         if (self.agent == "multion") != (self.map_cells > 0):
             raise ValueError(f"agent {self.agent} with a map of {self.map_cells} cells (multion has a map, ddppo none)")
-        if self.map_cells and (self.views != ("front",) or self.map_cells % 2 or self.map_crop % 2 == 0
-                               or self.map_crop > self.map_cells or self.image_px % self.map_points):
-            raise ValueError(f"a {self.map_cells}-cell map with a {self.map_crop}-cell crop and {self.map_points} "
-                             f"points of {self.image_px} px images on views {list(self.views)}: the map needs one "
-                             "view, an even side, an odd crop no larger and points dividing the image")
+        if self.map_cells and self.views != ("front",):
+            raise ValueError(f"a map of views {list(self.views)}: the map agent maps its one view")
 
 
 def frame_geometry(c: NavNetConfig, trunk_cells: int) -> FrameGeometry:

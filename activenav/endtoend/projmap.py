@@ -68,9 +68,9 @@ class ProjectedMap(nn.Module):
                  features: int, frame: FrameGeometry):
         super().__init__()
         image_px = len(frame.left_per_m)
-        if crop % 2 == 0 or crop > cells or image_px % points:
-            raise ValueError(f"map crop {crop} must be odd and at most the map's {cells} cells; {points} points "
-                             f"must divide {image_px} px")
+        if cells % 2 or crop % 2 == 0 or crop > cells or image_px % points:
+            raise ValueError(f"a {cells}-cell map with a {crop}-cell crop and {points} points of {image_px} px "
+                             "images: the map needs an even side, an odd crop no larger and points dividing the image")
         self.channels, self.cells, self.resolution_m, self.crop, self.points = channels, cells, resolution_m, crop, points
         self.features = nn.Sequential(nn.Conv2d(in_channels, channels, 1), nn.ReLU(inplace=True))
         layers, c_in, size = [], channels, crop
@@ -123,9 +123,8 @@ class ProjectedMap(nn.Module):
 
     def _world_cells(self, ahead, left, valid, pose):
         """(B, P * P) flat map cells of the points (0 where they project nothing) and the validity."""
-        yaw = pose[:, 3, None, None]
-        x = pose[:, 0, None, None] + ahead * torch.cos(yaw) - left * torch.sin(yaw)
-        y = pose[:, 1, None, None] + ahead * torch.sin(yaw) + left * torch.cos(yaw)
+        x, y = _turned(ahead, left, pose[:, 3, None, None])  # the camera's heading
+        x, y = pose[:, 0, None, None] + x, pose[:, 1, None, None] + y
         half = self.cells // 2
         col = torch.floor(x / self.resolution_m).long() + half
         row = torch.floor(y / self.resolution_m).long() + half
@@ -134,9 +133,7 @@ class ProjectedMap(nn.Module):
 
     def _crop_cells(self, ahead, left, valid, pose):
         """(B, P * P) flat crop cells of the points (0 where outside) and the validity."""
-        turn = (pose[:, 3] - pose[:, 2])[:, None, None]  # camera heading relative to the body
-        fwd = ahead * torch.cos(turn) - left * torch.sin(turn)
-        lft = ahead * torch.sin(turn) + left * torch.cos(turn)
+        fwd, lft = _turned(ahead, left, (pose[:, 3] - pose[:, 2])[:, None, None])  # camera heading on the body's
         m = self.crop // 2
         row = torch.floor(m - fwd / self.resolution_m + 0.5).long()
         col = torch.floor(m - lft / self.resolution_m + 0.5).long()
@@ -145,10 +142,8 @@ class ProjectedMap(nn.Module):
 
     def _sample_crop(self, maps: torch.Tensor, pose: torch.Tensor) -> torch.Tensor:
         """(B, C, crop, crop) egocentric crops of (B, C, cells, cells) maps at the body poses."""
-        yaw = pose[:, 2, None, None]
-        ahead, left = self.crop_ahead_m, self.crop_left_m
-        x = pose[:, 0, None, None] + ahead * torch.cos(yaw) - left * torch.sin(yaw)
-        y = pose[:, 1, None, None] + ahead * torch.sin(yaw) + left * torch.cos(yaw)
+        x, y = _turned(self.crop_ahead_m, self.crop_left_m, pose[:, 2, None, None])  # the body's heading
+        x, y = pose[:, 0, None, None] + x, pose[:, 1, None, None] + y
         scale = 2.0 / (self.resolution_m * self.cells)  # grid_sample's [-1, 1] over the map's width
         grid = torch.stack([x * scale, y * scale], dim=-1)
         return F.grid_sample(maps, grid, mode="bilinear", padding_mode="zeros", align_corners=False)
@@ -184,6 +179,13 @@ class ProjectedMap(nn.Module):
         frame, _ = _mean_into(t_len * n * k * k, frame_rows, points[in_crop.flatten()])
         frame = frame.view(t_len * n, k, k, c).permute(0, 3, 1, 2)  # channels-last strides, as `before`
         return self.encoder(torch.maximum(before, frame)), maps.reshape(n, -1)
+
+
+def _turned(ahead: torch.Tensor, left: torch.Tensor, angle_rad: torch.Tensor):
+    """(x, y) of offsets `ahead` / `left` of a frame whose forward axis points `angle_rad`
+    anticlockwise of x (broadcast)."""
+    cos, sin = torch.cos(angle_rad), torch.sin(angle_rad)
+    return ahead * cos - left * sin, ahead * sin + left * cos
 
 
 def _mean_into(rows: int, index: torch.Tensor, values: torch.Tensor):
