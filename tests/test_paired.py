@@ -121,3 +121,23 @@ def test_report_pairs_a_source_spelt_two_ways(tmp_path, capsys, monkeypatch):
                                                          run=dict(RUN, source=str(tmp_path / "other")))) + "\n")
     with pytest.raises(InputError, match="other settings"):
         report_command(_args(runs))
+
+
+def test_report_against_run_pairs_the_same_method_across_folders(tmp_path, capsys):
+    """Two models of one agent evaluated into two folders: each method of the second folder is
+    paired with itself in the first (the same method in one folder twice is still refused)."""
+    old, new = tmp_path / "old", tmp_path / "new"
+    old.mkdir(), new.mkdir()
+    (old / "ddppo-fixed.jsonl").write_text("".join(json.dumps(rec(i, "ddppo", "fixed", s)) + "\n"
+                                                   for i, s in enumerate([0.2, 0.4])))
+    (new / "ddppo-fixed.jsonl").write_text("".join(json.dumps(rec(i, "ddppo", "fixed", s)) + "\n"
+                                                   for i, s in enumerate([0.5, 0.7, 0.9])))
+    out = tmp_path / "runs.md"
+    assert report_command(_args([old, new], against="run", out=out)) == 0
+    lines = out.read_text().splitlines()
+    first = next(line for line in lines if line.startswith(f"| ddppo+fixed ({old})"))
+    second = next(line for line in lines if line.startswith(f"| ddppo+fixed ({new})"))
+    assert "| 2 | 100.0 | 30.0 | — | — |" in first
+    assert "| 3 | 100.0 | 70.0 | +0.0 [+0.0, +0.0] (n=2) | +30.0 [+30.0, +30.0] (n=2) |" in second  # episodes 0, 1
+    with pytest.raises(InputError, match="holds ddppo\\+fixed 3-ON results too"):
+        report_command(_args([old, new], out=out))  # --against camera: one method in two folders is ambiguous

@@ -201,8 +201,9 @@ def build_parser() -> argparse.ArgumentParser:
     rp = sub.add_parser("report", help="Table D and paired differences of eval runs (same episodes, 95%% intervals)")
     rp.add_argument("run_dir", type=Path, nargs="+",
                     help="eval --out folder(s) (their <planner>-<camera>.jsonl files), e.g. one per m-ON")
-    rp.add_argument("--against", choices=("camera", "planner"), default="camera",
-                    help="compare each method with the same planner's reference camera, or the reference planner")
+    rp.add_argument("--against", choices=("camera", "planner", "run"), default="camera",
+                    help="compare each method with the same planner's reference camera, the reference planner, "
+                         "or (run) the same method in the first RUN_DIR, e.g. two models of one agent")
     rp.add_argument("--reference-camera", choices=CAMERAS, default="fixed", help="camera compared against")
     rp.add_argument("--reference-planner", choices=PLANNERS, default="fbe", help="planner compared against")
     rp.add_argument("--seed", type=_non_negative_int, default=0, help="seed of the bootstrap resampling")

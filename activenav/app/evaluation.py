@@ -218,16 +218,18 @@ def execute(jobs: list[EvalJob], setup: EvalSetup, workers: int | None, on_recor
 def report_command(args: argparse.Namespace) -> int:
     """`activenav report RUN_DIR [RUN_DIR ...]`: Table D and the paired-difference tables of the
     eval runs in one or more folders (e.g. one per m-ON). Every run must hold the same settings
-    except the number of goals, and no two folders the same method at the same m-ON."""
-    from activenav.app.paired import paired_table
+    except the number of goals, and no two folders the same method at the same m-ON (with
+    --against run, each folder's methods are paired with the same methods in the first folder)."""
+    from activenav.app.paired import paired_runs_table, paired_table
 
-    records, runs, owners = [], {}, {}
+    runs, owners, per_dir = {}, {}, []
     for run_dir in args.run_dir:
         if not run_dir.is_dir():
             raise InputError(run_dir, "not a folder of eval results")
         files = sorted(run_dir.glob("*.jsonl"))
         if not files:
             raise InputError(run_dir, "holds no <planner>-<camera>.jsonl results of activenav eval")
+        in_dir = []
         for path in files:
             found, _ = read_records(path)
             for record in found.values():
@@ -237,18 +239,23 @@ def report_command(args: argparse.Namespace) -> int:
                 run["source"] = source_key(run.get("source"))
                 runs.setdefault(json.dumps(run, sort_keys=True), path)
                 key = (record["planner"], record["camera"], goals if goals is not None else record["num_goals"])
-                if owners.setdefault(key, path) != path:
-                    raise InputError(path, f"{owners[key]} holds {key[0]}+{key[1]} {key[2]}-ON results too: "
+                owner = owners.setdefault((run_dir, *key) if args.against == "run" else key, path)
+                if owner != path:
+                    raise InputError(path, f"{owner} holds {key[0]}+{key[1]} {key[2]}-ON results too: "
                                            "give each method and m-ON once")
-            records.extend(found.values())
+            in_dir.extend(found.values())
+        per_dir.append((str(run_dir), in_dir))
     if len(runs) > 1:
         first, second = list(runs.values())[:2]
         raise InputError(second, f"holds runs with other settings than {first}: paired differences need the "
                                  "same episodes")
-    summary = summarise(records, BootstrapConfig(seed=args.seed))
-    paired = paired_table(records, args.against, args.reference_camera, args.reference_planner,
-                          BootstrapConfig(seed=args.seed))
-    text = f"## Table D\n\n{table_d(summary)}\n\n## Paired differences\n\n{paired}"
+    config = BootstrapConfig(seed=args.seed)
+    if args.against == "run":
+        text = f"## Paired differences with the first folder\n\n{paired_runs_table(per_dir, config)}"
+    else:
+        records = [r for _, in_dir in per_dir for r in in_dir]
+        paired = paired_table(records, args.against, args.reference_camera, args.reference_planner, config)
+        text = f"## Table D\n\n{table_d(summarise(records, config))}\n\n## Paired differences\n\n{paired}"
     print(text)
     out = args.out if args.out is not None else args.run_dir[0] / f"paired_{args.against}.md"
     names = ", ".join(d.name for d in args.run_dir)

@@ -8,7 +8,8 @@ Pairing removes the episode-to-episode variance the two methods share, which unp
 of each mean would double count.
 
 References: a camera policy is compared with the same planner's fixed camera, a planner with FBE
-under the same camera (both configurable). Besides the metrics, the rows give the diagnostics
+under the same camera (both configurable), or a method with itself in another run folder (two
+models of one agent, evaluated apart: `paired_runs_table`). Besides the metrics, the rows give the diagnostics
 the active-camera issue reads: collisions per episode, metres walked and the explored area after
 10 and 50 steps.
 """
@@ -65,6 +66,35 @@ def _pct(value: float) -> str:
     return f"{100 * value:+.1f}"
 
 
+def _header(m: int, what: str, ref_name: str) -> list[str]:
+    diff_titles = [f"{METRIC_TITLES[k]} − {ref_name} [95% CI]" for k in PAIRED_METRICS]
+    explored_title = "explored m² @" + " / @".join(str(s) for s in EXPLORED_AT_STEPS) + " steps"
+    return [f"**{m}-ON**, paired against {what}", "",
+            "| method | episodes | " + " | ".join(METRIC_TITLES[k] for k in PAIRED_METRICS) + " | "
+            + " | ".join(diff_titles) + f" | collisions / ep | walked m | {explored_title} |",
+            "|---|---:|" + "---:|" * (2 * len(PAIRED_METRICS) + 3)]
+
+
+def _row(label: str, episodes: dict[int, dict], reference: dict[int, dict] | None, config: BootstrapConfig) -> str:
+    """One table row: means of `episodes`, their paired differences with `reference` (— without one)."""
+    rows = list(episodes.values())
+    means = [f"{100 * np.mean([r[k] for r in rows]):.1f}" for k in PAIRED_METRICS]
+    diffs = []
+    for k in PAIRED_METRICS:
+        result = None if reference is None else paired_difference(episodes, reference, k, config)
+        diffs.append("—" if result is None else
+                     f"{_pct(result[1]['mean'])} [{_pct(result[1]['low'])}, {_pct(result[1]['high'])}]"
+                     f" (n={result[0]})")
+    explored = " / ".join(f"{np.mean([explored_at(r, s) for r in rows]):.1f}" for s in EXPLORED_AT_STEPS)
+    return (f"| {label} | {len(rows)} | " + " | ".join(means) + " | " + " | ".join(diffs)
+            + f" | {np.mean([r['collisions'] for r in rows]):.2f} | "
+            f"{np.mean([r['walked_m'] for r in rows]):.1f} | {explored} |")
+
+
+FOOTNOTE = ("\n\nDifferences in percentage points, per episode on the episodes both methods ran, with 95% "
+            "percentile-bootstrap intervals over episodes.")
+
+
 def paired_table(records: Sequence[dict], against: str = "camera", reference_camera: str = "fixed",
                  reference_planner: str = "fbe", config: BootstrapConfig = BootstrapConfig()) -> str:
     """Markdown table per m-ON: each method's Success and SPL (percent), their paired differences
@@ -74,31 +104,29 @@ def paired_table(records: Sequence[dict], against: str = "camera", reference_cam
         raise ValueError(f"against must be 'camera' or 'planner', got {against!r}")
     groups = by_method_and_m(records)
     ref_name = reference_camera if against == "camera" else reference_planner
-    diff_titles = [f"{METRIC_TITLES[k]} − {ref_name} [95% CI]" for k in PAIRED_METRICS]
-    explored_title = "explored m² @" + " / @".join(str(s) for s in EXPLORED_AT_STEPS) + " steps"
     parts = []
     for m in sorted({m for _, m in groups}):
-        lines = [f"**{m}-ON**, paired against the {against} `{ref_name}`", "",
-                 "| method | episodes | " + " | ".join(METRIC_TITLES[k] for k in PAIRED_METRICS) + " | "
-                 + " | ".join(diff_titles) + f" | collisions / ep | walked m | {explored_title} |",
-                 "|---|---:|" + "---:|" * (2 * len(PAIRED_METRICS) + 3)]
+        lines = _header(m, f"the {against} `{ref_name}`", ref_name)
         for (method, mm), episodes in sorted(groups.items()):
-            if mm != m:
-                continue
-            rows = list(episodes.values())
-            means = [f"{100 * np.mean([r[k] for r in rows]):.1f}" for k in PAIRED_METRICS]
-            ref = reference_of(method, against, reference_camera, reference_planner)
-            diffs = []
-            for k in PAIRED_METRICS:
-                result = None if ref is None or (ref, m) not in groups else paired_difference(
-                    episodes, groups[(ref, m)], k, config)
-                diffs.append("—" if result is None else
-                             f"{_pct(result[1]['mean'])} [{_pct(result[1]['low'])}, {_pct(result[1]['high'])}]"
-                             f" (n={result[0]})")
-            explored = " / ".join(f"{np.mean([explored_at(r, s) for r in rows]):.1f}" for s in EXPLORED_AT_STEPS)
-            lines.append(f"| {method} | {len(rows)} | " + " | ".join(means) + " | " + " | ".join(diffs)
-                         + f" | {np.mean([r['collisions'] for r in rows]):.2f} | "
-                         f"{np.mean([r['walked_m'] for r in rows]):.1f} | {explored} |")
+            if mm == m:
+                ref = reference_of(method, against, reference_camera, reference_planner)
+                lines.append(_row(method, episodes, groups.get((ref, m)), config))
         parts.append("\n".join(lines))
-    return "\n\n".join(parts) + ("\n\nDifferences in percentage points, per episode on the episodes both "
-                                 "methods ran, with 95% percentile-bootstrap intervals over episodes.")
+    return "\n\n".join(parts) + FOOTNOTE
+
+
+def paired_runs_table(runs: Sequence[tuple[str, Sequence[dict]]], config: BootstrapConfig = BootstrapConfig()) -> str:
+    """The table of `paired_table`, each method of each (label, records) run after the first paired
+    with the same method at the same m-ON in the first run (e.g. two models of one agent)."""
+    groups = [by_method_and_m(records) for _, records in runs]
+    first_label = runs[0][0]
+    parts = []
+    for m in sorted({m for g in groups for _, m in g}):
+        lines = _header(m, f"the same method in `{first_label}`", "first")
+        for (label, _), g in zip(runs, groups):
+            for (method, mm), episodes in sorted(g.items()):
+                if mm == m:
+                    ref = None if g is groups[0] else groups[0].get((method, m))
+                    lines.append(_row(f"{method} ({label})", episodes, ref, config))
+        parts.append("\n".join(lines))
+    return "\n\n".join(parts) + FOOTNOTE
