@@ -126,8 +126,9 @@ def test_a_bad_nav_checkpoint_value_is_refused(capsys):
 
 
 def test_the_shipped_models_are_their_settings_and_their_logs_name_them():
-    """The package's end-to-end models (ddppo's three, multion's fixed-camera one) load as the model
-    of their --camera setting (the eval default), each beside the run settings and log that made it; the joint model's run started
+    """The package's end-to-end models (ddppo's three, multion's fixed-camera one: the eval defaults;
+    the two trained on 3-ON episodes) load as the model of their --camera setting, each beside the
+    run settings and log that made it; the joint model's run started
     from the shipped fixed model, byte for byte."""
     from activenav.endtoend.agent import DATA, load_setting_model, shipped_checkpoint
     from activenav.io.model_files import file_digest
@@ -135,14 +136,16 @@ def test_the_shipped_models_are_their_settings_and_their_logs_name_them():
 
     per_update = PPOConfig().num_envs * PPOConfig().num_steps  # the runs' settings: train-nav's defaults
 
-    for agent, setting in (("ddppo", "fixed"), ("ddppo", "multi-fixed"), ("ddppo", "joint"), ("multion", "fixed")):
-        net = load_setting_model(agent, setting, None, E2E_ROBOT)
+    shipped = [(agent, setting, shipped_checkpoint(agent, setting), 1) for agent, setting in
+               (("ddppo", "fixed"), ("ddppo", "multi-fixed"), ("ddppo", "joint"), ("multion", "fixed"))]
+    shipped += [(agent, "fixed", DATA / f"{agent}_fixed_3on.pt", 3) for agent in ("ddppo", "multion")]
+    for agent, setting, path, goals in shipped:
+        net = load_setting_model(agent, setting, path, E2E_ROBOT)
         assert (net.config.camera, net.config.views) == MODEL_SETTINGS[setting]
         assert bool(net.config.map_cells) == (agent == "multion")
-        stem = shipped_checkpoint(agent, setting).stem
-        run = json.loads((DATA / f"{stem}_run.json").read_text())
-        log = (DATA / f"{stem}_train_log.jsonl").read_text().splitlines()
-        assert (run["agent"], run["camera"], run["num_goals"]) == (agent, setting, 1)
+        run = json.loads((DATA / f"{path.stem}_run.json").read_text())
+        log = (DATA / f"{path.stem}_train_log.jsonl").read_text().splitlines()
+        assert (run["agent"], run["camera"], run["num_goals"]) == (agent, setting, goals)
         assert run["total_steps"] - per_update < json.loads(log[-1])["env_steps"] <= run["total_steps"]
     joint_run = json.loads((DATA / "ddppo_joint_run.json").read_text())
     assert joint_run["init_from_sha256"] == file_digest(shipped_checkpoint("ddppo", "fixed"))
