@@ -2,7 +2,8 @@
 # The end-to-end rows of Tables D, C and A (issue 14) on the house benchmark's test split: the
 # DD-PPO agent with the fixed camera, the naive camera, the separated EXPO camera and (when their
 # models exist) 4 fixed cameras and the joint active camera, and the multion (ProjNeural) agent with
-# the fixed camera when its model exists (paired with ddppo's fixed row), all paired with
+# the fixed, naive and separated cameras when its model exists and the joint one when that model
+# exists (each paired with ddppo's row of the same camera), all paired with
 # the modular rows of scripts/paper_tables.sh (the same episodes: same source, seed and budget).
 # Each eval folder resumes; `activenav report` writes the paired tables.
 #
@@ -14,8 +15,8 @@
 #   NAV_FIXED (environment) the fixed-camera model (default the shipped activenav/data/ddppo_fixed.pt)
 #   NAV_MULTI, NAV_JOINT (environment) the 4-fixed-camera and joint models (default the shipped
 #             activenav/data/ddppo_multi_fixed.pt, ddppo_joint.pt; a row is skipped when its file is absent)
-#   NAV_MULTION (environment) the multion fixed-camera model (default the shipped
-#             activenav/data/multion_fixed.pt; skipped when absent)
+#   NAV_MULTION, NAV_MULTION_JOINT (environment) the multion fixed-camera and joint models (default
+#             the shipped activenav/data/multion_fixed.pt, multion_joint.pt; skipped when absent)
 set -euo pipefail
 n=${1:-200}
 out=${2:-runs/test-e2e}
@@ -33,6 +34,13 @@ add_model() {  # SETTING PATH: the setting's row, when its model file exists
 add_model multi-fixed "${NAV_MULTI:-activenav/data/ddppo_multi_fixed.pt}"
 add_model joint "${NAV_JOINT:-activenav/data/ddppo_joint.pt}"
 multion=${NAV_MULTION:-activenav/data/multion_fixed.pt}
+multion_cameras=(fixed naive separated)
+multion_models=(--nav-checkpoint "fixed=$multion")
+multion_joint=${NAV_MULTION_JOINT:-activenav/data/multion_joint.pt}
+if [ -f "$multion_joint" ]; then
+  multion_cameras+=(joint)
+  multion_models+=(--nav-checkpoint "joint=$multion_joint")
+fi
 workers=${ACTIVENAV_WORKERS:-2}
 
 for m in $goals; do
@@ -40,8 +48,8 @@ for m in $goals; do
   activenav eval --scenes house:test --goals "$m" --episodes "$n" --workers "$workers" --compare \
     --planner ddppo --camera "${cameras[@]}" "${models[@]}" --out "$dir"
   if [ -f "$multion" ]; then
-    activenav eval --scenes house:test --goals "$m" --episodes "$n" --workers "$workers" \
-      --planner multion --camera fixed --nav-checkpoint "fixed=$multion" --out "$dir"
+    activenav eval --scenes house:test --goals "$m" --episodes "$n" --workers "$workers" --compare \
+      --planner multion --camera "${multion_cameras[@]}" "${multion_models[@]}" --out "$dir"
     activenav report "$dir" --against planner --reference-planner ddppo --out "$dir/paired_vs_ddppo.md"
   fi
   activenav report "$dir" --out "$dir/paired_camera.md"
