@@ -84,6 +84,24 @@ def test_compare_prints_table_d_and_one_jsonl_per_method(capsys, tmp_path):
     assert jsonl_indices(tmp_path / "oracle-fixed.jsonl") == jsonl_indices(tmp_path / "oracle-heuristic.jsonl") == [0]
 
 
+def test_the_summary_covers_the_folders_methods_of_the_same_settings(capsys, tmp_path):
+    """A second eval into the folder (another method) keeps the first one's rows in summary.md /
+    .json at the call's episodes; a method run with other settings, or a file that is not results,
+    stays out."""
+    base = ["eval", "--goals", "1", "--max-steps", "5", "--out", str(tmp_path)]
+    assert main([*base, "--planner", "oracle", "--camera", "fixed", "--episodes", "2"]) == 0
+    assert main([*base, "--planner", "oracle", "--camera", "heuristic", "--episodes", "2", "--seed", "3",
+                 "--out", str(tmp_path / "other")]) == 0
+    shutil.copy(tmp_path / "other" / "oracle-heuristic.jsonl", tmp_path)  # seed 3: other episodes
+    (tmp_path / "notes.jsonl").write_text("not results\n")
+    assert main([*base, "--planner", "oracle", "--camera", "random", "--episodes", "1"]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["methods"] == ["oracle+random", "oracle+fixed"]
+    assert summary["summary"]["oracle+fixed"]["1-ON"]["episodes"] == 1  # the call's one episode index
+    assert "| oracle+fixed |" in (tmp_path / "summary.md").read_text()
+    capsys.readouterr()
+
+
 def test_killed_eval_resumes_without_redoing_or_duplicating(tmp_path):
     args = ("eval", "--episodes", 4, "--goals", 1, *FAST, "--max-steps", 30, "--out", "out")
     log = tmp_path / "out" / "oracle-fixed.jsonl"

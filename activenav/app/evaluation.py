@@ -9,6 +9,8 @@ Layout of `--out DIR`:
   with an error instead of mixing results (activenav.app.result_log).
 - `summary.md`, `summary.json`: the tables by m-ON (activenav.app.report), written atomically.
 - `explored_area.png`, `success_vs_budget.png`: the figures.
+Summary and figures cover every method of the folder run with the same settings (at this call's
+episode indices), not only the call's methods.
 
 Episode N of an evaluation is exactly `activenav run --episode N` with the same settings: the same
 suite, the same rng seeded with (seed, N), an agent built the same way (activenav.app.run.build_agent).
@@ -34,7 +36,7 @@ import numpy as np
 
 from activenav import registry
 from activenav.app.report import BootstrapConfig, method_table, report_markdown, summarise, table_d, write_figures
-from activenav.app.result_log import ResultLog, read_records, source_key
+from activenav.app.result_log import ResultLog, other_methods, read_records, source_key
 from activenav.app.run import build_agent
 from activenav.episode_loop import EpisodeResult, run_episode
 from activenav.errors import InputError
@@ -325,7 +327,9 @@ def eval_command(args: argparse.Namespace) -> int:
         for result_log in logs.values():
             result_log.close()
     records = [done[m][i] for m in methods for i in indices]
-    _report(records, setup, methods, out, args)
+    records += other_methods(out, {f"{p}-{c}.jsonl" for p, c in methods}, setup.run_config(), indices,
+                             setup.checkpoint_name)
+    _report(records, setup, len(indices), out, args)
     return 0
 
 
@@ -369,14 +373,17 @@ def _run_with_progress(jobs, setup, workers, total, logs, done, ray_address) -> 
         execute(jobs, setup, workers, on_record, ray_address)
 
 
-def _report(records: list[dict], setup: EvalSetup, methods, out: Path, args: argparse.Namespace) -> None:
+def _report(records: list[dict], setup: EvalSetup, episodes: int, out: Path, args: argparse.Namespace) -> None:
+    """summary.md, summary.json and the figures of `records` (the folder's methods at this call's
+    `episodes` episode indices)."""
+    methods = list(dict.fromkeys((r["planner"], r["camera"]) for r in records))
     summary = summarise(records, BootstrapConfig(seed=args.seed))
     if len(methods) > 1:
         print(table_d(summary))
     else:
         for method, by_m in summary.items():
             print(method_table(method, by_m))
-    title = f"activenav eval: {len(records) // len(methods)} episodes, max_steps {setup.max_steps}, seed {setup.seed}"
+    title = f"activenav eval: {episodes} episodes, max_steps {setup.max_steps}, seed {setup.seed}"
     atomic.write_text(out / "summary.md", report_markdown(summary, title) + "\n")
     payload = {"title": title, "run": setup.run_config(), "methods": [f"{p}+{c}" for p, c in methods],
                "bootstrap": {"resamples": BootstrapConfig().resamples, "level": BootstrapConfig().level, "seed": args.seed},

@@ -124,3 +124,20 @@ def read_records(path: Path) -> tuple[dict[int, dict], int]:
                                    "another --out")
         records.setdefault(index, record)
     return records, len(tail)
+
+
+def other_methods(folder: Path, skip: set[str], run_config: dict, indices, checkpoint: str | None = None) -> list[dict]:
+    """Records of the folder's result files other than those named in `skip`, run with the settings
+    `run_config`, at the episode `indices` (the summary of an eval covers the folder's methods, not
+    only the call's). A file that is not results is left out with a warning."""
+    wanted, found = set(indices), []
+    for path in sorted(folder.glob("*.jsonl")):
+        if path.name in skip:
+            continue
+        try:
+            records, _ = read_records(path)
+        except InputError as err:
+            log.warning("left out of the summary: %s", err)
+            continue
+        found += [r for i, r in sorted(records.items()) if i in wanted and same_run(r, run_config, checkpoint)]
+    return found
