@@ -16,7 +16,8 @@
 #   NAV_MULTI, NAV_JOINT (environment) the 4-fixed-camera and joint models (default the shipped
 #             activenav/data/ddppo_multi_fixed.pt, ddppo_joint.pt; a row is skipped when its file is absent)
 #   NAV_MULTION, NAV_MULTION_JOINT (environment) the multion fixed-camera and joint models (default
-#             the shipped activenav/data/multion_fixed.pt, multion_joint.pt; skipped when absent)
+#             the shipped activenav/data/multion_fixed.pt, multion_joint.pt; skipped when absent, the
+#             joint row also when the fixed model is: its rows are paired with that one's)
 set -euo pipefail
 n=${1:-200}
 out=${2:-runs/test-e2e}

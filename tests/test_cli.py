@@ -93,11 +93,14 @@ def test_the_summary_covers_the_folders_methods_of_the_same_settings(capsys, tmp
     assert main([*base, "--planner", "oracle", "--camera", "heuristic", "--episodes", "2", "--seed", "3",
                  "--out", str(tmp_path / "other")]) == 0
     shutil.copy(tmp_path / "other" / "oracle-heuristic.jsonl", tmp_path)  # seed 3: other episodes
+    shutil.copy(tmp_path / "oracle-fixed.jsonl", tmp_path / "oracle-fixed-kept.jsonl")  # a method twice
     (tmp_path / "notes.jsonl").write_text("not results\n")
+    (tmp_path / "folder.jsonl").mkdir()
     assert main([*base, "--planner", "oracle", "--camera", "random", "--episodes", "1"]) == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["methods"] == ["oracle+random", "oracle+fixed"]
-    assert summary["summary"]["oracle+fixed"]["1-ON"]["episodes"] == 1  # the call's one episode index
+    assert summary["methods"] == ["oracle+random"]  # what this call evaluated
+    assert list(summary["summary"]) == ["oracle+random", "oracle+fixed"]
+    assert summary["summary"]["oracle+fixed"]["1-ON"]["episodes"] == 1  # the call's one index, counted once
     assert "| oracle+fixed |" in (tmp_path / "summary.md").read_text()
     capsys.readouterr()
 

@@ -125,19 +125,38 @@ def test_report_pairs_a_source_spelt_two_ways(tmp_path, capsys, monkeypatch):
 
 def test_report_against_run_pairs_the_same_method_across_folders(tmp_path, capsys):
     """Two models of one agent evaluated into two folders: each method of the second folder is
-    paired with itself in the first (the same method in one folder twice is still refused)."""
+    paired with itself in the first, not with another method there."""
     old, new = tmp_path / "old", tmp_path / "new"
     old.mkdir(), new.mkdir()
-    (old / "ddppo-fixed.jsonl").write_text("".join(json.dumps(rec(i, "ddppo", "fixed", s)) + "\n"
-                                                   for i, s in enumerate([0.2, 0.4])))
-    (new / "ddppo-fixed.jsonl").write_text("".join(json.dumps(rec(i, "ddppo", "fixed", s)) + "\n"
-                                                   for i, s in enumerate([0.5, 0.7, 0.9])))
+
+    def write(folder, planner, camera, spls):
+        (folder / f"{planner}-{camera}.jsonl").write_text(
+            "".join(json.dumps(rec(i, planner, camera, v)) + "\n" for i, v in enumerate(spls)))
+
+    write(old, "ddppo", "fixed", [0.2, 0.4])
+    write(old, "multion", "fixed", [0.9, 0.9])
+    write(new, "ddppo", "fixed", [0.5, 0.7, 0.9])
+    write(new, "ddppo", "naive", [0.1])
     out = tmp_path / "runs.md"
     assert report_command(_args([old, new], against="run", out=out)) == 0
     lines = out.read_text().splitlines()
-    first = next(line for line in lines if line.startswith(f"| ddppo+fixed ({old})"))
-    second = next(line for line in lines if line.startswith(f"| ddppo+fixed ({new})"))
-    assert "| 2 | 100.0 | 30.0 | — | — |" in first
-    assert "| 3 | 100.0 | 70.0 | +0.0 [+0.0, +0.0] (n=2) | +30.0 [+30.0, +30.0] (n=2) |" in second  # episodes 0, 1
+
+    def row(label):
+        return next(line for line in lines if line.startswith(f"| {label}"))
+
+    assert "| 2 | 100.0 | 30.0 | — | — |" in row(f"ddppo+fixed ({old})")
+    # paired on episodes 0 and 1 with old ddppo+fixed (0.2, 0.4), not with multion+fixed (0.9)
+    assert "| 3 | 100.0 | 70.0 | +0.0 [+0.0, +0.0] (n=2) | +30.0 [+30.0, +30.0] (n=2) |" in row(f"ddppo+fixed ({new})")
+    assert "| 1 | 100.0 | 10.0 | — | — |" in row(f"ddppo+naive ({new}, not in first)")
     with pytest.raises(InputError, match="holds ddppo\\+fixed 3-ON results too"):
         report_command(_args([old, new], out=out))  # --against camera: one method in two folders is ambiguous
+    (new / "ddppo-fixed-copy.jsonl").write_text((new / "ddppo-fixed.jsonl").read_text())
+    with pytest.raises(InputError, match="holds ddppo\\+fixed 3-ON results too"):
+        report_command(_args([old, new], against="run", out=out))  # one folder holds it twice
+    for dirs in ([old], [old, tmp_path / "new" / ".." / "old"]):
+        with pytest.raises(InputError, match="two or more different folders"):
+            report_command(_args(dirs, against="run", out=out))
+    (new / "ddppo-fixed-copy.jsonl").unlink()
+    (new / "ddppo-fixed.jsonl").unlink()
+    with pytest.raises(InputError, match="nothing to pair"):
+        report_command(_args([old, new], against="run", out=out))  # ddppo+naive is not in the first

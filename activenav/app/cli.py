@@ -198,7 +198,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--out", type=Path, default=Path("eval-results"),
                     help="folder of the JSONL results, summary.md/.json and figures (reruns resume)")
 
-    rp = sub.add_parser("report", help="Table D and paired differences of eval runs (same episodes, 95%% intervals)")
+    rp = sub.add_parser("report", help="Table D and paired differences of eval runs (same episodes, 95%% intervals; "
+                                       "--against run: the paired differences only)")
     rp.add_argument("run_dir", type=Path, nargs="+",
                     help="eval --out folder(s) (their <planner>-<camera>.jsonl files), e.g. one per m-ON")
     rp.add_argument("--against", choices=("camera", "planner", "run"), default="camera",

@@ -224,6 +224,8 @@ def report_command(args: argparse.Namespace) -> int:
     --against run, each folder's methods are paired with the same methods in the first folder)."""
     from activenav.app.paired import paired_runs_table, paired_table
 
+    if args.against == "run" and len({d.resolve() for d in args.run_dir}) < max(2, len(args.run_dir)):
+        raise InputError("--against run", "pairs the first folder with the others: give two or more different folders")
     runs, owners, per_dir = {}, {}, []
     for run_dir in args.run_dir:
         if not run_dir.is_dir():
@@ -253,7 +255,11 @@ def report_command(args: argparse.Namespace) -> int:
                                  "same episodes")
     config = BootstrapConfig(seed=args.seed)
     if args.against == "run":
-        text = f"## Paired differences with the first folder\n\n{paired_runs_table(per_dir, config)}"
+        try:
+            table = paired_runs_table(per_dir, config)
+        except ValueError as err:
+            raise InputError(args.run_dir[1], str(err)) from None
+        text = f"## Paired differences with the first folder\n\n{table}"
     else:
         records = [r for _, in_dir in per_dir for r in in_dir]
         paired = paired_table(records, args.against, args.reference_camera, args.reference_planner, config)
@@ -327,9 +333,8 @@ def eval_command(args: argparse.Namespace) -> int:
         for result_log in logs.values():
             result_log.close()
     records = [done[m][i] for m in methods for i in indices]
-    records += other_methods(out, {f"{p}-{c}.jsonl" for p, c in methods}, setup.run_config(), indices,
-                             setup.checkpoint_name)
-    _report(records, setup, len(indices), out, args)
+    records += other_methods(out, set(methods), setup.run_config(), indices, setup.checkpoint_name)
+    _report(records, setup, methods, len(indices), out, args)
     return 0
 
 
@@ -373,12 +378,11 @@ def _run_with_progress(jobs, setup, workers, total, logs, done, ray_address) -> 
         execute(jobs, setup, workers, on_record, ray_address)
 
 
-def _report(records: list[dict], setup: EvalSetup, episodes: int, out: Path, args: argparse.Namespace) -> None:
+def _report(records: list[dict], setup: EvalSetup, methods, episodes: int, out: Path, args: argparse.Namespace) -> None:
     """summary.md, summary.json and the figures of `records` (the folder's methods at this call's
     `episodes` episode indices)."""
-    methods = list(dict.fromkeys((r["planner"], r["camera"]) for r in records))
     summary = summarise(records, BootstrapConfig(seed=args.seed))
-    if len(methods) > 1:
+    if len(summary) > 1:
         print(table_d(summary))
     else:
         for method, by_m in summary.items():

@@ -120,13 +120,16 @@ def paired_runs_table(runs: Sequence[tuple[str, Sequence[dict]]], config: Bootst
     with the same method at the same m-ON in the first run (e.g. two models of one agent)."""
     groups = [by_method_and_m(records) for _, records in runs]
     first_label = runs[0][0]
+    if not any(key in groups[0] for g in groups[1:] for key in g):
+        raise ValueError(f"no method at the same m-ON in {first_label} and another folder: nothing to pair")
     parts = []
     for m in sorted({m for g in groups for _, m in g}):
-        lines = _header(m, f"the same method in `{first_label}`", "first")
-        for (label, _), g in zip(runs, groups):
+        lines = _header(m, f"the same method in `{first_label}` (first)", "first")
+        for k, ((label, _), g) in enumerate(zip(runs, groups)):
             for (method, mm), episodes in sorted(g.items()):
                 if mm == m:
-                    ref = None if g is groups[0] else groups[0].get((method, m))
-                    lines.append(_row(f"{method} ({label})", episodes, ref, config))
+                    ref = groups[0].get((method, m)) if k else None
+                    unpaired = k and ref is None
+                    lines.append(_row(f"{method} ({label}{', not in first' if unpaired else ''})", episodes, ref, config))
         parts.append("\n".join(lines))
     return "\n\n".join(parts) + FOOTNOTE

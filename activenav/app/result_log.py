@@ -126,18 +126,29 @@ def read_records(path: Path) -> tuple[dict[int, dict], int]:
     return records, len(tail)
 
 
-def other_methods(folder: Path, skip: set[str], run_config: dict, indices, checkpoint: str | None = None) -> list[dict]:
-    """Records of the folder's result files other than those named in `skip`, run with the settings
-    `run_config`, at the episode `indices` (the summary of an eval covers the folder's methods, not
-    only the call's). A file that is not results is left out with a warning."""
-    wanted, found = set(indices), []
+def other_methods(folder: Path, methods: set[tuple[str, str]], run_config: dict, indices,
+                  checkpoint: str | None = None) -> list[dict]:
+    """Records of the folder's result files of methods other than `methods` (planner, camera), run
+    with the settings `run_config`, at the episode `indices` (the summary of an eval covers the
+    folder's methods, not only the call's). A file that is not results, of other settings, or of a
+    method already covered is left out with a warning."""
+    wanted, covered, found = set(indices), set(methods), []
+    own = {f"{planner}-{camera}.jsonl" for planner, camera in methods}
     for path in sorted(folder.glob("*.jsonl")):
-        if path.name in skip:
+        if path.name in own or not path.is_file():
             continue
         try:
             records, _ = read_records(path)
-        except InputError as err:
+        except (InputError, OSError) as err:
             log.warning("left out of the summary: %s", err)
             continue
-        found += [r for i, r in sorted(records.items()) if i in wanted and same_run(r, run_config, checkpoint)]
+        kept = [r for i, r in sorted(records.items()) if i in wanted and same_run(r, run_config, checkpoint)]
+        names = {(r["planner"], r["camera"]) for r in kept}
+        if len(kept) < len([i for i in records if i in wanted]):
+            log.warning("left out of the summary: %s holds records of other settings", path)
+        if names & covered or len(names) > 1:
+            log.warning("left out of the summary: %s holds a method already covered or several", path)
+            continue
+        covered |= names
+        found += kept
     return found
