@@ -153,9 +153,11 @@ def test_report_against_run_pairs_the_same_method_across_folders(tmp_path, capsy
     (new / "ddppo-fixed-copy.jsonl").write_text((new / "ddppo-fixed.jsonl").read_text())
     with pytest.raises(InputError, match="holds ddppo\\+fixed 3-ON results too"):
         report_command(_args([old, new], against="run", out=out))  # one folder holds it twice
-    for dirs in ([old], [old, tmp_path / "new" / ".." / "old"]):
-        with pytest.raises(InputError, match="two or more different folders"):
-            report_command(_args(dirs, against="run", out=out))
+    with pytest.raises(InputError, match="give two or more folders"):
+        report_command(_args([old], against="run", out=out))
+    for against in ("run", "camera"):  # a folder twice would pair with itself / count its episodes twice
+        with pytest.raises(InputError, match="again: give each folder once"):
+            report_command(_args([old, tmp_path / "new" / ".." / "old"], against=against, out=out))
     (new / "ddppo-fixed-copy.jsonl").unlink()
     (new / "ddppo-fixed.jsonl").unlink()
     with pytest.raises(InputError, match="nothing to pair"):

@@ -224,8 +224,12 @@ def report_command(args: argparse.Namespace) -> int:
     --against run, each folder's methods are paired with the same methods in the first folder)."""
     from activenav.app.paired import paired_runs_table, paired_table
 
-    if args.against == "run" and len({d.resolve() for d in args.run_dir}) < max(2, len(args.run_dir)):
-        raise InputError("--against run", "pairs the first folder with the others: give two or more different folders")
+    resolved = [d.resolve() for d in args.run_dir]
+    for k, where in enumerate(resolved):
+        if where in resolved[:k]:
+            raise InputError(args.run_dir[k], f"is {args.run_dir[resolved.index(where)]} again: give each folder once")
+    if args.against == "run" and len(args.run_dir) < 2:
+        raise InputError("--against run", "pairs the first folder with the others: give two or more folders")
     runs, owners, per_dir = {}, {}, []
     for run_dir in args.run_dir:
         if not run_dir.is_dir():
