@@ -3,7 +3,7 @@
     python benchmarks/e2e_actions.py --camera joint --nav-checkpoint activenav/data/ddppo_joint.pt \
         --scenes house:val --goals 1 --episodes 40
 
-Runs the episodes `activenav eval --planner ddppo --camera CAMERA` runs, with its agent (same
+Runs the episodes `activenav eval --planner PLANNER --camera CAMERA` runs (PLANNER ddppo or multion), with its agent (same
 --scenes / --goals / --seed: episode N, agent rng seeded with (seed, N)), and counts the model's
 actions after the forced sweep.
 "camera with the body" is the camera action a fixed camera would take (FORWARD + NONE, TURN_LEFT +
@@ -54,6 +54,7 @@ class ActionCounter:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--planner", default="ddppo", choices=["ddppo", "multion"])
     p.add_argument("--camera", default="joint", choices=["fixed", "multi-fixed", "joint"])
     p.add_argument("--nav-checkpoint", type=Path, default=None, help="the model (default: the shipped one)")
     p.add_argument("--scenes", default="house:val")
@@ -68,7 +69,7 @@ def main(argv=None) -> int:
     successes = []
     for index in range(args.episodes):
         rng = np.random.default_rng([args.seed, index])
-        agent = ActionCounter(build_agent("ddppo", args.camera, None, rng, nav_checkpoints=models))
+        agent = ActionCounter(build_agent(args.planner, args.camera, None, rng, nav_checkpoints=models))
         result = run_episode(suite, suite.episode(index), agent, rng, max_steps=args.max_steps)
         counts += agent.counts
         successes.append(float(result.metrics.success))

@@ -126,10 +126,10 @@ def test_a_bad_nav_checkpoint_value_is_refused(capsys):
 
 
 def test_the_shipped_models_are_their_settings_and_their_logs_name_them():
-    """The package's end-to-end models (ddppo's three, multion's fixed-camera one: the eval defaults;
-    the two trained on 3-ON episodes) load as the model of their --camera setting, each beside the
-    run settings and log that made it; the joint model's run started
-    from the shipped fixed model, byte for byte."""
+    """The package's end-to-end models (ddppo's three, multion's fixed and joint ones: the eval
+    defaults; the two trained on 3-ON episodes) load as the model of their --camera setting, each
+    beside the run settings and log that made it; each joint model's run started
+    from its agent's shipped fixed model, byte for byte."""
     from activenav.endtoend.agent import DATA, load_setting_model, shipped_checkpoint
     from activenav.io.model_files import file_digest
     from activenav.learn.ppo import PPOConfig
@@ -137,7 +137,8 @@ def test_the_shipped_models_are_their_settings_and_their_logs_name_them():
     per_update = PPOConfig().num_envs * PPOConfig().num_steps  # the runs' settings: train-nav's defaults
 
     shipped = [(agent, setting, shipped_checkpoint(agent, setting), 1) for agent, setting in
-               (("ddppo", "fixed"), ("ddppo", "multi-fixed"), ("ddppo", "joint"), ("multion", "fixed"))]
+               (("ddppo", "fixed"), ("ddppo", "multi-fixed"), ("ddppo", "joint"), ("multion", "fixed"),
+                ("multion", "joint"))]
     shipped += [(agent, "fixed", DATA / f"{agent}_fixed_3on.pt", 3) for agent in ("ddppo", "multion")]
     for agent, setting, path, goals in shipped:
         net = load_setting_model(agent, setting, path, E2E_ROBOT)
@@ -147,5 +148,6 @@ def test_the_shipped_models_are_their_settings_and_their_logs_name_them():
         log = (DATA / f"{path.stem}_train_log.jsonl").read_text().splitlines()
         assert (run["agent"], run["camera"], run["num_goals"]) == (agent, setting, goals)
         assert run["total_steps"] - per_update < json.loads(log[-1])["env_steps"] <= run["total_steps"]
-    joint_run = json.loads((DATA / "ddppo_joint_run.json").read_text())
-    assert joint_run["init_from_sha256"] == file_digest(shipped_checkpoint("ddppo", "fixed"))
+    for agent in ("ddppo", "multion"):
+        joint_run = json.loads((DATA / f"{agent}_joint_run.json").read_text())
+        assert joint_run["init_from_sha256"] == file_digest(shipped_checkpoint(agent, "fixed"))
