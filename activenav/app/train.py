@@ -161,8 +161,6 @@ def train_nav_command(args: argparse.Namespace) -> int:
     workers = _workers(args)
     ids = training_scene_ids(args.scenes, args.procedural, args.houses)
     camera, views = MODEL_SETTINGS[args.camera]
-    if args.agent == "multion" and len(views) > 1:
-        raise InputError("--camera", f"{args.camera}: the multion agent maps one view (--camera fixed or joint)")
     env = NavEnvConfig(num_goals=args.num_goals, task=TaskConfig(max_steps=args.max_steps), camera=camera, views=views,
                        pose=args.agent == "multion")
     settings = {"agent": args.agent, "camera": args.camera, "num_goals": args.num_goals, "max_steps": args.max_steps,

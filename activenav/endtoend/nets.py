@@ -154,12 +154,10 @@ class NavNetConfig:
         return cls(**values)  # settings that build no network (a map on a ddppo agent...): load_nav_net refuses them
 
     def check_map(self) -> None:
-        """ValueError unless the map fits the agent: a multion agent has a map, of its one view (the
+        """ValueError unless the map fits the agent: a multion agent has a map (of all its views; the
         map's own sizes: `projmap.ProjectedMap`), a ddppo agent none."""
         if (self.agent == "multion") != (self.map_cells > 0):
             raise ValueError(f"agent {self.agent} with a map of {self.map_cells} cells (multion has a map, ddppo none)")
-        if self.map_cells and self.views != ("front",):
-            raise ValueError(f"a map of views {list(self.views)}: the map agent maps its one view")
 
 
 def frame_geometry(c: NavNetConfig, trunk_cells: int) -> FrameGeometry:
@@ -198,7 +196,8 @@ class NavNet(nn.Module):
         self.offset_embed = nn.Embedding(c.camera_offsets, c.offset_embedding) if c.camera_offsets else None
         c.check_map()
         self.map = ProjectedMap(channels, c.map_channels, c.map_cells, c.map_resolution_m, c.map_crop, c.map_points,
-                                c.map_features, frame_geometry(c, size)) if c.map_cells else None
+                                c.map_features, frame_geometry(c, size),
+                                tuple(VIEW_OFFSETS_RAD[name] for name in c.views)) if c.map_cells else None
         inputs = (len(c.views) * c.visual_features + c.goal_embedding + c.action_embedding
                   + (c.offset_embedding if c.camera_offsets else 0) + (c.map_features if c.map_cells else 0))
         self.gru = nn.GRUCell(inputs, c.hidden)
@@ -238,7 +237,7 @@ class NavNet(nn.Module):
         feats, trunk = self.encode(flat)
         gru_state = hidden[:, :self.config.hidden]
         if self.map is not None:
-            mapped, map_state = self.map(trunk, flat["depth"][:, 0], flat["pose"], hidden[:, self.config.hidden:], masks)
+            mapped, map_state = self.map(trunk, flat["depth"], flat["pose"], hidden[:, self.config.hidden:], masks)
             feats = torch.cat([feats, mapped], dim=1)
         out, gru_state = recurrent_steps(self.gru, feats.reshape(t_len, n, -1), gru_state, masks, self.training)
         hidden = torch.cat([gru_state, map_state], dim=1) if self.map is not None else gru_state

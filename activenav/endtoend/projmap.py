@@ -7,7 +7,9 @@ pixel takes the features of the encoder cells whose receptive fields are centred
 (bilinear in the centres, 8 px apart 18 px in from the image's edge at 64 px; pixels outside the
 centres' span take the edge cells'); each grid point is placed on the floor plane by the
 pixel's depth, its ray (`FrameGeometry.left_per_m`, the simulator's camera model
-`sim.camera.pixel_ray_slopes`) and the camera's pose. A frame's points are averaged per cell they fall in
+`sim.camera.pixel_ray_slopes`) and the camera's pose; with several fixed views (the 4-camera rig
+of Table A) each view's points by its own heading, the camera's plus the view's offset
+(`view_yaws_rad`), and a frame is all the views of a step. A frame's points are averaged per cell they fall in
 (MultiON max-pools them: the mean's gradient is a gather, several times cheaper on a CPU), and the
 map keeps the maximum over frames of each cell's features (MultiON). Pixels without a return (at
 or past the depth clip, or at the near clip) project nothing.
@@ -65,7 +67,7 @@ class ProjectedMap(nn.Module):
     """See the module docstring. forward: one sequence's map inputs and the map after it."""
 
     def __init__(self, in_channels: int, channels: int, cells: int, resolution_m: float, crop: int, points: int,
-                 features: int, frame: FrameGeometry):
+                 features: int, frame: FrameGeometry, view_yaws_rad: tuple[float, ...] = (0.0,)):
         super().__init__()
         image_px = len(frame.left_per_m)
         if cells % 2 or crop % 2 == 0 or crop > cells or image_px % points:
@@ -94,6 +96,9 @@ class ProjectedMap(nn.Module):
         at = cell * (2.0 / max(frame.trunk_cells - 1, 1)) - 1.0
         grid = torch.stack([at[None, :].expand(points, points), at[:, None].expand(points, points)], dim=-1)
         self.register_buffer("trunk_grid", grid[None].float().contiguous(), persistent=False)
+        # each view's heading relative to the camera's, (V, 1, 1) to turn its (V, P, P) points
+        self.register_buffer("view_yaws_rad", torch.tensor(view_yaws_rad, dtype=torch.float32)[:, None, None],
+                             persistent=False)
         self.depth_scale_m = frame.max_depth_m / 255.0  # observation.encode_views' quantisation
         self.min_code = round(frame.min_depth_m / frame.max_depth_m * 255.0)
         m = crop // 2
@@ -106,39 +111,41 @@ class ProjectedMap(nn.Module):
         return self.channels * self.cells * self.cells
 
     def ground_points(self, depth: torch.Tensor):
-        """(B, P, P) forward and left offsets in metres from the camera of the grid points of B
-        uint8 depth images (B, S, S), and whether each has a return."""
-        code = depth[:, self.pixels][:, :, self.pixels]
+        """(B, V, P, P) forward and left offsets in metres from its view's camera of the grid points
+        of B steps' uint8 depth images (B, V, S, S) of the V views, and whether each has a return."""
+        code = depth[:, :, self.pixels][:, :, :, self.pixels]
         valid = (code > self.min_code) & (code < 255)
         ahead = code.float() * self.depth_scale_m
         return ahead, ahead * self.left_per_m, valid
 
     def frame_features(self, trunk: torch.Tensor) -> torch.Tensor:
-        """(B * P * P, C) features of the grid points (row-major per image) from the visual trunk's
-        (B, F, h, w) output."""
+        """(B * V * P * P, C) features of the grid points (row-major per image, the images of a step
+        in view order) from the visual trunk's (B * V, F, h, w) output."""
         feats = self.features(trunk)
         grid = self.trunk_grid.expand(len(feats), -1, -1, -1)
         at_points = F.grid_sample(feats, grid, mode="bilinear", padding_mode="border", align_corners=True)
         return at_points.permute(0, 2, 3, 1).reshape(-1, self.channels)
 
     def _world_cells(self, ahead, left, valid, pose):
-        """(B, P * P) flat map cells of the points (0 where they project nothing) and the validity."""
-        x, y = _turned(ahead, left, pose[:, 3, None, None])  # the camera's heading
-        x, y = pose[:, 0, None, None] + x, pose[:, 1, None, None] + y
+        """(B, V * P * P) flat map cells of the points (0 where they project nothing) and the validity."""
+        x, y = _turned(ahead, left, pose[:, 3, None, None, None] + self.view_yaws_rad)  # each view's heading
+        x, y, valid = pose[:, 0, None] + x.flatten(1), pose[:, 1, None] + y.flatten(1), valid.flatten(1)
         half = self.cells // 2
         col = torch.floor(x / self.resolution_m).long() + half
         row = torch.floor(y / self.resolution_m).long() + half
         ok = valid & (col >= 0) & (col < self.cells) & (row >= 0) & (row < self.cells)
-        return torch.where(ok, row * self.cells + col, 0).flatten(1), ok.flatten(1)
+        return torch.where(ok, row * self.cells + col, 0), ok
 
     def _crop_cells(self, ahead, left, valid, pose):
-        """(B, P * P) flat crop cells of the points (0 where outside) and the validity."""
-        fwd, lft = _turned(ahead, left, (pose[:, 3] - pose[:, 2])[:, None, None])  # camera heading on the body's
+        """(B, V * P * P) flat crop cells of the points (0 where outside) and the validity."""
+        # each view's heading on the body's
+        fwd, lft = _turned(ahead, left, (pose[:, 3] - pose[:, 2])[:, None, None, None] + self.view_yaws_rad)
+        fwd, lft, valid = fwd.flatten(1), lft.flatten(1), valid.flatten(1)
         m = self.crop // 2
         row = torch.floor(m - fwd / self.resolution_m + 0.5).long()
         col = torch.floor(m - lft / self.resolution_m + 0.5).long()
         ok = valid & (row >= 0) & (row < self.crop) & (col >= 0) & (col < self.crop)
-        return torch.where(ok, row * self.crop + col, 0).flatten(1), ok.flatten(1)
+        return torch.where(ok, row * self.crop + col, 0), ok
 
     def _sample_crop(self, maps: torch.Tensor, pose: torch.Tensor) -> torch.Tensor:
         """(B, C, crop, crop) egocentric crops of (B, C, cells, cells) maps at the body poses."""
@@ -150,9 +157,10 @@ class ProjectedMap(nn.Module):
 
     def forward(self, trunk: torch.Tensor, depth: torch.Tensor, pose: torch.Tensor, state: torch.Tensor,
                 masks: torch.Tensor):
-        """T steps of N envs: trunk (T * N, F, h, w) visual trunk outputs, depth (T * N, S, S) uint8,
-        pose (T * N, 4) (`POSE_KEYS`), state (N, state_size) the map before the first step, masks
-        (T, N) -> ((T * N, features) map encodings, (N, state_size) the map after the last step).
+        """T steps of N envs: trunk (T * N * V, F, h, w) visual trunk outputs of the V views, depth
+        (T * N, V, S, S) uint8, pose (T * N, 4) (`POSE_KEYS`), state (N, state_size) the map before
+        the first step, masks (T, N) -> ((T * N, features) map encodings, (N, state_size) the map
+        after the last step).
         The map's layout in the state: (channels, cells, cells) per env, rows along world y."""
         t_len, n = masks.shape
         c, g, k = self.channels, self.cells, self.crop

@@ -40,7 +40,7 @@ def test_the_camera_settings_are_the_registry_s():
 
 @pytest.mark.parametrize("agent_name,camera", [*(("ddppo", c) for c in ("fixed", "multi-fixed", "joint", "naive",
                                                                          "separated")),
-                                               ("multion", "fixed"), ("multion", "joint"), ("multion", "naive")])
+                                               *(("multion", c) for c in ("fixed", "multi-fixed", "joint", "naive"))])
 def test_the_agent_sees_what_the_training_env_gives(room, tmp_path, agent_name, camera, monkeypatch):
     """Same episode: the batch the agent feeds its network at its first decision (after the sweep)
     equals the training env's observation after reset (multion's pose included); the sweep's three

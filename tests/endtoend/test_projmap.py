@@ -20,8 +20,8 @@ def projected_map(channels: int = 4) -> ProjectedMap:
 
 
 def wall(depth_m: float) -> torch.Tensor:
-    """A 64 x 64 uint8 depth image (observation.encode_views' coding) of a flat wall."""
-    return torch.full((1, 64, 64), round(depth_m / 5.0 * 255), dtype=torch.uint8)
+    """One step's one 64 x 64 uint8 depth image (observation.encode_views' coding) of a flat wall."""
+    return torch.full((1, 1, 64, 64), round(depth_m / 5.0 * 255), dtype=torch.uint8)
 
 
 def test_a_wall_ahead_lands_in_the_cells_the_pinhole_model_gives():
@@ -32,7 +32,7 @@ def test_a_wall_ahead_lands_in_the_cells_the_pinhole_model_gives():
     f = 32 / math.tan(math.radians(39.5))  # 64 px, 79 deg
     # grid point j looks through pixel u = 4 j + 2, whose ray the raycaster casts at -(u - 32) / f
     expected_left = torch.tensor([-(4 * j + 2 - 32) / f * 3.0 for j in range(16)])
-    torch.testing.assert_close(left[0, 5], expected_left)
+    torch.testing.assert_close(left[0, 0, 5], expected_left)
     # facing +y from the origin: the wall is the row 3 m up, x = -left
     cells, ok = m._world_cells(ahead, left, valid, torch.tensor([[0.0, 0.0, math.pi / 2, math.pi / 2]]))
     assert ok.all()
@@ -63,7 +63,7 @@ def test_each_point_takes_the_features_of_the_receptive_fields_centred_near_it()
 
 def test_without_a_return_nothing_is_projected():
     m = projected_map()
-    for depth in (wall(5.0), wall(0.5), torch.zeros(1, 64, 64, dtype=torch.uint8)):
+    for depth in (wall(5.0), wall(0.5), torch.zeros(1, 1, 64, 64, dtype=torch.uint8)):
         assert not m.ground_points(depth)[2].any()
 
 
@@ -109,3 +109,32 @@ def test_the_map_remembers_a_frame_but_is_not_differentiated_through_it():
     # an episode start clears the memory: step 1 reads nothing of step 0
     restarted, _ = m(trunk, depth, pose, state, torch.tensor([[1.0], [0.0]]))
     torch.testing.assert_close(restarted[1], blind[1])
+
+
+def test_each_view_of_the_rig_projects_by_its_own_heading():
+    """The 4-camera rig (front, left, right, back at 0, +90, -90, 180 deg from the camera): a wall
+    3 m away seen by the left view only, the body and camera facing +y, is the column 3 m to the
+    world's -x (the body's left) in the map and the crop column 3 m left; the front view, which
+    sees nothing, writes nothing; the left view's wall is the front view's wall turned 90 deg."""
+    torch.manual_seed(0)
+    m = ProjectedMap(32, 4, CELLS, RES_M, CROP, 16, 64, frame_geometry(NavNetConfig(), 4),
+                     (0.0, math.pi / 2, -math.pi / 2, math.pi))
+    depth = torch.cat([wall(5.0), wall(3.0), wall(5.0), wall(5.0)], dim=1)  # (1, 4, 64, 64)
+    ahead, left, valid = m.ground_points(depth)
+    assert ahead.shape == (1, 4, 16, 16) and valid[0, 1].all() and not valid[0, [0, 2, 3]].any()
+    pose = torch.tensor([[0.0, 0.0, math.pi / 2, math.pi / 2]])
+    cells, ok = m._world_cells(ahead, left, valid, pose)
+    assert cells.shape == ok.shape == (1, 4 * 256) and ok[0].sum() == 256
+    cols = set((cells[0][ok[0]] % CELLS).tolist())
+    assert cols == {math.floor(-3.0 / RES_M) + CELLS // 2}
+    # the same wall seen ahead by a one-view map from a body facing -x lands in the same cells
+    one = projected_map()
+    a1, l1, v1 = one.ground_points(wall(3.0))
+    same, _ = one._world_cells(a1, l1, v1, torch.tensor([[0.0, 0.0, math.pi, math.pi]]))
+    assert cells[0][ok[0]].tolist() == same[0].tolist()
+    crop_cells, in_crop = m._crop_cells(ahead, left, valid, pose)
+    assert set((crop_cells[0][in_crop[0]] % CROP).tolist()) == {MID - 5}
+    # the whole forward pass takes the four views' trunks and writes the left view's features
+    encoded, after = m(torch.rand(4, 32, 4, 4), depth, pose, torch.zeros(1, m.state_size), torch.ones(1, 1))
+    written = after.view(4, CELLS, CELLS).sum(0).nonzero()
+    assert encoded.shape == (1, 64) and set(written[:, 1].tolist()) == cols
