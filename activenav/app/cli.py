@@ -240,7 +240,7 @@ def build_parser() -> argparse.ArgumentParser:
     tn.add_argument("--agent", choices=tuple(registry.END_TO_END_AGENTS), default="ddppo",
                     help="ddppo: the DD-PPO no-map agent (depth + goal mask -> CNN, goal and previous-action "
                          "embeddings, GRU); multion: the same with a map of projected image features (ProjNeural; "
-                         "--camera fixed or joint)")
+                         "with multi-fixed, of all four views)")
     tn.add_argument("--camera", choices=registry.END_TO_END_MODELS, default="fixed",
                     help="fixed: MultiON's 4 actions, camera fixed to the body; multi-fixed: the same with front, left, "
                          "right and back views; joint: the official code's 10 body x camera actions")

@@ -21,7 +21,8 @@ Recurrent state as EXPO's (`activenav.recurrent`): one GRU cell, a sequence over
 GRU: the encoding of an egocentric crop of a map of image features projected with depth and pose
 (`endtoend.projmap`; its map follows the GRU state in the recurrent state). The pose (relative to
 the episode's first observation, MultiON's GPS + compass) places the features in the map and the
-crop, as in MultiON; the network has no other input of it. Smaller than
+crop, as in MultiON; the network has no other input of it. With the 4-camera rig every view's
+features go into the map, each placed by that view's heading. Smaller than
 MultiON's for the same CPU budget: 16 map features instead of 32, an 80 x 80 map of 0.6 m cells
 (48 m) and a 25 x 25 crop (15 m) instead of 275 x 275 of 0.8 m and 51 x 51 (41 m; the houses here
 are smaller than Matterport3D's; a 33-cell crop doubled the update's cost), image features
