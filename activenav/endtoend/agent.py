@@ -23,7 +23,7 @@ import torch
 from activenav.endtoend.actions import (CAMERA_POLICIES, JOINT_ACTIONS, MODEL_SETTINGS, SWEEP_ACTION, SWEEP_STEPS,
                                        model_setting, simulator_action, sweep_previous_action)
 from activenav.endtoend.nets import NavNet, NetStepper, load_nav_net
-from activenav.endtoend.observation import VIEW_OFFSETS_RAD, encode_observation
+from activenav.endtoend.observation import encode_observation, view_yaws_rad
 from activenav.errors import InputError
 
 DATA = Path(__file__).resolve().parents[1] / "data"
@@ -41,7 +41,7 @@ class EndToEndAgent:
         self.net = net
         self.robot = robot
         self.mapper = robot.mapper()
-        self.extra_views_rad = tuple(VIEW_OFFSETS_RAD[name] for name in net.config.views[1:])
+        self.extra_views_rad = view_yaws_rad(net.config.views[1:])
         self._rng: np.random.Generator | None = None
 
     def reset(self, rng: np.random.Generator, context) -> None:

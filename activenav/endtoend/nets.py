@@ -42,7 +42,7 @@ import torch
 from torch import nn
 
 from activenav.endtoend.actions import ACTION_SPACES, FIXED_TO_JOINT, JOINT_ACTIONS, offset_bins
-from activenav.endtoend.observation import VIEW_OFFSETS_RAD
+from activenav.endtoend.observation import VIEW_OFFSETS_RAD, view_yaws_rad
 from activenav.endtoend.projmap import FrameGeometry, ProjectedMap
 from activenav.errors import CheckpointError
 from activenav.io.checkpoint import read_checkpoint as read_versioned
@@ -198,7 +198,7 @@ class NavNet(nn.Module):
         c.check_map()
         self.map = ProjectedMap(channels, c.map_channels, c.map_cells, c.map_resolution_m, c.map_crop, c.map_points,
                                 c.map_features, frame_geometry(c, size),
-                                tuple(VIEW_OFFSETS_RAD[name] for name in c.views)) if c.map_cells else None
+                                view_yaws_rad(c.views)) if c.map_cells else None
         inputs = (len(c.views) * c.visual_features + c.goal_embedding + c.action_embedding
                   + (c.offset_embedding if c.camera_offsets else 0) + (c.map_features if c.map_cells else 0))
         self.gru = nn.GRUCell(inputs, c.hidden)

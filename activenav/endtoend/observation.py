@@ -30,6 +30,11 @@ VIEW_OFFSETS_RAD = {"front": 0.0, "left": np.pi / 2, "right": -np.pi / 2, "back"
 """Camera heading relative to the body of each fixed view of the 4-camera rig (Table A)."""
 
 
+def view_yaws_rad(views) -> tuple[float, ...]:
+    """The headings relative to the body (`VIEW_OFFSETS_RAD`) of the named views, in their order."""
+    return tuple(VIEW_OFFSETS_RAD[name] for name in views)
+
+
 def encode_views(depths, semantics, goal_category: int, max_depth_m: float) -> dict[str, np.ndarray]:
     """{"depth": (V, S, S) uint8, "goal_mask": (V, S, S) uint8} of V views: depth in metres
     (S, S float) quantised over [0, max_depth_m], the mask 1 where the semantic image (category + 1

@@ -164,7 +164,7 @@ class ProjectedMap(nn.Module):
         The map's layout in the state: (channels, cells, cells) per env, rows along world y."""
         t_len, n = masks.shape
         c, g, k = self.channels, self.cells, self.crop
-        points = self.frame_features(trunk)  # (T * N * P * P, C)
+        points = self.frame_features(trunk)  # (T * N * V * P * P, C)
         with torch.no_grad():
             ahead, left, valid = self.ground_points(depth)
             cells, in_map = self._world_cells(ahead, left, valid, pose)

@@ -34,7 +34,7 @@ import numpy as np
 
 from activenav.endtoend.actions import (ACTION_SPACES, JOINT_ACTIONS, SWEEP_ACTION, SWEEP_STEPS, offset_bins,
                                        simulator_action, sweep_previous_action)
-from activenav.endtoend.observation import E2E_ROBOT, VIEW_OFFSETS_RAD, encode_observation
+from activenav.endtoend.observation import E2E_ROBOT, VIEW_OFFSETS_RAD, encode_observation, view_yaws_rad
 from activenav.episode_loop import task_observation
 from activenav.learn.episode_draw import EpisodeDrawer
 from activenav.robot import RobotConfig
@@ -86,7 +86,7 @@ class NavTrainingEnv:
             raise ValueError(f"max_steps {config.task.max_steps}: the forced sweep alone takes {SWEEP_STEPS} steps")
         self.config = config
         self.robot = robot
-        self._extra_views_rad = tuple(VIEW_OFFSETS_RAD[name] for name in config.views[1:])
+        self._extra_views_rad = view_yaws_rad(config.views[1:])
         self._drawer = EpisodeDrawer(scene_ids, config.num_goals, config.task, config.episodes, robot.body, robot.camera)
         self._goal_left_m = 0.0
         self._origin_m = None
