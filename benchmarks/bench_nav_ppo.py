@@ -11,7 +11,9 @@ Measured on procedural houses (no shared data needed), torch with one thread in 
    reference, `activenav.learn.ppo.train` on the camera-training env (FBE + mapper in the loop),
    each with bench_ppo's NUM_ENVS envs over NUM_WORKERS spawned workers (`bench_ppo.train_throughput`;
    the first update, with the workers' start-up, not timed): collection and update ms per env step and the overall
-   env-steps/s, beside the target (TARGET_STEPS_PER_S).
+   env-steps/s, beside the target (TARGET_STEPS_PER_S). Each loop runs twice, one after the other:
+   the rollout deciding for all envs in one batch (`PPOConfig.env_groups` = 1, the reference) and
+   in the default 2 groups (the network decides for one half while the workers step the other).
 The machine's load average is recorded with the figures. ACTIVENAV_RECORD=1 writes
 benchmarks/results/nav_ppo.json.
 Run: pytest benchmarks/bench_nav_ppo.py -s   (or python benchmarks/bench_nav_ppo.py)
@@ -27,9 +29,10 @@ import torch
 
 from activenav.endtoend.nets import NavNet
 from activenav.learn.nav_env import NavEnvConfig, NavTrainingEnv
-from activenav.learn.ppo import PPOConfig, Rollout, ppo_update
+from activenav.learn.ppo import PPOConfig, Rollout, ppo_update, train
+from activenav.learn.train_camera import EnvFactory
 from activenav.learn.train_nav import NavEnvFactory, net_config_for, train_nav
-from bench_ppo import NUM_ENVS, NUM_WORKERS, SCENES, bench_train, inference_ms_per_step, train_throughput
+from bench_ppo import NUM_ENVS, NUM_WORKERS, SCENES, inference_ms_per_step, train_throughput
 from results_io import write_json
 
 RESULTS = Path(__file__).resolve().parent / "results" / "nav_ppo.json"
@@ -37,6 +40,8 @@ ENV_STEPS = 1000
 TARGET_STEPS_PER_S = 1000.0
 RIG = ("front", "left", "right", "back")
 AGENTS = ("ddppo", "multion")
+GROUPS = (1, 2)
+"""The rollout's env groups (PPOConfig.env_groups): 1, all envs in one batch, is the reference."""
 
 
 def bench_env(views) -> float:
@@ -92,27 +97,26 @@ def test_bench_nav_ppo():
     load_before = os.getloadavg()[0]
     env_ms = {"fixed": round(bench_env(("front",)), 3), "multi-fixed": round(bench_env(RIG), 3)}
     nets = {agent: bench_net(agent) for agent in AGENTS}
-    trained = {agent: train_throughput(lambda cfg, out, agent=agent: train_nav(
-        cfg, NavEnvFactory(SCENES, NavEnvConfig(pose=agent == "multion")), out, agent)) for agent in AGENTS}
-    slam = bench_train()
+    loops = {f"end-to-end ({agent}, fixed)": lambda cfg, out, agent=agent: train_nav(
+        cfg, NavEnvFactory(SCENES, NavEnvConfig(pose=agent == "multion")), out, agent) for agent in AGENTS}
+    loops["SLAM loop (EXPO camera)"] = lambda cfg, out: train(cfg, EnvFactory(SCENES), out)
+    trained = {name: {f"env_groups_{g}": train_throughput(run, g) for g in GROUPS} for name, run in loops.items()}
     result = {"cpus": os.cpu_count(), "load_average_1min": [round(load_before, 2), round(os.getloadavg()[0], 2)],
               "num_envs": NUM_ENVS, "num_workers": NUM_WORKERS, "env_ms_per_step": env_ms, "net": nets["ddppo"],
-              "train_end_to_end": trained["ddppo"], "net_multion": nets["multion"],
-              "train_multion": trained["multion"], "train_slam_camera": slam,
-              "target_env_steps_per_s": TARGET_STEPS_PER_S}
+              "net_multion": nets["multion"], "train": trained, "target_env_steps_per_s": TARGET_STEPS_PER_S}
     write_json(RESULTS, result)
     print(f"\nEnd-to-end training throughput ({os.cpu_count()} CPUs, load {load_before:.1f} -> {os.getloadavg()[0]:.1f})")
     print(f"  env step (one process): fixed camera {env_ms['fixed']:.2f} ms, 4 views {env_ms['multi-fixed']:.2f} ms")
     for agent, net in nets.items():
         print(f"  {agent} net ({net['parameters']} params): inference {net['inference_ms_per_step']:.2f} ms per step "
               f"of {net['num_envs']} envs; PPO update {net['update_ms_per_sample']:.3f} ms per sample (2 epochs)")
-    for name, tr in (("end-to-end (ddppo, fixed)", trained["ddppo"]), ("end-to-end (multion, fixed)", trained["multion"]),
-                     ("SLAM loop (EXPO camera)", slam)):
-        print(f"  {name:<26} collection {tr['collection_ms_per_env_step']:.2f} + update "
-              f"{tr['update_ms_per_env_step']:.2f} ms per env step = {tr['overall_env_steps_per_s']:.0f} env-steps/s "
-              f"(collection alone {tr['rollout_env_steps_per_s']:.0f})")
+    for name, runs in trained.items():
+        for groups, tr in runs.items():
+            print(f"  {name:<28} {groups.replace('_', ' '):<12} collection {tr['collection_ms_per_env_step']:.2f} + "
+                  f"update {tr['update_ms_per_env_step']:.2f} ms per env step = {tr['overall_env_steps_per_s']:.0f} "
+                  f"env-steps/s (collection alone {tr['rollout_env_steps_per_s']:.0f})")
     print(f"  target for the end-to-end loop: {TARGET_STEPS_PER_S:.0f} env-steps/s")
-    assert all(tr["overall_env_steps_per_s"] > 0 for tr in (*trained.values(), slam))
+    assert all(tr["overall_env_steps_per_s"] > 0 for runs in trained.values() for tr in runs.values())
 
 
 if __name__ == "__main__":

@@ -12,8 +12,8 @@ update index, torch / numpy / python / trainer RNG states, and the envs via seed
 `train` is EXPO's trainer on top of it.
 
 The network stays in train mode throughout (the policies have no dropout or batch norm, so there
-is no train() / eval() switching): the rollout runs it under no_grad one step at a time, all envs
-in one batch; the update runs it over whole sequences (the GRU over episode segments,
+is no train() / eval() switching): the rollout runs it under no_grad one step at a time, one group of
+envs per batch (`PPOConfig.env_groups`); the update runs it over whole sequences (the GRU over episode segments,
 `activenav.recurrent.gru_segments`).
 """
 
@@ -39,7 +39,7 @@ from activenav.errors import CheckpointError
 from activenav.heap import keep_freed_memory_in_the_heap
 from activenav.io.atomic import open_append
 from activenav.learn.ppo_state import RESUME_KEYS, PolicyFiles, keep_metrics_until, rng_states, set_rng_states
-from activenav.learn.vec_env import make_vec_env
+from activenav.learn.vec_env import make_vec_env, worker_slices
 
 log = logging.getLogger(__name__)
 
@@ -108,6 +108,11 @@ class PPOConfig:
     """torch intra-op threads during the PPO update (the workers wait then). 2 is 30-40 % faster on
     an idle 2-core machine but many times slower whenever another process takes a core (OpenMP
     barriers wait for the preempted thread; docs/training.md); it also changes float rounding."""
+    env_groups: int = 2
+    """The rollout decides for the envs in this many consecutive groups, one batch each, and steps
+    each group while it decides for the next, so the workers rarely wait for the network
+    (`collect_rollout`). 1: all envs in one batch. Results depend on it (batch and sampling
+    order), not on num_workers."""
     start_method: str | None = "spawn"
     """Worker start method ("spawn", "fork", "forkserver"), or None to run the envs in-process."""
 
@@ -183,24 +188,42 @@ def _one_step(obs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
 
 
 @torch.no_grad()
-def collect_rollout(net: RecurrentPolicy, envs, state: LoopState, buf: Rollout, terms: Sequence[str] = TERMS) -> None:
+def collect_rollout(net: RecurrentPolicy, envs, state: LoopState, buf: Rollout, terms: Sequence[str] = TERMS,
+                    groups: int = 1) -> None:
     """Fill `buf` with num_steps steps; advance `state`; append finished episodes to state.episodes.
-    `terms`: the env's reward-term names, in the buffer's order."""
+    `terms`: the env's reward-term names, in the buffer's order. `groups`: the envs are split into
+    this many consecutive groups, each decided in one batch and stepped asynchronously, so the
+    network decides for one group while the workers step the others (1: all envs in one batch)."""
+    spans = [slice(r.start, r.stop) for r in worker_slices(buf.rewards.shape[1], min(groups, buf.rewards.shape[1]))]
     buf.init_hidden.copy_(state.hidden)
-    for t in range(buf.rewards.shape[0]):
-        obs = obs_tensors(state.obs)
+
+    def decide(t: int, g: slice) -> None:
+        obs = obs_tensors({k: v[g] for k, v in state.obs.items()})
         for k, v in obs.items():
-            buf.obs[k][t] = v
-        buf.dones[t] = state.done
-        logits, value, state.hidden = net.forward_obs(_one_step(obs), state.hidden, (1.0 - state.done)[None])
+            buf.obs[k][t, g] = v
+        buf.dones[t, g] = state.done[g]
+        logits, value, state.hidden[g] = net.forward_obs(_one_step(obs), state.hidden[g], (1.0 - state.done[g])[None])
         dist = torch.distributions.Categorical(logits=logits[0])
         action = dist.sample()
-        buf.actions[t], buf.logprobs[t], buf.values[t] = action, dist.log_prob(action), value[0]
-        state.obs, step_terms, done, infos = envs.step(action.numpy())
+        buf.actions[t, g], buf.logprobs[t, g], buf.values[t, g] = action, dist.log_prob(action), value[0]
+        envs.step_async(g.start, g.stop, action.numpy())
+
+    def finish(t: int, g: slice) -> None:
+        obs, step_terms, done, infos = envs.step_wait(g.start, g.stop)
+        for k, v in obs.items():
+            state.obs[k][g] = v
         term_arr = torch.from_numpy(np.stack([step_terms[k] for k in terms], axis=1)).float()
-        buf.terms[t], buf.rewards[t] = term_arr, term_arr.sum(1)
-        state.done = torch.from_numpy(done.astype(np.float32))
+        buf.terms[t, g], buf.rewards[t, g] = term_arr, term_arr.sum(1)
+        state.done[g] = torch.from_numpy(done.astype(np.float32))
         state.episodes.extend(info["episode"] for info in infos if "episode" in info)
+
+    for t in range(buf.rewards.shape[0]):
+        for g in spans:
+            if t > 0:
+                finish(t - 1, g)
+            decide(t, g)
+    for g in spans:
+        finish(buf.rewards.shape[0] - 1, g)
 
 
 def ppo_update(net: RecurrentPolicy, optimizer, buf: Rollout, advantages, returns, cfg: PPOConfig, rng: np.random.Generator) -> dict:
@@ -309,7 +332,7 @@ def train_policy(
             for group in optimizer.param_groups:
                 group["lr"] = lr
             state.episodes = []
-            collect_rollout(net, envs, state, buf, terms)
+            collect_rollout(net, envs, state, buf, terms, cfg.env_groups)
             t_env = time.perf_counter() - t0
             with torch.no_grad():
                 _, last_value, _ = net.forward_obs(_one_step(obs_tensors(state.obs)), state.hidden, (1.0 - state.done)[None])

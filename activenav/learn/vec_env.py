@@ -18,12 +18,17 @@ whole state is (k, the camera actions taken in episode k). `get_state()` returns
 `set_state()` rebuilds it by resetting with the same seed and replaying the actions. The replay
 costs at most one episode of steps per env, and works for any deterministic env (pybullet
 included) without pickling simulator internals.
+
+Pipelined stepping: `step_async(lo, hi, actions)` starts a step of envs lo..hi and
+`step_wait(lo, hi)` collects it (oldest first), so the trainer can decide for one group of envs
+while the workers step another (`learn.ppo.collect_rollout`); `step` is both at once for all envs.
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
 import os
+from collections import deque
 from collections.abc import Callable, Sequence
 from contextlib import ExitStack
 from typing import Any, Protocol
@@ -102,23 +107,48 @@ def _fresh_state(num_envs: int) -> dict:
     return {"episode": [0] * num_envs, "actions": [[] for _ in range(num_envs)]}
 
 
+class _PendingSteps:
+    """The started (`step_async`) and not yet collected (`step_wait`) steps of a vec env, oldest first."""
+
+    def __init__(self):
+        self._pending: deque = deque()
+
+    def start(self, lo: int, hi: int, handle) -> None:
+        self._pending.append(((lo, hi), handle))
+
+    def take(self, lo: int, hi: int):
+        if not self._pending or self._pending[0][0] != (lo, hi):
+            raise RuntimeError(f"step_wait({lo}, {hi}) must collect the oldest step_async, "
+                               f"pending {[span for span, _ in self._pending]}")
+        return self._pending.popleft()[1]
+
+
 class SerialVecEnv:
     """Envs stepped one after another in this process: all of a run's envs (tests, debugging, one
     core), or one worker's share of them. Env j here is env `first_index + j` of the run (its
-    episode seeds follow that index)."""
+    episode seeds follow that index). `step_async` steps at once; `step_wait` hands the result over."""
 
     def __init__(self, make_env: Callable[[int], CameraTrainEnv], num_envs: int, base_seed: int, first_index: int = 0):
         self.num_envs = num_envs
         self._envs = [_AutoResetEnv(make_env(i), base_seed, i) for i in range(first_index, first_index + num_envs)]
+        self._pending = _PendingSteps()
 
     def reset(self) -> Obs:
         return self.set_state(_fresh_state(self.num_envs))
 
-    def step(self, actions: Sequence[int]):
-        """One step of every env; returns (obs batch, reward-term batch, dones, infos)."""
-        obs, terms, dones, infos = zip(*(e.step(a) for e, a in zip(self._envs, actions)))
+    def step(self, actions: Sequence[int], start: int = 0):
+        """One step of envs start .. start + len(actions) (all by default); returns (obs batch,
+        reward-term batch, dones, infos) of those envs."""
+        envs = self._envs[start : start + len(actions)]
+        obs, terms, dones, infos = zip(*(e.step(a) for e, a in zip(envs, actions)))
         term_batch = {k: np.array([t[k] for t in terms], dtype=np.float64) for k in terms[0]}
         return _stack_obs(obs), term_batch, np.array(dones, dtype=bool), list(infos)
+
+    def step_async(self, lo: int, hi: int, actions: Sequence[int]) -> None:
+        self._pending.start(lo, hi, self.step(actions[: hi - lo], lo))
+
+    def step_wait(self, lo: int, hi: int):
+        return self._pending.take(lo, hi)
 
     def get_state(self) -> dict:
         return {"episode": [e.episode for e in self._envs], "actions": [list(e.actions) for e in self._envs]}
@@ -154,8 +184,8 @@ def worker_slices(num_envs: int, num_workers: int) -> list[range]:
 
 def worker_command(envs: SerialVecEnv, cmd: str, data):
     """What a worker holding `envs` answers to one command of a `SlicedVecEnv`."""
-    if cmd == "step":
-        return envs.step(data)
+    if cmd == "step":  # (first local env, actions)
+        return envs.step(data[1], data[0])
     if cmd == "set_state":
         return envs.set_state(data)
     if cmd == "get_state":
@@ -178,23 +208,45 @@ def _worker(conn, make_env, base_seed: int, indices: range) -> None:
 
 class SlicedVecEnv:
     """The envs split over workers, each holding a SerialVecEnv of one consecutive slice
-    (`worker_slices`) and stepping all of it per command, so one vector step costs one message
-    each way per worker; same interface and results as SerialVecEnv (env i is seeded by its index
-    i, whatever its worker). Subclasses carry the commands (`_call`, answered by `worker_command`)."""
+    (`worker_slices`) and stepping its part of a command's envs, so one vector step costs one
+    message each way per worker; same interface and results as SerialVecEnv (env i is seeded by its
+    index i, whatever its worker). Subclasses carry the commands: `_send` one to a worker and
+    `_recv` its answers in order (answered by `worker_command`)."""
 
     def __init__(self, num_envs: int, num_workers: int):
         self.num_envs = num_envs
         self._slices = worker_slices(num_envs, num_workers)
+        self._pending = _PendingSteps()
+
+    def _send(self, worker: int, cmd: str, data) -> None:
+        raise NotImplementedError
+
+    def _recv(self, worker: int):
+        raise NotImplementedError
 
     def _call(self, cmd: str, per_worker: list) -> list:
-        raise NotImplementedError
+        for w, data in enumerate(per_worker):
+            self._send(w, cmd, data)
+        return [self._recv(w) for w in range(len(per_worker))]
 
     def reset(self) -> Obs:
         return self.set_state(_fresh_state(self.num_envs))
 
-    def step(self, actions: np.ndarray):
-        actions = [int(a) for a in actions]
-        return _concat(self._call("step", [actions[s.start : s.stop] for s in self._slices]))
+    def step_async(self, lo: int, hi: int, actions: Sequence[int]) -> None:
+        workers = []
+        for w, s in enumerate(self._slices):
+            a, b = max(lo, s.start), min(hi, s.stop)
+            if a < b:
+                self._send(w, "step", (a - s.start, [int(x) for x in actions[a - lo : b - lo]]))
+                workers.append(w)
+        self._pending.start(lo, hi, workers)
+
+    def step_wait(self, lo: int, hi: int):
+        return _concat([self._recv(w) for w in self._pending.take(lo, hi)])
+
+    def step(self, actions: Sequence[int]):
+        self.step_async(0, self.num_envs, actions)
+        return self.step_wait(0, self.num_envs)
 
     def get_state(self) -> dict:
         parts = self._call("get_state", [None] * len(self._slices))
@@ -224,10 +276,11 @@ class SubprocVecEnv(SlicedVecEnv):
             self._conns.append(parent)
             self._procs.append(proc)
 
-    def _call(self, cmd: str, per_worker: list) -> list:
-        for c, data in zip(self._conns, per_worker):
-            c.send((cmd, data))
-        return [c.recv() for c in self._conns]
+    def _send(self, worker: int, cmd: str, data) -> None:
+        self._conns[worker].send((cmd, data))
+
+    def _recv(self, worker: int):
+        return self._conns[worker].recv()
 
     def close(self) -> None:
         for c in self._conns:
@@ -280,12 +333,16 @@ class RayVecEnv(SlicedVecEnv):
             super().__init__(num_envs, actors_for(ray, num_workers, "env workers"))
             actor = ray.remote(num_cpus=1)(_EnvActor)
             self._actors = [actor.remote(make_env, len(s), base_seed, s.start, os.getcwd()) for s in self._slices]
+            self._futures = [deque() for _ in self._actors]
         except BaseException:
             self._connection.close()
             raise
 
-    def _call(self, cmd: str, per_worker: list) -> list:
-        return self._ray.get([a.call.remote(cmd, data) for a, data in zip(self._actors, per_worker)])
+    def _send(self, worker: int, cmd: str, data) -> None:
+        self._futures[worker].append(self._actors[worker].call.remote(cmd, data))
+
+    def _recv(self, worker: int):
+        return self._ray.get(self._futures[worker].popleft())
 
     def close(self) -> None:
         for a in self._actors:

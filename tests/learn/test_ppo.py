@@ -120,6 +120,94 @@ def test_worker_slices():
         worker_slices(2, 3)
 
 
+def test_pipelined_steps_match_whole_steps():
+    """Two halves stepped asynchronously and interleaved as the rollout does (collect the first
+    half, start it again, collect the second, ...) give what one whole step of all envs gives; 3
+    workers over 16 envs put one worker in both halves. Collecting out of order is refused."""
+    serial, vec = SerialVecEnv(ToyEnv, 16, 5), SubprocVecEnv(ToyEnv, 16, 5, 3, "fork")
+    try:
+        serial.reset(), vec.reset()
+        rng = np.random.default_rng(2)
+        actions = rng.integers(0, 3, size=(25, 16))
+        halves = ((0, 8), (8, 16))
+        for lo, hi in halves:
+            vec.step_async(lo, hi, actions[0, lo:hi])
+        for t in range(25):
+            whole = serial.step(actions[t])
+            for lo, hi in halves:
+                obs, terms, done, infos = vec.step_wait(lo, hi)
+                for k in obs:
+                    assert np.array_equal(obs[k], whole[0][k][lo:hi])
+                for k in terms:
+                    assert np.array_equal(terms[k], whole[1][k][lo:hi])
+                assert np.array_equal(done, whole[2][lo:hi]) and infos == whole[3][lo:hi]
+                if t + 1 < 25:
+                    vec.step_async(lo, hi, actions[t + 1, lo:hi])
+        assert vec.get_state() == serial.get_state()
+        vec.step_async(0, 8, actions[0, :8])
+        vec.step_async(8, 16, actions[0, 8:])
+        with pytest.raises(RuntimeError, match=r"must collect the oldest step_async, pending \[\(0, 8\), \(8, 16\)\]"):
+            vec.step_wait(8, 16)
+    finally:
+        serial.close()
+        vec.close()
+
+
+class CountingPolicy(torch.nn.Module):
+    """A RecurrentPolicy that is deterministic in effect: it picks camera action heuristic_bin % 3
+    (logits 0 / -1e4), its state counts the steps since its env's episode began, and its value is
+    that count."""
+
+    def initial_state(self, num_envs):
+        return torch.zeros(num_envs, 1)
+
+    def forward_obs(self, obs, hidden, masks):
+        count = hidden[:, 0] * masks[0] + 1
+        logits = torch.full((1, len(count), 3), -1e4)
+        logits[0, torch.arange(len(count)), obs["heuristic_bin"][0] % 3] = 0.0
+        return logits, count[None], count[:, None]
+
+
+@pytest.mark.parametrize("groups, start_method, workers", [(1, None, 1), (2, None, 1), (3, "fork", 2), (4, "fork", 3)])
+def test_rollout_groups_fill_the_same_buffers(groups, start_method, workers):
+    """Deciding for the envs in groups fills every buffer column as one batch does (the policy's
+    choice does not depend on the random draw, so only the bookkeeping can differ); the value
+    column is the per-env step count, checked against the dones by hand."""
+    from activenav.learn.ppo import LoopState, Rollout, collect_rollout
+
+    def run(groups, start_method, workers):
+        vec = SerialVecEnv(ToyEnv, 6, 4) if start_method is None else SubprocVecEnv(ToyEnv, 6, 4, workers, start_method)
+        try:
+            net = CountingPolicy()
+            state = LoopState(vec.reset(), torch.ones(6), net.initial_state(6))
+            bufs = []
+            for _ in range(2):
+                buf = Rollout.empty(10, state.obs, 1)
+                state.episodes = []
+                collect_rollout(net, vec, state, buf, groups=groups)
+                bufs.append((buf, len(state.episodes), state.hidden.clone(), state.done.clone()))
+            return bufs
+        finally:
+            vec.close()
+
+    reference, grouped = run(1, None, 1), run(groups, start_method, workers)
+    for (a, eps_a, hid_a, done_a), (b, eps_b, hid_b, done_b) in zip(reference, grouped):
+        for name in ("actions", "rewards", "dones", "values", "terms", "init_hidden"):
+            assert torch.equal(getattr(a, name), getattr(b, name)), name
+        for k in a.obs:
+            assert torch.equal(a.obs[k], b.obs[k]), k
+        assert eps_a == eps_b and torch.equal(hid_a, hid_b) and torch.equal(done_a, done_b)
+    (first, *_), (second, *_) = reference[0], reference[1]
+    dones = torch.cat([first.dones, second.dones])
+    values = torch.cat([first.values, second.values])
+    count = torch.zeros(6)
+    for t in range(20):
+        count = count * (1 - dones[t]) + 1
+        assert torch.equal(values[t], count)
+    assert dones[1:].sum() >= 6  # episodes of 5..12 steps: several ended inside the rollouts
+    assert torch.equal(first.actions, first.obs["heuristic_bin"] % 3)
+
+
 @pytest.mark.parametrize("kind, num_workers", [("fork", 2), ("fork", 3), ("ray", 2)])
 def test_envs_in_workers_match_serial_envs(kind, num_workers):
     """16 envs grouped into worker processes (or Ray actors of a local instance,
