@@ -11,9 +11,11 @@ Measured on procedural houses (no shared data needed), torch with one thread in 
    reference, `activenav.learn.ppo.train` on the camera-training env (FBE + mapper in the loop),
    each with bench_ppo's NUM_ENVS envs over NUM_WORKERS spawned workers (`bench_ppo.train_throughput`;
    the first update, with the workers' start-up, not timed): collection and update ms per env step and the overall
-   env-steps/s, beside the target (TARGET_STEPS_PER_S). Each loop runs twice, one after the other:
-   the rollout deciding for all envs in one batch (`PPOConfig.env_groups` = 1, the reference) and
-   in the default 2 groups (the network decides for one half while the workers step the other).
+   env-steps/s, beside the target (TARGET_STEPS_PER_S). Each loop runs in the three LOOPS, one
+   after the other: the reference (the rollout deciding for all envs in one batch, the update in
+   the trainer alone: `PPOConfig.env_groups` = `update_processes` = 1), the rollout in 2 groups
+   (the network decides for one half while the workers step the other), and that with the update
+   split over 2 processes (`activenav.learn.ppo_update`; the defaults).
 The machine's load average is recorded with the figures. ACTIVENAV_RECORD=1 writes
 benchmarks/results/nav_ppo.json.
 Run: pytest benchmarks/bench_nav_ppo.py -s   (or python benchmarks/bench_nav_ppo.py)
@@ -29,7 +31,8 @@ import torch
 
 from activenav.endtoend.nets import NavNet
 from activenav.learn.nav_env import NavEnvConfig, NavTrainingEnv
-from activenav.learn.ppo import PPOConfig, Rollout, ppo_update, train
+from activenav.learn.ppo import PPOConfig, Rollout, train
+from activenav.learn.ppo_update import ppo_update
 from activenav.learn.train_camera import EnvFactory
 from activenav.learn.train_nav import NavEnvFactory, net_config_for, train_nav
 from bench_ppo import NUM_ENVS, NUM_WORKERS, SCENES, inference_ms_per_step, train_throughput
@@ -40,8 +43,9 @@ ENV_STEPS = 1000
 TARGET_STEPS_PER_S = 1000.0
 RIG = ("front", "left", "right", "back")
 AGENTS = ("ddppo", "multion")
-GROUPS = (1, 2)
-"""The rollout's env groups (PPOConfig.env_groups): 1, all envs in one batch, is the reference."""
+LOOPS = {"reference": {"env_groups": 1, "update_processes": 1}, "2 groups": {"env_groups": 2, "update_processes": 1},
+         "2 groups + 2-process update": {"env_groups": 2, "update_processes": 2}}
+"""The training loop's settings compared (PPOConfig fields); the last are the defaults."""
 
 
 def bench_env(views) -> float:
@@ -100,7 +104,8 @@ def test_bench_nav_ppo():
     loops = {f"end-to-end ({agent}, fixed)": lambda cfg, out, agent=agent: train_nav(
         cfg, NavEnvFactory(SCENES, NavEnvConfig(pose=agent == "multion")), out, agent) for agent in AGENTS}
     loops["SLAM loop (EXPO camera)"] = lambda cfg, out: train(cfg, EnvFactory(SCENES), out)
-    trained = {name: {f"env_groups_{g}": train_throughput(run, g) for g in GROUPS} for name, run in loops.items()}
+    trained = {name: {setting: train_throughput(run, **fields) for setting, fields in LOOPS.items()}
+               for name, run in loops.items()}
     result = {"cpus": os.cpu_count(), "load_average_1min": [round(load_before, 2), round(os.getloadavg()[0], 2)],
               "num_envs": NUM_ENVS, "num_workers": NUM_WORKERS, "env_ms_per_step": env_ms, "net": nets["ddppo"],
               "net_multion": nets["multion"], "train": trained, "target_env_steps_per_s": TARGET_STEPS_PER_S}
@@ -111,8 +116,8 @@ def test_bench_nav_ppo():
         print(f"  {agent} net ({net['parameters']} params): inference {net['inference_ms_per_step']:.2f} ms per step "
               f"of {net['num_envs']} envs; PPO update {net['update_ms_per_sample']:.3f} ms per sample (2 epochs)")
     for name, runs in trained.items():
-        for groups, tr in runs.items():
-            print(f"  {name:<28} {groups.replace('_', ' '):<12} collection {tr['collection_ms_per_env_step']:.2f} + "
+        for setting, tr in runs.items():
+            print(f"  {name:<28} {setting:<28} collection {tr['collection_ms_per_env_step']:.2f} + "
                   f"update {tr['update_ms_per_env_step']:.2f} ms per env step = {tr['overall_env_steps_per_s']:.0f} "
                   f"env-steps/s (collection alone {tr['rollout_env_steps_per_s']:.0f})")
     print(f"  target for the end-to-end loop: {TARGET_STEPS_PER_S:.0f} env-steps/s")

@@ -30,7 +30,8 @@ import torch
 
 from activenav.camera.expo import ExpoNet, count_parameters
 from activenav.heap import keep_freed_memory_in_the_heap
-from activenav.learn.ppo import PPOConfig, Rollout, ppo_update, train
+from activenav.learn.ppo import PPOConfig, Rollout, train
+from activenav.learn.ppo_update import ppo_update
 from activenav.learn.train_camera import EnvFactory
 from results_io import write_json
 
@@ -142,19 +143,19 @@ def bench_net() -> dict:
             "update_ms_per_sample": round(new_ms, 3), "update_ms_per_sample_heap_kept": round(kept_ms, 3)}
 
 
-def train_throughput(run, env_groups: int = PPOConfig.env_groups) -> dict:
-    """`run(cfg, out_dir)` trains UPDATES updates of NUM_ENVS envs over NUM_WORKERS workers, the
-    rollout deciding in `env_groups` groups; its collection and update ms per env step and
+def train_throughput(run, **loop) -> dict:
+    """`run(cfg, out_dir)` trains UPDATES updates of NUM_ENVS envs over NUM_WORKERS workers (`loop`:
+    other PPOConfig fields, e.g. env_groups); its collection and update ms per env step and
     env-steps/s, the first update (workers' start-up) untimed."""
     cfg = PPOConfig(num_envs=NUM_ENVS, num_workers=NUM_WORKERS, total_env_steps=UPDATES * 128 * NUM_ENVS,
-                    checkpoint_every=100, seed=0, env_groups=env_groups)
+                    checkpoint_every=100, seed=0, **loop)
     with tempfile.TemporaryDirectory() as tmp:
         run(cfg, tmp)
         rows = [json.loads(x) for x in (Path(tmp) / "metrics.jsonl").read_text().splitlines()]
     rows = rows[1:]  # the first update includes the workers' start-up
     collect_ms = float(np.mean([1e3 / r["rollout_env_steps_per_s"] for r in rows]))
     overall_ms = float(np.mean([1e3 / r["env_steps_per_s"] for r in rows]))
-    return {"num_envs": NUM_ENVS, "num_workers": NUM_WORKERS, "env_groups": env_groups, "updates_timed": len(rows),
+    return {"num_envs": NUM_ENVS, "num_workers": NUM_WORKERS, **loop, "updates_timed": len(rows),
             "collection_ms_per_env_step": round(collect_ms, 3),
             "update_ms_per_env_step": round(overall_ms - collect_ms, 3),
             "rollout_env_steps_per_s": round(1e3 / collect_ms, 1), "overall_env_steps_per_s": round(1e3 / overall_ms, 1)}

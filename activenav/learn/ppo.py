@@ -3,18 +3,16 @@ the end-to-end navigation agents), in cleanrl's order, with the logic in functio
 
 One update: collect `num_steps` steps from `num_envs` envs into explicit (steps, envs) buffers
 (`collect_rollout`), compute GAE (`compute_gae`), then `update_epochs` passes of clipped PPO over
-`num_minibatches` minibatches of whole env sequences (`ppo_update`; recurrent PPO: a minibatch is
-a set of envs, each replayed from its hidden state at the start of the rollout, episode boundaries
-inside reset by the masks). `train_policy` runs the loop for a `RecurrentPolicy`, logs one JSON
+`num_minibatches` minibatches of whole env sequences (`activenav.learn.ppo_update`). `train_policy` runs the loop for a `RecurrentPolicy`, logs one JSON
 line per update to `metrics.jsonl` and writes `checkpoint.pt` atomically every `checkpoint_every`
 updates; `resume=True` continues exactly where the last checkpoint left off (model, optimizer,
 update index, torch / numpy / python / trainer RNG states, and the envs via seed + action replay).
 `train` is EXPO's trainer on top of it.
 
 The network stays in train mode throughout (the policies have no dropout or batch norm, so there
-is no train() / eval() switching): the rollout runs it under no_grad one step at a time, one group of
-envs per batch (`PPOConfig.env_groups`); the update runs it over whole sequences (the GRU over episode segments,
-`activenav.recurrent.gru_segments`).
+is no train() / eval() switching): the rollout runs it under no_grad one step at a time, one
+group of envs per batch (`PPOConfig.env_groups`); the update runs it over whole sequences (the GRU
+over episode segments, `activenav.recurrent.gru_segments`).
 """
 
 from __future__ import annotations
@@ -31,7 +29,6 @@ from typing import Protocol
 
 import numpy as np
 import torch
-from torch import nn
 
 from activenav.camera.expo import ExpoNet, ExpoNetConfig, read_checkpoint, save_expo_checkpoint
 from activenav.camera.reward import RewardTerms
@@ -39,6 +36,7 @@ from activenav.errors import CheckpointError
 from activenav.heap import keep_freed_memory_in_the_heap
 from activenav.io.atomic import open_append
 from activenav.learn.ppo_state import RESUME_KEYS, PolicyFiles, keep_metrics_until, rng_states, set_rng_states
+from activenav.learn.ppo_update import UpdateHelper, ppo_update
 from activenav.learn.vec_env import make_vec_env, worker_slices
 
 log = logging.getLogger(__name__)
@@ -113,6 +111,11 @@ class PPOConfig:
     each group while it decides for the next, so the workers rarely wait for the network
     (`collect_rollout`). 1: all envs in one batch. Results depend on it (batch and sampling
     order), not on num_workers."""
+    update_processes: int = 2
+    """Processes computing each minibatch's gradient (`ppo_update.UpdateHelper`): 2 splits every
+    minibatch's envs between the trainer and a helper process (the workers wait during the
+    update, so it has a core); 1 computes it in the trainer alone. Ignored when start_method is
+    None. Changes float rounding only, whatever num_workers."""
     start_method: str | None = "spawn"
     """Worker start method ("spawn", "fork", "forkserver"), or None to run the envs in-process."""
 
@@ -226,46 +229,6 @@ def collect_rollout(net: RecurrentPolicy, envs, state: LoopState, buf: Rollout, 
         finish(buf.rewards.shape[0] - 1, g)
 
 
-def ppo_update(net: RecurrentPolicy, optimizer, buf: Rollout, advantages, returns, cfg: PPOConfig, rng: np.random.Generator) -> dict:
-    """update_epochs x num_minibatches clipped-PPO steps over whole env sequences; returns losses."""
-    n = cfg.num_envs
-    per_mb = n // cfg.num_minibatches
-    stats = {"policy_loss": [], "value_loss": [], "entropy": [], "approx_kl": [], "clipfrac": []}
-    for _ in range(cfg.update_epochs):
-        order = rng.permutation(n)
-        for start in range(0, n, per_mb):
-            envs = torch.from_numpy(order[start : start + per_mb])
-            logits, values, _ = net.forward_obs({k: v[:, envs] for k, v in buf.obs.items()},
-                                                buf.init_hidden[envs], 1.0 - buf.dones[:, envs])
-            dist = torch.distributions.Categorical(logits=logits)
-            logprob = dist.log_prob(buf.actions[:, envs])
-            entropy = dist.entropy().mean()
-            log_ratio = logprob - buf.logprobs[:, envs]
-            ratio = log_ratio.exp()
-            with torch.no_grad():
-                approx_kl = ((ratio - 1) - log_ratio).mean()
-                clipfrac = ((ratio - 1.0).abs() > cfg.clip_coef).float().mean()
-            adv = advantages[:, envs]
-            if cfg.norm_adv:
-                adv = (adv - adv.mean()) / (adv.std() + 1e-8)
-            pg_loss = torch.max(-adv * ratio, -adv * torch.clamp(ratio, 1 - cfg.clip_coef, 1 + cfg.clip_coef)).mean()
-            ret, old_v = returns[:, envs], buf.values[:, envs]
-            if cfg.clip_vloss:
-                v_clipped = old_v + torch.clamp(values - old_v, -cfg.clip_coef, cfg.clip_coef)
-                v_loss = 0.5 * torch.max((values - ret) ** 2, (v_clipped - ret) ** 2).mean()
-            else:
-                v_loss = 0.5 * ((values - ret) ** 2).mean()
-            loss = pg_loss - cfg.ent_coef * entropy + cfg.vf_coef * v_loss
-            optimizer.zero_grad()
-            loss.backward()
-            nn.utils.clip_grad_norm_(net.parameters(), cfg.max_grad_norm)
-            optimizer.step()
-            for k, v in (("policy_loss", pg_loss), ("value_loss", v_loss), ("entropy", entropy),
-                         ("approx_kl", approx_kl), ("clipfrac", clipfrac)):
-                stats[k].append(float(v.detach()))
-    return {k: float(np.mean(v)) for k, v in stats.items()}
-
-
 def train_policy(
     cfg: PPOConfig,
     make_env: Callable,
@@ -311,6 +274,7 @@ def train_policy(
         if changed:  # e.g. another --action-frame: the weights would be read in another meaning
             raise CheckpointError(ckpt_path, f"its network differs from this run's ({', '.join(changed)})")
     envs = make_vec_env(make_env, cfg.num_envs, cfg.seed, cfg.num_workers, cfg.start_method, ray_address)
+    helper = UpdateHelper(net, cfg.start_method) if cfg.update_processes > 1 and cfg.start_method else None
     try:
         first_update, env_steps = 1, 0
         if payload is not None:
@@ -338,7 +302,7 @@ def train_policy(
                 _, last_value, _ = net.forward_obs(_one_step(obs_tensors(state.obs)), state.hidden, (1.0 - state.done)[None])
             adv, ret = compute_gae(buf.rewards, buf.values, buf.dones, last_value[0], state.done, cfg.gamma, cfg.gae_lambda)
             torch.set_num_threads(cfg.update_torch_threads)
-            losses = ppo_update(net, optimizer, buf, adv, ret, cfg, trainer_rng)
+            losses = ppo_update(net, optimizer, buf, adv, ret, cfg, trainer_rng, helper)
             torch.set_num_threads(cfg.torch_threads)
             env_steps += cfg.num_steps * cfg.num_envs
             dt = time.perf_counter() - t0
@@ -366,6 +330,8 @@ def train_policy(
                 break
     finally:
         envs.close()
+        if helper is not None:
+            helper.close()
     return net
 
 

@@ -283,7 +283,9 @@ def test_resume_is_bit_identical(tmp_path, start_method):
 
 
 def test_worker_layout_does_not_change_training(tmp_path):
-    cfg = small_config(total_env_steps=2 * 16 * 4)
+    # update_processes 1: serial runs (start_method None) never split the update, and a split
+    # update differs in float rounding (test_update_equivalence checks it against one process)
+    cfg = small_config(total_env_steps=2 * 16 * 4, update_processes=1)
     serial = train(cfg, ToyEnv, tmp_path / "serial", NET)
     workers = train(replace(cfg, start_method="fork", num_workers=3), ToyEnv, tmp_path / "workers", NET)
     for a, b in zip(params(serial), params(workers)):

@@ -2,13 +2,16 @@
 network (`expo_gru_loop.GRUCellLoopExpoNet`: the GRU-cell loop) within float tolerance, and one
 step (episodes, rollout collection) is bit-identical to it."""
 
+from dataclasses import fields
+
 import numpy as np
 import pytest
 import torch
 
 from activenav.camera import SHIPPED_EXPO_CHECKPOINT
 from activenav.camera.expo import ExpoNet, load_expo_net
-from activenav.learn.ppo import PPOConfig, Rollout, ppo_update
+from activenav.learn.ppo import PPOConfig, Rollout
+from activenav.learn.ppo_update import UpdateHelper, ppo_update
 from expo_gru_loop import GRUCellLoopExpoNet
 
 T, N = 128, 4
@@ -100,3 +103,39 @@ def test_update_matches_the_gru_cell_loop():
     for (name, p), q in zip(new.named_parameters(), ref.parameters()):
         torch.testing.assert_close(p.grad, q.grad, rtol=1e-5, atol=1e-5 * float(q.grad.abs().max()), msg=name)
         torch.testing.assert_close(p.detach(), q.detach(), rtol=1e-5, atol=1e-7, msg=name)
+
+
+def first_envs(buf: Rollout, n: int) -> Rollout:
+    """The rollout of envs 0..n-1 of `buf`."""
+    cut = {f.name: getattr(buf, f.name)[:, :n] for f in fields(buf) if f.name not in ("obs", "init_hidden")}
+    return Rollout({k: v[:, :n] for k, v in buf.obs.items()}, init_hidden=buf.init_hidden[:n], **cut)
+
+
+@pytest.mark.parametrize("num_envs", [4, 3])
+def test_data_parallel_update_matches_one_process(num_envs):
+    """With a helper process computing part of every minibatch (2 + 2 or 2 + 1 of its envs, the
+    gradients averaged by sample count), two epochs end at the parameters, gradients and losses
+    of the update in one process, to float rounding; the second minibatch proves the helper works
+    at the parameters of the first step."""
+    torch.manual_seed(2)
+    alone, parallel = ExpoNet(), ExpoNet()
+    parallel.load_state_dict(alone.state_dict())
+    buf, adv, ret = rollout_for(alone)
+    buf, adv, ret = first_envs(buf, num_envs), adv[:, :num_envs], ret[:, :num_envs]
+    before = [p.detach().clone() for p in alone.parameters()]
+    cfg = PPOConfig(num_envs=num_envs, num_minibatches=1, update_epochs=2)
+    stats = {}
+    helper = UpdateHelper(parallel, "fork")
+    try:
+        for name, net, h in (("alone", alone, None), ("parallel", parallel, helper)):
+            opt = torch.optim.Adam(net.parameters(), lr=cfg.learning_rate, eps=1e-5)
+            stats[name] = ppo_update(net, opt, buf, adv, ret, cfg, np.random.default_rng(0), h)
+    finally:
+        helper.close()
+    assert stats["alone"]["clipfrac"] > 0.05
+    for key, want in stats["alone"].items():
+        assert stats["parallel"][key] == pytest.approx(want, rel=1e-5, abs=1e-7), key
+    for (name, p), q in zip(parallel.named_parameters(), alone.parameters()):
+        torch.testing.assert_close(p.grad, q.grad, rtol=1e-5, atol=1e-5 * float(q.grad.abs().max()), msg=name)
+        torch.testing.assert_close(p.detach(), q.detach(), rtol=1e-5, atol=1e-7, msg=name)
+    assert max(float((p.detach() - b).abs().max()) for p, b in zip(parallel.parameters(), before)) > 1e-4  # it moved
