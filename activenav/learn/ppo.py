@@ -3,11 +3,12 @@ the end-to-end navigation agents), in cleanrl's order, with the logic in functio
 
 One update: collect `num_steps` steps from `num_envs` envs into explicit (steps, envs) buffers
 (`collect_rollout`), compute GAE (`compute_gae`), then `update_epochs` passes of clipped PPO over
-`num_minibatches` minibatches of whole env sequences (`activenav.learn.ppo_update`). `train_policy` runs the loop for a `RecurrentPolicy`, logs one JSON
-line per update to `metrics.jsonl` and writes `checkpoint.pt` atomically every `checkpoint_every`
-updates; `resume=True` continues exactly where the last checkpoint left off (model, optimizer,
-update index, torch / numpy / python / trainer RNG states, and the envs via seed + action replay).
-`train` is EXPO's trainer on top of it.
+`num_minibatches` minibatches of whole env sequences (`activenav.learn.ppo_update`).
+`train_policy` runs the loop for a `RecurrentPolicy`, logs one JSON line per update to
+`metrics.jsonl` and writes `checkpoint.pt` atomically every `checkpoint_every` updates;
+`resume=True` continues exactly where the last checkpoint left off (model, optimizer, update
+index, torch / numpy / python / trainer RNG states, and the envs via seed + action replay). `train`
+is EXPO's trainer on top of it.
 
 The network stays in train mode throughout (the policies have no dropout or batch norm, so there
 is no train() / eval() switching): the rollout runs it under no_grad one step at a time, one
