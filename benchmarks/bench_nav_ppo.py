@@ -14,8 +14,8 @@ Measured on procedural houses (no shared data needed), torch with one thread in 
    env-steps/s, beside the target (TARGET_STEPS_PER_S). Each loop runs in the three LOOPS, one
    after the other: the reference (the rollout deciding for all envs in one batch, the update in
    the trainer alone: `PPOConfig.env_groups` = `update_processes` = 1), the rollout in 2 groups
-   (the network decides for one half while the workers step the other), and that with the update
-   split over 2 processes (`activenav.learn.ppo_update`; the defaults).
+   (the network decides for one half while the workers step the other), and both that and the
+   update split over 2 processes (`activenav.learn.ppo_update`; the defaults).
 The machine's load average is recorded with the figures. ACTIVENAV_RECORD=1 writes
 benchmarks/results/nav_ppo.json.
 Run: pytest benchmarks/bench_nav_ppo.py -s   (or python benchmarks/bench_nav_ppo.py)
@@ -31,11 +31,10 @@ import torch
 
 from activenav.endtoend.nets import NavNet
 from activenav.learn.nav_env import NavEnvConfig, NavTrainingEnv
-from activenav.learn.ppo import PPOConfig, Rollout, train
+from activenav.learn.ppo import PPOConfig, Rollout
 from activenav.learn.ppo_update import ppo_update
-from activenav.learn.train_camera import EnvFactory
 from activenav.learn.train_nav import NavEnvFactory, net_config_for, train_nav
-from bench_ppo import NUM_ENVS, NUM_WORKERS, SCENES, inference_ms_per_step, train_throughput
+from bench_ppo import NUM_ENVS, NUM_WORKERS, SCENES, inference_ms_per_step, train_slam_loop, train_throughput
 from results_io import write_json
 
 RESULTS = Path(__file__).resolve().parent / "results" / "nav_ppo.json"
@@ -43,9 +42,18 @@ ENV_STEPS = 1000
 TARGET_STEPS_PER_S = 1000.0
 RIG = ("front", "left", "right", "back")
 AGENTS = ("ddppo", "multion")
-LOOPS = {"reference": {"env_groups": 1, "update_processes": 1}, "2 groups": {"env_groups": 2, "update_processes": 1},
-         "2 groups + 2-process update": {"env_groups": 2, "update_processes": 2}}
-"""The training loop's settings compared (PPOConfig fields); the last are the defaults."""
+LOOP_SETTINGS = {"reference": {"env_groups": 1, "update_processes": 1},
+                 "2 groups": {"env_groups": 2, "update_processes": 1},
+                 "2-process update": {"env_groups": 1, "update_processes": 2},
+                 "both": {"env_groups": 2, "update_processes": 2}}
+"""The training loop's settings (PPOConfig fields); "both" is the default."""
+LOOPS = ("reference", "2 groups", "both")
+"""The settings this bench times (benchmarks/ppo_loop_settings.py times any, in alternating rounds)."""
+
+
+def nav_loop(agent: str):
+    """`run(cfg, out_dir)` of `bench_ppo.train_throughput`: train-nav's loop for `agent`, fixed camera."""
+    return lambda cfg, out: train_nav(cfg, NavEnvFactory(SCENES, NavEnvConfig(pose=agent == "multion")), out, agent)
 
 
 def bench_env(views) -> float:
@@ -101,10 +109,9 @@ def test_bench_nav_ppo():
     load_before = os.getloadavg()[0]
     env_ms = {"fixed": round(bench_env(("front",)), 3), "multi-fixed": round(bench_env(RIG), 3)}
     nets = {agent: bench_net(agent) for agent in AGENTS}
-    loops = {f"end-to-end ({agent}, fixed)": lambda cfg, out, agent=agent: train_nav(
-        cfg, NavEnvFactory(SCENES, NavEnvConfig(pose=agent == "multion")), out, agent) for agent in AGENTS}
-    loops["SLAM loop (EXPO camera)"] = lambda cfg, out: train(cfg, EnvFactory(SCENES), out)
-    trained = {name: {setting: train_throughput(run, **fields) for setting, fields in LOOPS.items()}
+    loops = {f"end-to-end ({agent}, fixed)": nav_loop(agent) for agent in AGENTS}
+    loops["SLAM loop (EXPO camera)"] = train_slam_loop
+    trained = {name: {setting: train_throughput(run, **LOOP_SETTINGS[setting]) for setting in LOOPS}
                for name, run in loops.items()}
     result = {"cpus": os.cpu_count(), "load_average_1min": [round(load_before, 2), round(os.getloadavg()[0], 2)],
               "num_envs": NUM_ENVS, "num_workers": NUM_WORKERS, "env_ms_per_step": env_ms, "net": nets["ddppo"],
@@ -117,7 +124,7 @@ def test_bench_nav_ppo():
               f"of {net['num_envs']} envs; PPO update {net['update_ms_per_sample']:.3f} ms per sample (2 epochs)")
     for name, runs in trained.items():
         for setting, tr in runs.items():
-            print(f"  {name:<28} {setting:<28} collection {tr['collection_ms_per_env_step']:.2f} + "
+            print(f"  {name:<28} {setting:<10} collection {tr['collection_ms_per_env_step']:.2f} + "
                   f"update {tr['update_ms_per_env_step']:.2f} ms per env step = {tr['overall_env_steps_per_s']:.0f} "
                   f"env-steps/s (collection alone {tr['rollout_env_steps_per_s']:.0f})")
     print(f"  target for the end-to-end loop: {TARGET_STEPS_PER_S:.0f} env-steps/s")

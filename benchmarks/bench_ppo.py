@@ -161,8 +161,13 @@ def train_throughput(run, **loop) -> dict:
             "rollout_env_steps_per_s": round(1e3 / collect_ms, 1), "overall_env_steps_per_s": round(1e3 / overall_ms, 1)}
 
 
+def train_slam_loop(cfg: PPOConfig, out_dir) -> None:
+    """EXPO's camera training (the SLAM loop: FBE + mapper in every env step) on SCENES."""
+    train(cfg, EnvFactory(SCENES), out_dir)
+
+
 def bench_train() -> dict:
-    return train_throughput(lambda cfg, out: train(cfg, EnvFactory(SCENES), out))
+    return train_throughput(train_slam_loop)
 
 
 def test_bench_ppo():

@@ -34,8 +34,8 @@ def minibatch_loss(net, buf, advantages: torch.Tensor, returns: torch.Tensor, en
     with torch.no_grad():
         approx_kl = ((ratio - 1) - log_ratio).mean()
         clipfrac = ((ratio - 1.0).abs() > cfg.clip_coef).float().mean()
-    adv = advantages
-    pg_loss = torch.max(-adv * ratio, -adv * torch.clamp(ratio, 1 - cfg.clip_coef, 1 + cfg.clip_coef)).mean()
+    pg_loss = torch.max(-advantages * ratio,
+                        -advantages * torch.clamp(ratio, 1 - cfg.clip_coef, 1 + cfg.clip_coef)).mean()
     ret, old_v = returns[:, envs], buf.values[:, envs]
     if cfg.clip_vloss:
         v_clipped = old_v + torch.clamp(values - old_v, -cfg.clip_coef, cfg.clip_coef)
