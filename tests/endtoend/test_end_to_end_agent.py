@@ -127,7 +127,7 @@ def test_a_bad_nav_checkpoint_value_is_refused(capsys):
 
 def test_the_shipped_models_are_their_settings_and_their_logs_name_them():
     """The package's end-to-end models (the three camera settings of each agent: the eval
-    defaults; the three trained on 3-ON episodes) load as the model of their --camera setting, each
+    defaults; the four trained on 3-ON episodes) load as the model of their --camera setting, each
     beside the run settings and log that made it; each joint model's run started
     from its agent's shipped fixed model, byte for byte."""
     from activenav.endtoend.agent import DATA, load_setting_model, shipped_checkpoint
@@ -140,7 +140,7 @@ def test_the_shipped_models_are_their_settings_and_their_logs_name_them():
                (("ddppo", "fixed"), ("ddppo", "multi-fixed"), ("ddppo", "joint"), ("multion", "fixed"),
                 ("multion", "multi-fixed"), ("multion", "joint"))]
     shipped += [(agent, "fixed", DATA / f"{agent}_fixed_3on.pt", 3) for agent in ("ddppo", "multion")]
-    shipped.append(("multion", "multi-fixed", DATA / "multion_multi_fixed_3on.pt", 3))
+    shipped += [(agent, "multi-fixed", DATA / f"{agent}_multi_fixed_3on.pt", 3) for agent in ("ddppo", "multion")]
     for agent, setting, path, goals in shipped:
         net = load_setting_model(agent, setting, path, E2E_ROBOT)
         assert (net.config.camera, net.config.views) == MODEL_SETTINGS[setting]
