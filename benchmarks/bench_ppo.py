@@ -143,11 +143,11 @@ def bench_net() -> dict:
             "update_ms_per_sample": round(new_ms, 3), "update_ms_per_sample_heap_kept": round(kept_ms, 3)}
 
 
-def train_throughput(run, **loop) -> dict:
-    """`run(cfg, out_dir)` trains UPDATES updates of NUM_ENVS envs over NUM_WORKERS workers (`loop`:
+def train_throughput(run, updates: int = UPDATES, **loop) -> dict:
+    """`run(cfg, out_dir)` trains `updates` updates of NUM_ENVS envs over NUM_WORKERS workers (`loop`:
     other PPOConfig fields, e.g. env_groups); its collection and update ms per env step and
     env-steps/s, the first update (workers' start-up) untimed."""
-    cfg = PPOConfig(num_envs=NUM_ENVS, num_workers=NUM_WORKERS, total_env_steps=UPDATES * 128 * NUM_ENVS,
+    cfg = PPOConfig(num_envs=NUM_ENVS, num_workers=NUM_WORKERS, total_env_steps=updates * 128 * NUM_ENVS,
                     checkpoint_every=100, seed=0, **loop)
     with tempfile.TemporaryDirectory() as tmp:
         run(cfg, tmp)

@@ -18,9 +18,9 @@ import os
 
 import torch
 
-import bench_ppo
 from bench_nav_ppo import LOOP_SETTINGS, nav_loop
 from bench_ppo import train_slam_loop, train_throughput
+
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -33,12 +33,11 @@ def main(argv: list[str] | None = None) -> None:
     if args.rounds < 1 or args.updates < 2:
         parser.error("--rounds must be >= 1 and --updates >= 2")
     torch.set_num_threads(1)
-    bench_ppo.UPDATES = args.updates
     run = train_slam_loop if args.agent == "slam" else nav_loop(args.agent)
     print(f"{args.agent}: collection + update ms per env step = env-steps/s ({os.cpu_count()} CPUs)")
     for r in range(1, args.rounds + 1):
         for name in args.settings:
-            tr = train_throughput(run, **LOOP_SETTINGS[name])
+            tr = train_throughput(run, args.updates, **LOOP_SETTINGS[name])
             print(f"  round {r}  {name:<18} {tr['collection_ms_per_env_step']:.2f} + {tr['update_ms_per_env_step']:.2f}"
                   f" = {tr['overall_env_steps_per_s']:.0f}   (load {os.getloadavg()[0]:.1f})", flush=True)
 
