@@ -48,10 +48,10 @@ DEFAULT_OCCANT_CHECKPOINT = Path(__file__).resolve().parent / "data" / "occant.p
 
 
 def load_occant_checkpoint(path: Path = DEFAULT_OCCANT_CHECKPOINT):
-    """The anticipation model (planners.occant.OccAntModel) in `path`; CheckpointError (one line)
-    when missing or corrupt. Cached per file version (path, size, modification time), so a file
-    rewritten in place is read again. torch is imported here, by the planner that needs it, not by
-    every process that runs episodes."""
+    """The anticipation network episodes run (planners.anticipation.AnticipationNet, numpy) of the
+    checkpoint in `path`; CheckpointError (one line) when missing, corrupt or another model's.
+    Read without torch, so an evaluation process of the OccAnt planner does not import it; cached
+    per file version (path, size, modification time), so a file rewritten in place is read again."""
     try:
         stat = Path(path).stat()
         version = (stat.st_size, stat.st_mtime_ns)
@@ -62,15 +62,23 @@ def load_occant_checkpoint(path: Path = DEFAULT_OCCANT_CHECKPOINT):
 
 @lru_cache(maxsize=4)
 def _load_occant_version(path: Path, version):
-    return load_occant_model(path)
+    from activenav.io.checkpoint import read_checkpoint
+    from planners.anticipation import CHECKPOINT_FORMAT, anticipation_from_payload
+
+    payload = read_checkpoint(path, CHECKPOINT_FORMAT, "an OccAnt", without_torch=True)
+    try:
+        return anticipation_from_payload(payload)
+    except ValueError as err:
+        raise CheckpointError(path, str(err)) from None
 
 
 def load_occant_model(path: str | Path):
-    """The anticipation model of an OccAnt checkpoint file, read afresh (planners.occant's payload
-    in activenav.io.checkpoint's file); CheckpointError (one line) when missing, corrupt or another
-    model's."""
+    """The trainable anticipation model (planners.occant.OccAntModel, torch) of an OccAnt
+    checkpoint file, read afresh (planners.occant's payload in activenav.io.checkpoint's file);
+    CheckpointError (one line) when missing, corrupt or another model's."""
     from activenav.io.checkpoint import read_checkpoint
-    from planners.occant import CHECKPOINT_FORMAT, occant_from_payload
+    from planners.anticipation import CHECKPOINT_FORMAT
+    from planners.occant import occant_from_payload
 
     payload = read_checkpoint(path, CHECKPOINT_FORMAT, "an OccAnt")
     try:
@@ -82,7 +90,8 @@ def load_occant_model(path: str | Path):
 def save_occant_model(path: str | Path, model, meta: dict | None = None) -> None:
     """Write the anticipation model (and `meta`) as the checkpoint `load_occant_model` reads, atomically."""
     from activenav.io.checkpoint import write_checkpoint
-    from planners.occant import CHECKPOINT_FORMAT, occant_payload
+    from planners.anticipation import CHECKPOINT_FORMAT
+    from planners.occant import occant_payload
 
     write_checkpoint(path, CHECKPOINT_FORMAT, occant_payload(model, meta))
 

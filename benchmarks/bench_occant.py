@@ -14,9 +14,10 @@ depth projection itself (on unseen cells it says "free, unexplored" everywhere, 
 and a baseline that can score there, a 5x5 closing of the projection (activenav.learn.occant_train
 closing_baseline: gaps in seen walls become walls, holes in the seen floor explored).
 
-Timing: one window on one CPU core (torch.set_num_threads(1)): the network forward pass, and the
-whole `anticipate` (forward + thresholds + inferable region), median and p95 over real windows.
-Prints the table and writes benchmarks/results/occant.json atomically. Asserts only sanity.
+Timing: one window on one CPU core (one torch / BLAS thread): the network forward pass, and the
+whole `anticipate` (forward + thresholds + inferable region), median and p95 over real windows,
+for the numpy network episodes run (planners.anticipation) beside the torch model it computes.
+Prints the table; records benchmarks/results/occant.json with ACTIVENAV_RECORD=1. Asserts only sanity.
 """
 
 import time
@@ -26,11 +27,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from threadpoolctl import threadpool_limits
 
 from activenav.learn.occant_data import SPLIT_EVAL, DataConfig, generate_split, lifull_stems, load_split
 from activenav.learn.occant_train import evaluate
 from activenav.navigation import load_occant_model
 from activenav.sim.world import RENDERER_PYBULLET
+from planners.anticipation import AnticipationNet, anticipation_window
 from results_io import write_json
 
 REPO = Path(__file__).resolve().parents[1]
@@ -47,25 +50,31 @@ TIMED_CALLS = 300
 
 
 def timings(model, windows: np.ndarray) -> dict:
+    """Per window, one thread: the forward pass and the whole anticipate of the numpy network
+    episodes run ("numpy", planners.anticipation) and of the torch model it was trained as ("torch")."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
+    net = AnticipationNet(model.config, {k: v.numpy() for k, v in model.state_dict().items()})
+    out = {"calls": TIMED_CALLS, "threads": 1}
     try:
-        forward, full = [], []
-        for i in range(TIMED_CALLS + 20):
-            w = windows[i % len(windows)]
-            t0 = time.perf_counter()
-            prob = model.probabilities(w)
-            t1 = time.perf_counter()
-            model.threshold(w, prob)
-            t2 = time.perf_counter()
-            if i >= 20:  # warm-up
-                forward.append((t1 - t0) * 1e3)
-                full.append((t2 - t0) * 1e3)
+        with threadpool_limits(1):
+            for name, runner in (("numpy", net), ("torch", model)):
+                forward, full = [], []
+                for i in range(TIMED_CALLS + 20):
+                    w = windows[i % len(windows)]
+                    t0 = time.perf_counter()
+                    prob = runner.probabilities(w)
+                    t1 = time.perf_counter()
+                    anticipation_window(model.config, w, prob)
+                    t2 = time.perf_counter()
+                    if i >= 20:  # warm-up
+                        forward.append((t1 - t0) * 1e3)
+                        full.append((t2 - t0) * 1e3)
+                out[name] = {"forward_ms_median": float(np.median(forward)), "forward_ms_p95": float(np.percentile(forward, 95)),
+                             "anticipate_ms_median": float(np.median(full)), "anticipate_ms_p95": float(np.percentile(full, 95))}
     finally:
         torch.set_num_threads(threads)
-    return {"forward_ms_median": float(np.median(forward)), "forward_ms_p95": float(np.percentile(forward, 95)),
-            "anticipate_ms_median": float(np.median(full)), "anticipate_ms_p95": float(np.percentile(full, 95)),
-            "calls": TIMED_CALLS, "threads": 1}
+    return out
 
 
 def table(name: str, scores: dict) -> str:
@@ -95,12 +104,12 @@ def test_occant_beats_depth_copy_on_held_aside_scenes(tmp_path):
     x, _, _ = data.batch(np.arange(len(data)))
     results["timing"] = timings(model, (x != 0).astype(np.uint8) * 255)
     write_json(RESULTS, results)
-    t = results["timing"]
-    print(f"\ninference per 61x61 window, 1 thread: forward {t['forward_ms_median']:.2f} ms median "
-          f"({t['forward_ms_p95']:.2f} p95), anticipate {t['anticipate_ms_median']:.2f} ms median "
-          f"({t['anticipate_ms_p95']:.2f} p95); checkpoint {results['checkpoint_bytes'] / 1e6:.2f} MB")
+    print(f"\ninference per 61x61 window, 1 thread; checkpoint {results['checkpoint_bytes'] / 1e6:.2f} MB")
+    for name, t in ((k, results["timing"][k]) for k in ("numpy", "torch")):
+        print(f"  {name:5s} forward {t['forward_ms_median']:.2f} ms median ({t['forward_ms_p95']:.2f} p95), "
+              f"anticipate {t['anticipate_ms_median']:.2f} ms median ({t['anticipate_ms_p95']:.2f} p95)")
     for name in ("raycast", "pybullet"):
         r = results[name]
         assert r["model/unseen/occupied_iou"] > r["depth_copy/unseen/occupied_iou"]
         assert r["model/unseen/explored_accuracy"] > r["depth_copy/unseen/explored_accuracy"]
-    assert 0 < t["anticipate_ms_median"] < 100
+    assert all(0 < results["timing"][k]["anticipate_ms_median"] < 100 for k in ("numpy", "torch"))

@@ -20,7 +20,7 @@ from mapping.grid import GridSpec
 from mapping.mapper import Mapper
 from mapping.projection import LocalMapSpec, SensorSpec
 from planners.fbe import ExplorerConfig, FrontierExplorer, InnerExplorerPolicy
-from planners.occant import OccAntModel
+from planners.anticipation import Anticipator
 from planners.policy import PathPlanner
 
 
@@ -41,7 +41,7 @@ docs/results.md)."""
 class OccAntExplorer(InnerExplorerPolicy):
     """A `NavigationPolicy` with `observe_frame(local_maps, camera_pose)` (see module docstring)."""
 
-    def __init__(self, model: OccAntModel, rng: np.random.Generator, grid: GridSpec, sensor: SensorSpec = SensorSpec(),
+    def __init__(self, model: Anticipator, rng: np.random.Generator, grid: GridSpec, sensor: SensorSpec = SensorSpec(),
                  config: ExplorerConfig = ExplorerConfig(), occupied_threshold: float = PLANNING_OCCUPIED_THRESHOLD,
                  planner: PathPlanner | None = None, local: LocalMapSpec = LocalMapSpec()):
         self.model = model

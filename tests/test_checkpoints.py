@@ -7,7 +7,8 @@ import torch
 from activenav.errors import CheckpointError
 from activenav.io.checkpoint import read_checkpoint, write_checkpoint
 from activenav.navigation import load_occant_model, save_occant_model
-from planners.occant import OccAntConfig, OccAntModel
+from planners.anticipation import OccAntConfig
+from planners.occant import OccAntModel
 
 
 def test_write_then_read_with_and_without_torch(tmp_path):

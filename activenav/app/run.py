@@ -36,10 +36,10 @@ def build_agent(planner: str, camera: str, checkpoint, rng: np.random.Generator,
     --planner (registry.END_TO_END_AGENTS) is an `EndToEndAgent` of its camera setting's model
     (`nav_checkpoints[camera]`, else the shipped one) on the end-to-end robot (64 px camera).
 
-    The per-step networks (EXPO in numpy, OccAnt in torch) see one frame at a time: one BLAS /
-    torch thread each is faster than several (measured 10 ms -> 2.5 ms per OccAnt window, 15 ms
-    -> 0.65 ms per EXPO step on a loaded machine) and keeps parallel workers from oversubscribing
-    the cores. torch is imported only by the planner that needs it."""
+    The per-step networks (EXPO and the OccAnt UNet, both in numpy) see one frame at a time: one
+    BLAS thread is faster than several (measured 10 ms -> 2.5 ms per OccAnt window, 15 ms -> 0.65 ms
+    per EXPO step on a loaded machine) and keeps parallel workers from oversubscribing the cores.
+    torch is imported only by the end-to-end agents."""
     from threadpoolctl import threadpool_limits
 
     from activenav.agent import Agent
@@ -55,10 +55,6 @@ def build_agent(planner: str, camera: str, checkpoint, rng: np.random.Generator,
 
         return make_end_to_end_agent(planner, camera, (nav_checkpoints or {}).get(model_setting(camera)),
                                      E2E_ROBOT if robot is None else robot, rng, checkpoint)
-    if planner == "occant":
-        import torch
-
-        torch.set_num_threads(1)
     robot = RobotConfig() if robot is None else robot
     return Agent(nav_policy_factory(planner, occant_checkpoint),
                  make_camera_policy(camera, rng=rng, checkpoint=checkpoint, robot=robot), robot=robot)

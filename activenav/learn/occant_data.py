@@ -48,7 +48,7 @@ from activenav.sim.scenes import lifull_split, load_scene, shared_root
 from activenav.sim.world import RENDERER_RAYCAST, World
 from mapping.cells import EXPLORED, OBSTACLE
 from mapping.projection import LocalMapSpec, Projector
-from planners.occant import inferable_mask
+from planners.anticipation import inferable_mask
 
 log = logging.getLogger(__name__)
 

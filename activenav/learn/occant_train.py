@@ -31,7 +31,8 @@ from activenav.learn.occant_data import (SPLIT_TRAIN, SPLIT_VAL, DataConfig, Dat
                                          untracked)
 from activenav.navigation import save_occant_model
 from mapping.cells import EXPLORED, OBSTACLE
-from planners.occant import OccAntConfig, OccAntModel
+from planners.anticipation import OccAntConfig, anticipation_window
+from planners.occant import OccAntModel
 
 log = logging.getLogger(__name__)
 
@@ -128,7 +129,7 @@ def evaluate(model: OccAntModel, data: Dataset, batch_size: int = 256) -> dict:
             loss_sum += float(masked_bce(logits, torch.from_numpy(y), torch.from_numpy(m))) * float(m.sum())
             weight += float(m.sum())
         windows = (x != 0).astype(np.uint8) * 255
-        preds.append(model.threshold(windows, torch.sigmoid(logits).numpy()) != 0)
+        preds.append(anticipation_window(model.config, windows, torch.sigmoid(logits).numpy()) != 0)
         bases.append(windows != 0)
         closed.append(closing_baseline(windows))
         truths.append(y != 0)

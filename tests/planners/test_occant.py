@@ -6,7 +6,8 @@ import pytest
 import torch
 
 from mapping.cells import EMPTY, EXPLORED, MARKED, OBSTACLE
-from planners.occant import OccAntConfig, OccAntModel, inferable_mask, occant_from_payload, occant_payload
+from planners.anticipation import OccAntConfig, inferable_mask
+from planners.occant import OccAntModel, occant_from_payload, occant_payload
 
 N = 61
 
