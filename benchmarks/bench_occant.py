@@ -70,8 +70,8 @@ def timings(model, windows: np.ndarray) -> dict:
                     if i >= 20:  # warm-up
                         forward.append((t1 - t0) * 1e3)
                         full.append((t2 - t0) * 1e3)
-                out[name] = {"forward_ms_median": float(np.median(forward)), "forward_ms_p95": float(np.percentile(forward, 95)),
-                             "anticipate_ms_median": float(np.median(full)), "anticipate_ms_p95": float(np.percentile(full, 95))}
+                out[name] = {f"{part}_ms_{stat}": float(fn(times)) for part, times in (("forward", forward), ("anticipate", full))
+                             for stat, fn in (("median", np.median), ("p95", lambda t: np.percentile(t, 95)))}
     finally:
         torch.set_num_threads(threads)
     return out

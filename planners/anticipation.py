@@ -137,6 +137,8 @@ def anticipation_window(config: OccAntConfig, local_maps: np.ndarray, prob: np.n
 
 _CONVS = ("enc1.0", "enc2.0.0", "enc2.1.0", "enc3.0.0", "enc3.1.0", "dec2.0", "dec1.0")
 """The 3x3 convolutions of the UNet's state dict, in the order of the forward pass."""
+_CONV_LEVELS = (0, 1, 1, 2, 2, 1, 0)
+"""The UNet level each of _CONVS works at (its side: the first level's halved this many times)."""
 
 
 def expected_shapes(config: OccAntConfig) -> dict[str, tuple[int, ...]]:
@@ -168,19 +170,20 @@ class AnticipationNet:
             if not np.all(np.isfinite(array)):
                 raise ValueError(f"{key} holds NaN or infinite values")
             w[key] = np.asarray(array, dtype=np.float32)
-        self._convs = {name: (np.ascontiguousarray(w[f"{name}.weight"].reshape(len(w[f"{name}.bias"]), -1)),
-                              w[f"{name}.bias"][:, None]) for name in _CONVS}
-        # Transposed convolution rows ordered (cout, dy, dx): output (2y + dy, 2x + dx) of channel cout.
-        self._ups = {name: (np.ascontiguousarray(w[f"{name}.weight"].transpose(1, 2, 3, 0).reshape(-1, w[f"{name}.weight"].shape[0])),
-                            np.repeat(w[f"{name}.bias"], SHUFFLE ** 2)[:, None]) for name in ("up2", "up1")}
-        self._head = np.ascontiguousarray(w["head.weight"][:, :, 0, 0]), w["head.bias"][:, None]
         self._lo, hi = config.padding()
         self._side = (config.size_cells + self._lo + hi) // SHUFFLE  # side of the first UNet level
-        a, b, c = config.widths
-        s = self._side
-        # Zero-bordered input buffers of each convolution, reused: only their interiors are written.
-        self._buffers = {name: _padded(cin, side) for name, cin, side in zip(
-            _CONVS, (IN_CHANNELS * SHUFFLE ** 2, a, b, b, c, 2 * b, 2 * a), (s, s // 2, s // 2, s // 4, s // 4, s // 2, s))}
+        self._convs, self._buffers = {}, {}
+        for name, level in zip(_CONVS, _CONV_LEVELS):
+            weight = w[f"{name}.weight"]
+            self._convs[name] = np.ascontiguousarray(weight.reshape(len(weight), -1)), w[f"{name}.bias"][:, None]
+            # The convolution's zero-bordered input, reused: only its interior is written.
+            self._buffers[name] = _padded(weight.shape[1], self._side >> level)
+        self._ups = {}
+        for name in ("up2", "up1"):
+            weight = w[f"{name}.weight"]  # (cin, cout, 2, 2) -> rows (cout, dy, dx): output (2y + dy, 2x + dx)
+            self._ups[name] = (np.ascontiguousarray(weight.transpose(1, 2, 3, 0).reshape(-1, weight.shape[0])),
+                               np.repeat(w[f"{name}.bias"], SHUFFLE ** 2)[:, None])
+        self._head = np.ascontiguousarray(w["head.weight"][:, :, 0, 0]), w["head.bias"][:, None]
 
     def _conv(self, name: str, side: int) -> np.ndarray:
         """ReLU(3x3 convolution, padding 1) of the interior of the layer's buffer: (cout, side, side)."""
@@ -225,8 +228,8 @@ class AnticipationNet:
         head, bias = self._head
         out = head @ np.ascontiguousarray(d1).reshape(a, -1) + bias
         # pixel_shuffle back: output channel c at (2y + dy, 2x + dx) from head channel c * 4 + dy * 2 + dx
-        out = out.reshape(OUT_CHANNELS, SHUFFLE, SHUFFLE, s, s).transpose(0, 3, 1, 4, 2).reshape(OUT_CHANNELS, s * SHUFFLE, -1)
-        return out[:, lo:lo + n, lo:lo + n]
+        out = out.reshape(OUT_CHANNELS, SHUFFLE, SHUFFLE, s, s).transpose(0, 3, 1, 4, 2)
+        return out.reshape(OUT_CHANNELS, s * SHUFFLE, s * SHUFFLE)[:, lo:lo + n, lo:lo + n]
 
     def probabilities(self, local_maps: np.ndarray) -> np.ndarray:
         """float32 (B, 2, n, n) (or (2, n, n) for one window): P(occupied), P(explored)."""

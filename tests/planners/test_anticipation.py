@@ -89,7 +89,8 @@ def test_payload_errors_are_one_line_and_name_the_weight():
     wrong = {**payload, "config": {**payload["config"], "widths": [8, 16, 32]}}
     with pytest.raises(ValueError, match=r"does not match the OccAnt model: enc1.0.weight is \(12, 8, 3, 3\)"):
         anticipation_from_payload(wrong)
-    nan = {**payload, "state_dict": {**payload["state_dict"], "head.weight": np.full((8, 12, 1, 1), np.nan, np.float32)}}
+    nan_head = np.full((8, 12, 1, 1), np.nan, np.float32)
+    nan = {**payload, "state_dict": {**payload["state_dict"], "head.weight": nan_head}}
     with pytest.raises(ValueError, match="head.weight holds NaN or infinite values"):
         anticipation_from_payload(nan)
     with pytest.raises(ValueError, match="does not match the OccAnt model: .*config keys"):
