@@ -33,13 +33,7 @@ SHIPPED = REPO / "activenav" / "data" / "occant.pt"
 TINY = DataConfig(house_scenes=0, procedural_scenes=3, lifull_scenes=0, samples_per_scene=16, shard_samples=20)
 
 
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    """One thread: on a loaded 2-core machine two spinning OpenMP threads run tiny batches 10-100x slower."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def test_window_cell_centres_by_hand():

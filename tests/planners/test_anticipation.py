@@ -16,12 +16,7 @@ from planners.occant import OccAntModel, occant_payload
 N = 61
 
 
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def numpy_state(model: OccAntModel) -> dict:

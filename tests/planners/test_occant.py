@@ -12,13 +12,7 @@ from planners.occant import OccAntModel, occant_from_payload, occant_payload
 N = 61
 
 
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    """One thread: on a loaded 2-core machine two spinning OpenMP threads run tiny batches 10-100x slower."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def window(seen_rows=slice(40, 61), seen_cols=slice(20, 41), wall_row=40) -> np.ndarray:
