@@ -5,7 +5,8 @@ Input: the (obstacle, explored) channels of a heading-up local map as `mapping.P
 Output: per cell two logits, P(occupied) and P(explored) (explored = part of the building: free
 floor or obstacle), for the whole window, including cells depth has not seen.
 
-Architecture (chosen for about 2 ms per window on one CPU core; see benchmarks/bench_occant.py):
+Architecture (chosen for about 2 ms per window on one CPU core in torch, 0.9 ms in numpy; see
+benchmarks/bench_occant.py):
 pad the window to a multiple of 8, pixel-unshuffle by 2 (2 x 64 x 64 -> 8 x 32 x 32), a 3-level
 UNet (3x3 conv + ReLU; max-pool down, 2x2 transposed conv up, skip connections), a 1x1 conv to
 8 channels and pixel-shuffle back to 2 x 64 x 64, cropped to the window.
