@@ -127,7 +127,7 @@ def test_a_bad_nav_checkpoint_value_is_refused(capsys):
 
 def test_the_shipped_models_are_their_settings_and_their_logs_name_them():
     """The package's end-to-end models (the three camera settings of each agent: the eval
-    defaults; the six trained on 3-ON episodes) load as the model of their --camera setting, each
+    defaults; the eight trained on 3-ON episodes) load as the model of their --camera setting, each
     beside the run settings and log that made it; each joint model's run started from its agent's
     fixed model trained on the same episodes, byte for byte."""
     from activenav.endtoend.agent import DATA, load_setting_model, shipped_checkpoint
@@ -141,7 +141,8 @@ def test_the_shipped_models_are_their_settings_and_their_logs_name_them():
                 ("multion", "multi-fixed"), ("multion", "joint"))]
     shipped += [(agent, "fixed", DATA / f"{agent}_fixed_3on.pt", 3) for agent in ("ddppo", "multion")]
     shipped += [(agent, "multi-fixed", DATA / f"{agent}_multi_fixed_3on.pt", 3) for agent in ("ddppo", "multion")]
-    shipped += [(agent, "joint", DATA / f"{agent}_joint_3on.pt", 3) for agent in ("ddppo", "multion")]
+    shipped += [(agent, "joint", DATA / f"{agent}_joint_3on{variant}.pt", 3) for agent in ("ddppo", "multion")
+                for variant in ("", "_ent001")]
     for agent, setting, path, goals in shipped:
         net = load_setting_model(agent, setting, path, E2E_ROBOT)
         assert (net.config.camera, net.config.views) == MODEL_SETTINGS[setting]
@@ -149,9 +150,11 @@ def test_the_shipped_models_are_their_settings_and_their_logs_name_them():
         run = json.loads((DATA / f"{path.stem}_run.json").read_text())
         log = (DATA / f"{path.stem}_train_log.jsonl").read_text().splitlines()
         assert (run["agent"], run["camera"], run["num_goals"]) == (agent, setting, goals)
+        assert run["ent_coef"] == (0.001 if path.stem.endswith("_ent001") else 0.01)  # MultiON's, or the ablation's
         assert run["total_steps"] - per_update < json.loads(log[-1])["env_steps"] <= run["total_steps"]
     starts = [(f"{agent}_joint", shipped_checkpoint(agent, "fixed")) for agent in ("ddppo", "multion")]
-    starts += [(f"{agent}_joint_3on", DATA / f"{agent}_fixed_3on.pt") for agent in ("ddppo", "multion")]
+    starts += [(f"{agent}_joint_3on{variant}", DATA / f"{agent}_fixed_3on.pt") for agent in ("ddppo", "multion")
+               for variant in ("", "_ent001")]
     for joint, fixed in starts:
         joint_run = json.loads((DATA / f"{joint}_run.json").read_text())
         assert joint_run["init_from_sha256"] == file_digest(fixed)
