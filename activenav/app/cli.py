@@ -250,6 +250,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="with --camera joint: start the joint network as this fixed-camera model of --agent (its "
                          "actions mapped as the official code does, the camera variants less likely; "
                          "default: a fresh network)")
+    tn.add_argument("--camera-variant-drop", type=_non_negative_float, default=None, metavar="NATS",
+                    help="with --init-from: how far below its body motion's logit each camera variant starts "
+                         "(default 3: the two variants take ~9%% of the motion's probability)")
 
     to = sub.add_parser("train-occant", help="train the OccAnt-style anticipation model on simulator ground truth")
     _add_train_occant_args(to)

@@ -152,6 +152,7 @@ def train_nav_command(args: argparse.Namespace) -> int:
     from activenav.endtoend.actions import MODEL_SETTINGS, SWEEP_STEPS
     from activenav.endtoend.nets import read_nav_checkpoint
     from activenav.learn.nav_env import NavEnvConfig
+    from activenav.endtoend.nets import CAMERA_VARIANT_LOGIT_OFFSET
     from activenav.learn.ppo import PPOConfig
     from activenav.learn.train_nav import NavEnvFactory, train_nav
     from activenav.task.multion import TaskConfig
@@ -167,7 +168,7 @@ def train_nav_command(args: argparse.Namespace) -> int:
                 "scenes": len(ids), "scenes_sha256": hashlib.sha256("\n".join(ids).encode()).hexdigest(),
                 "total_steps": args.total_steps, "learning_rate": args.learning_rate, "anneal_lr": not args.constant_lr,
                 "ent_coef": args.entropy_coef}
-    init_from = None
+    init_from, variant_offset = None, CAMERA_VARIANT_LOGIT_OFFSET
     if args.init_from is not None:
         from activenav.endtoend.agent import load_setting_model
         from activenav.endtoend.observation import E2E_ROBOT
@@ -177,6 +178,10 @@ def train_nav_command(args: argparse.Namespace) -> int:
             raise InputError("--init-from", f"starts a joint network from a fixed-camera model; --camera is {args.camera}")
         init_from = load_setting_model(args.agent, "fixed", args.init_from, E2E_ROBOT)
         settings["init_from_sha256"] = file_digest(args.init_from)
+        if args.camera_variant_drop is not None:
+            variant_offset = settings["init_variant_logit_offset"] = -args.camera_variant_drop
+    elif args.camera_variant_drop is not None:
+        raise InputError("--camera-variant-drop", "sets the start of a network warm-started with --init-from")
     done_steps = _prepare_run(args, settings, read_nav_checkpoint)
     cfg = PPOConfig(num_envs=args.num_envs, num_workers=workers, num_minibatches=minibatches_for(args.num_envs),
                     total_env_steps=args.total_steps, checkpoint_every=args.checkpoint_every, seed=args.seed,
@@ -188,7 +193,7 @@ def train_nav_command(args: argparse.Namespace) -> int:
     log.info("training %s (%s camera) on %d scenes", args.agent, args.camera, len(ids))
     try:
         train_nav(cfg, NavEnvFactory(tuple(ids), env), args.out, args.agent, resume=args.resume, on_update=on_update,
-                  init_from=init_from)
+                  init_from=init_from, init_variant_logit_offset=variant_offset)
     finally:
         bar.close()
     print(f"checkpoint: {Path(args.out) / 'checkpoint.pt'}\nmetrics: {Path(args.out) / 'metrics.jsonl'}")

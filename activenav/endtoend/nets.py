@@ -273,12 +273,12 @@ e^-3, the two camera variants of a motion take ~9% of its probability at the sta
 
 
 @torch.no_grad()
-def joint_from_fixed(fixed: NavNet) -> NavNet:
+def joint_from_fixed(fixed: NavNet, variant_logit_offset: float = CAMERA_VARIANT_LOGIT_OFFSET) -> NavNet:
     """A joint-action network that starts as the fixed-camera network `fixed` (its warm start,
     `train-nav --camera joint --init-from`): the same encoder, embeddings, map (multion), GRU and
     critic; joint action FIXED_TO_JOINT[a] takes the actor row and the previous-action embedding
     of fixed action a, the other joint actions of the same body motion the same row with
-    `CAMERA_VARIANT_LOGIT_OFFSET` added to its bias and that motion's embedding; the camera-offset
+    `variant_logit_offset` (default CAMERA_VARIANT_LOGIT_OFFSET) added to its bias and that motion's embedding; the camera-offset
     input starts unread (its GRU input weights zero). So, fed the same frames (and poses) and the
     joint counterparts of the same previous actions, it has the fixed network's recurrent state and
     value, and its logits of the FIXED_TO_JOINT actions are the fixed network's."""
@@ -302,7 +302,7 @@ def joint_from_fixed(fixed: NavNet) -> NavNet:
         source = int(nav)  # the fixed-camera action of the same body motion (actions.simulator_action)
         variant = FIXED_TO_JOINT[nav] != j
         joint.actor.weight[j] = fixed.actor.weight[source]
-        joint.actor.bias[j] = fixed.actor.bias[source] + (CAMERA_VARIANT_LOGIT_OFFSET if variant else 0.0)
+        joint.actor.bias[j] = fixed.actor.bias[source] + (variant_logit_offset if variant else 0.0)
         joint.action_embed.weight[j] = fixed.action_embed.weight[source]
     return joint
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from activenav.endtoend.actions import ACTION_SPACES, offset_bins
 from activenav.endtoend.observation import E2E_ROBOT
-from activenav.endtoend.nets import (MULTION_MAP_CELLS, NavNet, NavNetConfig, joint_from_fixed, read_nav_checkpoint,
+from activenav.endtoend.nets import (CAMERA_VARIANT_LOGIT_OFFSET, MULTION_MAP_CELLS, NavNet, NavNetConfig, joint_from_fixed, read_nav_checkpoint,
                                     save_nav_checkpoint)
 from activenav.learn.nav_env import STATS, TERMS, NavEnvConfig
 from activenav.learn.ppo import PolicyFiles, PPOConfig, seeded, train_policy
@@ -42,15 +42,17 @@ def net_config_for(env: NavEnvConfig, agent: str = "ddppo") -> NavNetConfig:
 
 
 def train_nav(cfg: PPOConfig, factory: NavEnvFactory, out_dir: str | Path, agent: str = "ddppo", resume: bool = False,
-              stop_after_updates: int | None = None, on_update=None, init_from: NavNet | None = None) -> NavNet:
+              stop_after_updates: int | None = None, on_update=None, init_from: NavNet | None = None,
+              init_variant_logit_offset: float = CAMERA_VARIANT_LOGIT_OFFSET) -> NavNet:
     """Train (or resume) an end-to-end agent; files as `train_policy`'s (checkpoint.pt of format
     nets.CHECKPOINT_FORMAT, metrics.jsonl). `init_from`: a fixed-camera network the joint network
-    of a new run starts as (`nets.joint_from_fixed`; a resumed run starts from its checkpoint)."""
+    of a new run starts as (`nets.joint_from_fixed` with `init_variant_logit_offset`; a resumed run
+    starts from its checkpoint)."""
     net_config = net_config_for(factory.config, agent)
     seeded(cfg)
     net = NavNet(net_config)
     if init_from is not None:
-        net = joint_from_fixed(init_from)
+        net = joint_from_fixed(init_from, init_variant_logit_offset)
         if net.config != net_config:
             raise ValueError(f"the warm-started network {net.config} is not the one the env asks for ({net_config})")
     files = PolicyFiles(save_nav_checkpoint, read_nav_checkpoint,

@@ -150,13 +150,13 @@ def _saved(tmp_path, net):
     return tmp_path / "good.pt"
 
 
-@pytest.mark.parametrize("agent", ["ddppo", "multion"])
-def test_a_joint_network_started_from_a_fixed_one_acts_as_it(agent):
+@pytest.mark.parametrize("agent,offset", [("ddppo", None), ("multion", None), ("ddppo", -8.0)])
+def test_a_joint_network_started_from_a_fixed_one_acts_as_it(agent, offset):
     """joint_from_fixed: fed the same frames (and poses: multion's map), the joint counterparts of
     the same previous actions and any camera offset, the warm-started joint network has the fixed
     one's state and value; its logits of the official code's fixed-camera actions (0, 1, 5, 9) are
     the fixed network's, and the two camera variants of each body motion sit exactly 3 below it
-    (~9% of its mass together)."""
+    (~9% of its mass together), or the offset asked for."""
     from activenav.endtoend.actions import FIXED_TO_JOINT
     from activenav.endtoend.nets import CAMERA_VARIANT_LOGIT_OFFSET, MULTION_MAP_CELLS, joint_from_fixed
 
@@ -164,7 +164,7 @@ def test_a_joint_network_started_from_a_fixed_one_acts_as_it(agent):
     with torch.no_grad():  # non-zero biases, as after training
         for p in fixed.parameters():
             p.add_(0.05 * torch.randn(p.shape, generator=torch.Generator().manual_seed(p.numel())))
-    joint = joint_from_fixed(fixed)
+    joint = joint_from_fixed(fixed) if offset is None else joint_from_fixed(fixed, offset)
     assert joint.config.camera == "joint" and joint.config.num_actions == 10 and joint.config.camera_offsets == 12
     t, n = 7, 3
     obs = observations(t, n, seed=5)
@@ -181,6 +181,6 @@ def test_a_joint_network_started_from_a_fixed_one_acts_as_it(agent):
     torch.testing.assert_close(j_hidden, f_hidden)
     torch.testing.assert_close(j_logits[..., to_joint], f_logits)
     for j, nav_action in ((2, 1), (3, 1), (4, 2), (6, 2), (7, 3), (8, 3)):
-        torch.testing.assert_close(j_logits[..., j], f_logits[..., nav_action] + CAMERA_VARIANT_LOGIT_OFFSET)
+        torch.testing.assert_close(j_logits[..., j], f_logits[..., nav_action] + (offset or CAMERA_VARIANT_LOGIT_OFFSET))
     with pytest.raises(ValueError, match="one-view fixed-camera"):
         joint_from_fixed(joint)
