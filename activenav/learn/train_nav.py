@@ -10,8 +10,8 @@ from pathlib import Path
 
 from activenav.endtoend.actions import ACTION_SPACES, offset_bins
 from activenav.endtoend.observation import E2E_ROBOT
-from activenav.endtoend.nets import (CAMERA_VARIANT_LOGIT_OFFSET, MULTION_MAP_CELLS, NavNet, NavNetConfig, joint_from_fixed, read_nav_checkpoint,
-                                    save_nav_checkpoint)
+from activenav.endtoend.nets import (CAMERA_VARIANT_LOGIT_OFFSET, MULTION_MAP_CELLS, NavNet, NavNetConfig,
+                                    joint_from_fixed, read_nav_checkpoint, save_nav_checkpoint)
 from activenav.learn.nav_env import STATS, TERMS, NavEnvConfig
 from activenav.learn.ppo import PolicyFiles, PPOConfig, seeded, train_policy
 
