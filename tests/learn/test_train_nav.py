@@ -114,8 +114,10 @@ def test_training_windows_by_hand(tmp_path, capsys):
 
 def test_a_joint_run_starts_from_a_fixed_model(room, tmp_path, capsys):
     """--init-from: the joint run's network after one update is the warm start moved by one PPO
-    update, far closer to it than to a fresh network; run.json names the model's SHA-256; a
-    model of another setting, or --init-from without --camera joint, is a one-line error."""
+    update, far closer to it than to a fresh network (with --camera-variant-drop, to the start
+    with that drop); run.json names the model's SHA-256 (and the drop); a model of another
+    setting, --init-from without --camera joint, or --camera-variant-drop without --init-from, is
+    a one-line error."""
     from activenav.endtoend.agent import shipped_checkpoint
     from activenav.endtoend.nets import joint_from_fixed, load_nav_net
     from activenav.io.model_files import file_digest
@@ -139,3 +141,13 @@ def test_a_joint_run_starts_from_a_fixed_model(room, tmp_path, capsys):
     assert "--init-from: starts a joint network from a fixed-camera model" in err and len(err.strip().splitlines()) == 1
     assert main([*args, "--out", str(tmp_path / "y"), "--init-from", str(out / "checkpoint.pt")]) == 2
     assert "not ddppo with --camera fixed" in capsys.readouterr().err
+    assert main([*args, "--out", str(tmp_path / "drop"), "--init-from", str(fixed_path), "--camera-variant-drop", "6"]) == 0
+    assert json.loads((tmp_path / "drop" / "run.json").read_text())["init_variant_logit_offset"] == -6.0
+    dropped = read_nav_checkpoint(tmp_path / "drop" / "checkpoint.pt")["model"]["actor.bias"]
+    start_bias = joint_from_fixed(load_nav_net(fixed_path), -6.0).actor.bias.detach()
+    assert (dropped - start_bias).abs().max() < 0.1 < (trained["actor.bias"] - start_bias).abs().max()
+    capsys.readouterr()
+    assert main([*args, "--out", str(tmp_path / "z"), "--camera-variant-drop", "6"]) == 2
+    err = capsys.readouterr().err
+    assert "--camera-variant-drop: sets the start of a network warm-started with --init-from" in err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "z").exists()
