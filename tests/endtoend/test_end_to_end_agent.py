@@ -158,3 +158,36 @@ def test_the_shipped_models_are_their_settings_and_their_logs_name_them():
     for joint, fixed in starts:
         joint_run = json.loads((DATA / f"{joint}_run.json").read_text())
         assert joint_run["init_from_sha256"] == file_digest(fixed)
+
+
+def test_the_experiment_models_are_what_docs_training_md_says_made_them():
+    """The joint models of the ablations kept in checkpoints/nav (not shipped; docs/training.md
+    gives each one's command) load as joint models, each beside its run settings and log; the
+    drop-6 runs started from their agent's 3-ON fixed model, byte for byte, with the camera
+    variants 6 below their motion, with the entropy weight 0.001; the run from scratch from
+    nothing."""
+    from pathlib import Path
+
+    from activenav.endtoend.agent import DATA, load_setting_model
+    from activenav.io.model_files import file_digest
+    from activenav.learn.ppo import PPOConfig
+
+    folder = Path(__file__).resolve().parents[2] / "checkpoints" / "nav"
+    per_update = PPOConfig().num_envs * PPOConfig().num_steps
+    runs = {"ddppo_joint_scratch": ("ddppo", 1, 1_000_000, None),
+            "ddppo_joint_3on_drop6": ("ddppo", 3, 600_000, -6.0),
+            "ddppo_joint_3on_drop6_1200k": ("ddppo", 3, 1_200_000, -6.0),
+            "multion_joint_3on_drop6": ("multion", 3, 600_000, -6.0)}
+    assert sorted(p.stem for p in folder.glob("*.pt")) == sorted(runs)
+    for stem, (agent, goals, total_steps, offset) in runs.items():
+        net = load_setting_model(agent, "joint", folder / f"{stem}.pt", E2E_ROBOT)
+        assert bool(net.config.map_cells) == (agent == "multion")
+        run = json.loads((folder / f"{stem}_run.json").read_text())
+        log = (folder / f"{stem}_train_log.jsonl").read_text().splitlines()
+        assert (run["agent"], run["camera"], run["num_goals"], run["total_steps"]) == (agent, "joint", goals, total_steps)
+        assert total_steps - per_update < json.loads(log[-1])["env_steps"] <= total_steps
+        assert run.get("init_variant_logit_offset") == offset
+        if offset is None:
+            assert "init_from_sha256" not in run and run["ent_coef"] == 0.01
+        else:
+            assert run["init_from_sha256"] == file_digest(DATA / f"{agent}_fixed_3on.pt") and run["ent_coef"] == 0.001
