@@ -163,9 +163,9 @@ def test_the_shipped_models_are_their_settings_and_their_logs_name_them():
 def test_the_experiment_models_are_what_docs_training_md_says_made_them():
     """The joint models of the ablations kept in checkpoints/nav (not shipped; docs/training.md
     gives each one's command) load as joint models, each beside its run settings and log; the
-    drop-6 runs started from their agent's 3-ON fixed model, byte for byte, with the camera
-    variants 6 below their motion, with the entropy weight 0.001; the run from scratch from
-    nothing."""
+    drop-6 and drop-4.5 runs started from their agent's 3-ON fixed model, byte for byte, with the
+    camera variants that far below their motion, with the entropy weight 0.001; the run from
+    scratch from nothing."""
     from pathlib import Path
 
     from activenav.endtoend.agent import DATA, load_setting_model
@@ -177,6 +177,7 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
     runs = {"ddppo_joint_scratch": ("ddppo", 1, 1_000_000, None),
             "ddppo_joint_3on_drop6": ("ddppo", 3, 600_000, -6.0),
             "ddppo_joint_3on_drop6_1200k": ("ddppo", 3, 1_200_000, -6.0),
+            "ddppo_joint_3on_drop45": ("ddppo", 3, 600_000, -4.5),
             "multion_joint_3on_drop6": ("multion", 3, 600_000, -6.0)}
     assert sorted(p.stem for p in folder.glob("*.pt")) == sorted(runs)
     for stem, (agent, goals, total_steps, offset) in runs.items():
