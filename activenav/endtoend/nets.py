@@ -279,10 +279,10 @@ def joint_from_fixed(fixed: NavNet, variant_logit_offset: float = CAMERA_VARIANT
     critic; joint action FIXED_TO_JOINT[a] takes the actor row and the previous-action embedding
     of fixed action a, the other joint actions of the same body motion the same row with
     `variant_logit_offset` (default CAMERA_VARIANT_LOGIT_OFFSET) added to its bias and that
-    motion's embedding; the camera-offset
-    input starts unread (its GRU input weights zero). So, fed the same frames (and poses) and the
-    joint counterparts of the same previous actions, it has the fixed network's recurrent state and
-    value, and its logits of the FIXED_TO_JOINT actions are the fixed network's."""
+    motion's embedding; the camera-offset input starts unread (its GRU input weights zero). So,
+    fed the same frames (and poses) and the joint counterparts of the same previous actions, it
+    has the fixed network's recurrent state and value, and its logits of the FIXED_TO_JOINT
+    actions are the fixed network's."""
     c = fixed.config
     if (c.camera, c.views, c.camera_offsets) != ("fixed", ("front",), 0):
         raise ValueError("a joint network starts from a one-view fixed-camera network")

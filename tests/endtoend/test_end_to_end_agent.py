@@ -125,16 +125,32 @@ def test_a_bad_nav_checkpoint_value_is_refused(capsys):
     assert exit_.value.code == 2 and "CAMERA=PATH" in capsys.readouterr().err
 
 
+def _model_beside_its_run(path, agent: str, setting: str, goals: int) -> dict:
+    """Assert that the model at `path` loads as `agent`'s model of the --camera `setting`, that
+    the run.json beside it (PATH_STEM_run.json) names that agent, setting and number of goals and
+    that its log (PATH_STEM_train_log.jsonl) ends within one update of the run's steps; the run's
+    settings."""
+    from activenav.endtoend.agent import load_setting_model
+    from activenav.learn.ppo import PPOConfig
+
+    per_update = PPOConfig().num_envs * PPOConfig().num_steps  # the runs' settings: train-nav's defaults
+    net = load_setting_model(agent, setting, path, E2E_ROBOT)
+    assert (net.config.camera, net.config.views) == MODEL_SETTINGS[setting]
+    assert bool(net.config.map_cells) == (agent == "multion")
+    run = json.loads((path.parent / f"{path.stem}_run.json").read_text())
+    log = (path.parent / f"{path.stem}_train_log.jsonl").read_text().splitlines()
+    assert (run["agent"], run["camera"], run["num_goals"]) == (agent, setting, goals)
+    assert run["total_steps"] - per_update < json.loads(log[-1])["env_steps"] <= run["total_steps"]
+    return run
+
+
 def test_the_shipped_models_are_their_settings_and_their_logs_name_them():
     """The package's end-to-end models (the three camera settings of each agent: the eval
     defaults; the eight trained on 3-ON episodes) load as the model of their --camera setting, each
     beside the run settings and log that made it; each joint model's run started from its agent's
     fixed model trained on the same episodes, byte for byte."""
-    from activenav.endtoend.agent import DATA, load_setting_model, shipped_checkpoint
+    from activenav.endtoend.agent import DATA, shipped_checkpoint
     from activenav.io.model_files import file_digest
-    from activenav.learn.ppo import PPOConfig
-
-    per_update = PPOConfig().num_envs * PPOConfig().num_steps  # the runs' settings: train-nav's defaults
 
     shipped = [(agent, setting, shipped_checkpoint(agent, setting), 1) for agent, setting in
                (("ddppo", "fixed"), ("ddppo", "multi-fixed"), ("ddppo", "joint"), ("multion", "fixed"),
@@ -144,14 +160,8 @@ def test_the_shipped_models_are_their_settings_and_their_logs_name_them():
     shipped += [(agent, "joint", DATA / f"{agent}_joint_3on{variant}.pt", 3) for agent in ("ddppo", "multion")
                 for variant in ("", "_ent001")]
     for agent, setting, path, goals in shipped:
-        net = load_setting_model(agent, setting, path, E2E_ROBOT)
-        assert (net.config.camera, net.config.views) == MODEL_SETTINGS[setting]
-        assert bool(net.config.map_cells) == (agent == "multion")
-        run = json.loads((DATA / f"{path.stem}_run.json").read_text())
-        log = (DATA / f"{path.stem}_train_log.jsonl").read_text().splitlines()
-        assert (run["agent"], run["camera"], run["num_goals"]) == (agent, setting, goals)
+        run = _model_beside_its_run(path, agent, setting, goals)
         assert run["ent_coef"] == (0.001 if path.stem.endswith("_ent001") else 0.01)  # MultiON's, or the ablation's
-        assert run["total_steps"] - per_update < json.loads(log[-1])["env_steps"] <= run["total_steps"]
     starts = [(f"{agent}_joint", shipped_checkpoint(agent, "fixed")) for agent in ("ddppo", "multion")]
     starts += [(f"{agent}_joint_3on{variant}", DATA / f"{agent}_fixed_3on.pt") for agent in ("ddppo", "multion")
                for variant in ("", "_ent001")]
@@ -168,12 +178,10 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
     scratch from nothing."""
     from pathlib import Path
 
-    from activenav.endtoend.agent import DATA, load_setting_model
+    from activenav.endtoend.agent import DATA
     from activenav.io.model_files import file_digest
-    from activenav.learn.ppo import PPOConfig
 
     folder = Path(__file__).resolve().parents[2] / "checkpoints" / "nav"
-    per_update = PPOConfig().num_envs * PPOConfig().num_steps
     runs = {"ddppo_joint_scratch": ("ddppo", 1, 1_000_000, None),
             "ddppo_joint_3on_drop6": ("ddppo", 3, 600_000, -6.0),
             "ddppo_joint_3on_drop6_1200k": ("ddppo", 3, 1_200_000, -6.0),
@@ -181,13 +189,8 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
             "multion_joint_3on_drop6": ("multion", 3, 600_000, -6.0)}
     assert sorted(p.stem for p in folder.glob("*.pt")) == sorted(runs)
     for stem, (agent, goals, total_steps, offset) in runs.items():
-        net = load_setting_model(agent, "joint", folder / f"{stem}.pt", E2E_ROBOT)
-        assert bool(net.config.map_cells) == (agent == "multion")
-        run = json.loads((folder / f"{stem}_run.json").read_text())
-        log = (folder / f"{stem}_train_log.jsonl").read_text().splitlines()
-        assert (run["agent"], run["camera"], run["num_goals"], run["total_steps"]) == (agent, "joint", goals, total_steps)
-        assert total_steps - per_update < json.loads(log[-1])["env_steps"] <= total_steps
-        assert run.get("init_variant_logit_offset") == offset
+        run = _model_beside_its_run(folder / f"{stem}.pt", agent, "joint", goals)
+        assert run["total_steps"] == total_steps and run.get("init_variant_logit_offset") == offset
         if offset is None:
             assert "init_from_sha256" not in run and run["ent_coef"] == 0.01
         else:
