@@ -34,16 +34,14 @@ from activenav.camera.guard import GuardConfig, LookAheadGuard
 from activenav.camera.heuristic import (
     HeuristicConfig,
     HeuristicDirection,
-    WindowPathLength,
+    MapHeuristic,
     angle_in_camera_frame,
-    heuristic_direction,
     nav_turn_rad,
 )
 from activenav.camera.reward import RewardConfig, RewardTerms, camera_moved_relative_to_body, camera_reward
 from activenav.sim.actions import CameraAction, NavAction
 from activenav.robot import RobotConfig
 from mapping.grid import GridSpec, wrap_angle
-from planners.astar import AStarPlanner
 from planners.follower import bearing_rad, lookahead_point
 from planners.policy import NavigationPolicy
 
@@ -155,9 +153,8 @@ class Agent:
         self.mapper = robot.mapper()
         if camera_policy is not None:
             camera_policy.check_map(self.mapper.projector.local.resolution_m, self.mapper.crop_cells)
-        res_m = self.mapper.projector.local.resolution_m  # the global grid's (Mapper checks they agree)
-        self._window_path_length = WindowPathLength(
-            AStarPlanner(), res_m, config.heuristic.max_path_factor * config.heuristic.radius_m)
+        # at the global grid's resolution (Mapper checks the local map's agrees)
+        self._map_heuristic = MapHeuristic(self.mapper.projector.local.resolution_m, config.heuristic)
         self.always_heuristic = always_heuristic
         self.extra_views_rad: tuple[float, ...] = tuple(
             o for o in (() if camera_policy is None else camera_policy.extra_views_rad) if abs(o) > 1e-9)
@@ -187,7 +184,7 @@ class Agent:
         self._context = context
         self._rng = rng
         self.mapper.reset()
-        self._window_path_length.reset()
+        self._map_heuristic.reset()
         self._steps = 0
         self.nav_policy = None
         self._observed = None
@@ -295,12 +292,8 @@ class Agent:
         return wrap_angle(bearing_rad(here, point) - pose.camera_yaw_rad)
 
     def _heuristic(self, pose, nav: NavAction) -> HeuristicDirection:
-        grid = self.mapper.grid
         body_after = pose.yaw_rad + nav_turn_rad(nav, self.robot.body.turn_deg)
-        start = tuple(int(v) for v in grid.world_to_cell(pose.x_m, pose.y_m))
-        path = self._window_path_length(self.mapper.obstacle, start)
-        return heuristic_direction(self.mapper.explored, grid, (pose.x_m, pose.y_m), pose.camera_yaw_rad,
-                                   body_after, path, self.config.heuristic)
+        return self._map_heuristic(self.mapper, (pose.x_m, pose.y_m), pose.camera_yaw_rad, body_after)
 
 
 def step_reward(decision: Decision, explored_before_m2: float, explored_after_m2: float, pose_after,

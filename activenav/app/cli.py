@@ -253,6 +253,9 @@ def build_parser() -> argparse.ArgumentParser:
     tn.add_argument("--camera-variant-drop", type=_non_negative_float, default=None, metavar="NATS",
                     help="with --init-from: how far below its body motion's logit each camera variant starts "
                          "(default 3: the two variants take ~9%% of the motion's probability)")
+    tn.add_argument("--camera-inputs", action="store_true",
+                    help="with --camera joint: the network reads the camera policy's inputs too (EXPO's map crop and "
+                         "heuristic direction, from a mapper of the episode), as the paper's joint agent")
 
     to = sub.add_parser("train-occant", help="train the OccAnt-style anticipation model on simulator ground truth")
     _add_train_occant_args(to)

@@ -161,12 +161,16 @@ def train_nav_command(args: argparse.Namespace) -> int:
     workers = _workers(args)
     ids = training_scene_ids(args.scenes, args.procedural, args.houses)
     camera, views = MODEL_SETTINGS[args.camera]
+    if args.camera_inputs and args.camera != "joint":
+        raise InputError("--camera-inputs", f"feeds the camera policy's inputs to a joint network; --camera is {args.camera}")
     env = NavEnvConfig(num_goals=args.num_goals, task=TaskConfig(max_steps=args.max_steps), camera=camera, views=views,
-                       pose=args.agent == "multion")
+                       pose=args.agent == "multion", camera_inputs=args.camera_inputs)
     settings = {"agent": args.agent, "camera": args.camera, "num_goals": args.num_goals, "max_steps": args.max_steps,
                 "scenes": len(ids), "scenes_sha256": hashlib.sha256("\n".join(ids).encode()).hexdigest(),
                 "total_steps": args.total_steps, "learning_rate": args.learning_rate, "anneal_lr": not args.constant_lr,
                 "ent_coef": args.entropy_coef}
+    if args.camera_inputs:  # recorded only when set: the settings of the runs from before it stay as they were
+        settings["camera_inputs"] = True
     init_from, variant_offset = None, CAMERA_VARIANT_LOGIT_OFFSET
     if args.init_from is not None:
         from activenav.endtoend.agent import load_setting_model

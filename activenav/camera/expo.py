@@ -39,18 +39,35 @@ from activenav.io.checkpoint import write_checkpoint
 from activenav.recurrent import recurrent_steps
 
 
+def map_encoder_layers(c: ExpoNetConfig) -> tuple[nn.Sequential, nn.Sequential]:
+    """EXPO's map encoder (module docstring): its convolutions on the one-hot cells, and its FC."""
+    layers, size, ch = [], c.resized, NUM_CATEGORIES
+    for kernel, stride, out in zip(KERNELS, c.conv_strides, c.conv_channels):
+        layers += [nn.Conv2d(ch, out, kernel, stride), nn.ReLU(inplace=True)]
+        size, ch = (size - kernel) // stride + 1, out
+    return nn.Sequential(*layers), nn.Sequential(nn.Flatten(), nn.Linear(ch * size * size, c.map_features),
+                                                 nn.ReLU(inplace=True))
+
+
+def one_hot_cells(crop: torch.Tensor, c: ExpoNetConfig, index: torch.Tensor) -> torch.Tensor:
+    """`ExpoNet.one_hot_cells` of config `c`, `index` its `resize_index`."""
+    small = crop
+    if crop.shape[-1] != c.resized:
+        small = crop.index_select(2, index).index_select(3, index)
+    goal = small[:, c.goal_channel] > 0
+    obstacle = (small[:, c.obstacle_channel] > 0) & ~goal
+    explored = (small[:, c.explored_channel] > 0) & ~(goal | obstacle)
+    unexplored = ~(goal | obstacle | explored)
+    return torch.stack([unexplored, explored, obstacle, goal], dim=-1).float().permute(0, 3, 1, 2)
+
+
 class ExpoNet(nn.Module):
     def __init__(self, config: ExpoNetConfig = ExpoNetConfig()):
         super().__init__()
         self.config = config
         c = config
         self.register_buffer("resize_index", torch.from_numpy(resize_index(c)), persistent=False)
-        layers, size, ch = [], c.resized, NUM_CATEGORIES
-        for kernel, stride, out in zip(KERNELS, c.conv_strides, c.conv_channels):
-            layers += [nn.Conv2d(ch, out, kernel, stride), nn.ReLU(inplace=True)]
-            size, ch = (size - kernel) // stride + 1, out
-        self.convs = nn.Sequential(*layers)
-        self.map_fc = nn.Sequential(nn.Flatten(), nn.Linear(ch * size * size, c.map_features), nn.ReLU(inplace=True))
+        self.convs, self.map_fc = map_encoder_layers(c)
         self.heading_embed = nn.Embedding(c.num_heading_bins, c.heading_embedding)
         self.nav_embed = nn.Embedding(c.num_nav_actions, c.nav_embedding)
         self.gru = nn.GRUCell(c.map_features + c.heading_embedding + c.nav_embedding, c.hidden)
@@ -74,15 +91,7 @@ class ExpoNet(nn.Module):
         the same cells beforehand, as the training env does: activenav.learn.camera_env). The four
         planes are stacked last and viewed channels-first: the memory layout (strides) the
         convolutions have always run on, which fixes their floating-point results."""
-        c = self.config
-        small = crop
-        if crop.shape[-1] != c.resized:
-            small = crop.index_select(2, self.resize_index).index_select(3, self.resize_index)
-        goal = small[:, c.goal_channel] > 0
-        obstacle = (small[:, c.obstacle_channel] > 0) & ~goal
-        explored = (small[:, c.explored_channel] > 0) & ~(goal | obstacle)
-        unexplored = ~(goal | obstacle | explored)
-        return torch.stack([unexplored, explored, obstacle, goal], dim=-1).float().permute(0, 3, 1, 2)
+        return one_hot_cells(crop, self.config, self.resize_index)
 
     def encode(self, crop: torch.Tensor, heading_bin: torch.Tensor, nav_action: torch.Tensor) -> torch.Tensor:
         """Per-step features (B, 320) from a batch of observations (B, ...)."""

@@ -214,6 +214,28 @@ def heuristic_direction(
     return HeuristicDirection(angle, angle_to_bin(angle), -1, wrap_angle(body_yaw_after_rad), None)
 
 
+class MapHeuristic:
+    """The heuristic direction on a mapper's maps (`mapping.mapper.Mapper`: explored, obstacle,
+    grid), reachability answered by `WindowPathLength`; one instance per episode (`reset` between
+    episodes). What the modular agent and the joint end-to-end agent's camera inputs compute."""
+
+    def __init__(self, resolution_m: float, config: HeuristicConfig = HeuristicConfig()):
+        self.config = config
+        self._path_length = WindowPathLength(AStarPlanner(), resolution_m, config.max_path_factor * config.radius_m)
+
+    def reset(self) -> None:
+        self._path_length.reset()
+
+    def __call__(self, mapper, xy_m: tuple[float, float], camera_yaw_rad: float,
+                 body_yaw_after_rad: float) -> HeuristicDirection:
+        """The direction for the agent at `xy_m` with its camera at `camera_yaw_rad`, on the
+        mapper's maps now; `body_yaw_after_rad`: the fallback (`heuristic_direction`)."""
+        grid = mapper.grid
+        start = tuple(int(v) for v in grid.world_to_cell(*xy_m))
+        return heuristic_direction(mapper.explored, grid, xy_m, camera_yaw_rad, body_yaw_after_rad,
+                                   self._path_length(mapper.obstacle, start), self.config)
+
+
 def angle_in_camera_frame(
     direction: HeuristicDirection, agent_xy_m: tuple[float, float], camera_yaw_rad: float, body_yaw_rad: float
 ) -> float:

@@ -6,8 +6,9 @@ also the pose relative to the episode's first observation, as in training): the 
 (sampled from its distribution, as habitat-baselines evaluates, with the episode's rng) maps to
 the simulator's (nav, camera) pair by the network's action space (`endtoend.actions`). The first
 `SWEEP_STEPS` steps are the forced sweep, as in training (the network does not see them; its
-first step starts from a zero state). The mapper only measures the explored area for the
-records and figures; the agent never reads it.
+first step starts from a zero state). The mapper measures the explored area for the records and
+figures; only a joint model that reads the camera policy's inputs (`endtoend.camera_inputs`)
+sees it, as in training.
 
 Models are files of `activenav train-nav` (`nets.CHECKPOINT_FORMAT`); `shipped_checkpoint`
 names the one shipped for an agent and camera setting.
@@ -22,6 +23,7 @@ import torch
 
 from activenav.endtoend.actions import (CAMERA_POLICIES, JOINT_ACTIONS, MODEL_SETTINGS, SWEEP_ACTION, SWEEP_STEPS,
                                        model_setting, simulator_action, sweep_previous_action)
+from activenav.endtoend.camera_inputs import CameraInputs
 from activenav.endtoend.nets import NavNet, NetStepper, load_nav_net
 from activenav.endtoend.observation import encode_observation, view_yaws_rad
 from activenav.errors import InputError
@@ -42,6 +44,7 @@ class EndToEndAgent:
         self.robot = robot
         self.mapper = robot.mapper()
         self.extra_views_rad = view_yaws_rad(net.config.views[1:])
+        self._camera_inputs = CameraInputs(self.mapper) if net.config.camera_inputs else None
         self._rng: np.random.Generator | None = None
 
     def reset(self, rng: np.random.Generator, context) -> None:
@@ -49,6 +52,8 @@ class EndToEndAgent:
             raise ValueError(f"the episode's robot {context.robot} is not the one this agent was built for ({self.robot})")
         self._rng = rng
         self.mapper.reset()
+        if self._camera_inputs is not None:
+            self._camera_inputs.reset()
         self._steps = 0
         self._stepper = NetStepper(self.net, rng)
         self._prev = sweep_previous_action(self.net.config.camera)
@@ -80,7 +85,8 @@ class EndToEndAgent:
             nav, camera = JOINT_ACTIONS[SWEEP_ACTION]
             return nav, camera, None
         self._prev = self._stepper.decide(encode_observation(obs, self._prev, self.robot.camera.max_depth_m,
-                                                             self.net.config.camera_offsets, self._origin_m))
+                                                             self.net.config.camera_offsets, self._origin_m,
+                                                             self._camera_inputs))
         nav, camera = simulator_action(self.net.config.camera, self._prev)
         return nav, camera, None
 

@@ -41,7 +41,10 @@ import numpy as np
 import torch
 from torch import nn
 
+from activenav.camera.expo import map_encoder_layers, one_hot_cells
+from activenav.camera.expo_policy import resize_index
 from activenav.endtoend.actions import ACTION_SPACES, FIXED_TO_JOINT, JOINT_ACTIONS, offset_bins
+from activenav.endtoend.camera_inputs import CROP_NET
 from activenav.endtoend.observation import VIEW_OFFSETS_RAD, view_yaws_rad
 from activenav.endtoend.projmap import FrameGeometry, ProjectedMap
 from activenav.errors import CheckpointError
@@ -114,13 +117,17 @@ class NavNetConfig:
     """The camera's near clip (pixels at it project nothing)."""
     max_depth_m: float = 5.0
     """The camera's far clip, the depth input's full scale (pixels at it project nothing)."""
+    camera_inputs: bool = False
+    """Read the camera policy's inputs too (joint only; `endtoend.camera_inputs`): the crop through
+    EXPO's map encoder and the heuristic direction through EXPO's embedding (`CROP_NET`'s sizes)."""
 
     @classmethod
     def from_dict(cls, raw, source: str | Path) -> "NavNetConfig":
         """The config stored in a checkpoint; CheckpointError when it is not one."""
         defaults = {f.name: f.default for f in fields(cls)}
         # added after the first fixed-camera runs (none then), and with the multion agent (no map)
-        optional = {"camera_offsets", "offset_embedding", *(k for k in defaults if k.startswith("map_")), *_FLOATS}
+        optional = {"camera_offsets", "offset_embedding", *(k for k in defaults if k.startswith("map_")), *_FLOATS,
+                    "camera_inputs"}
         if not isinstance(raw, dict) or not set(defaults) - optional <= set(raw) <= set(defaults):
             raise CheckpointError(source, "net_config is not an end-to-end navigation network configuration")
         values = {**{k: defaults[k] for k in optional}, **raw}
@@ -131,7 +138,10 @@ class NavNetConfig:
         if values["agent"] not in AGENTS or values["camera"] not in ("fixed", "joint"):
             raise CheckpointError(source, f"net_config is agent {values['agent']!r} with camera {values['camera']!r}, "
                                           "not one this version knows")
-        not_ints = ("agent", "camera", "views", "camera_offsets", "map_cells", *_FLOATS)
+        if not isinstance(values["camera_inputs"], bool) or (values["camera_inputs"] and values["camera"] != "joint"):
+            raise CheckpointError(source, f"net_config camera_inputs {values['camera_inputs']!r} is not false, or true "
+                                          "with the joint camera")
+        not_ints = ("agent", "camera", "views", "camera_offsets", "map_cells", "camera_inputs", *_FLOATS)
         ints = [v for k, v in values.items() if k not in not_ints for v in (v if isinstance(v, tuple) else (v,))]
         counts = [values["camera_offsets"], values["map_cells"]]
         if not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in ints) \
@@ -196,11 +206,20 @@ class NavNet(nn.Module):
         self.action_embed = nn.Embedding(c.num_actions, c.action_embedding)
         self.offset_embed = nn.Embedding(c.camera_offsets, c.offset_embedding) if c.camera_offsets else None
         c.check_map()
+        if c.camera_inputs and c.camera != "joint":
+            raise ValueError("only a joint network reads the camera policy's inputs")
+        if c.camera_inputs:  # EXPO's map encoder (PyTorch's default init, as EXPO's) and heading embedding
+            self.register_buffer("crop_index", torch.from_numpy(resize_index(CROP_NET)), persistent=False)
+            self.crop_convs, self.crop_fc = map_encoder_layers(CROP_NET)
+            self.crop_convs.to(memory_format=torch.channels_last)  # the one-hot cells are laid out channels-last
+            self.heading_embed = nn.Embedding(CROP_NET.num_heading_bins, CROP_NET.heading_embedding)
         self.map = ProjectedMap(channels, c.map_channels, c.map_cells, c.map_resolution_m, c.map_crop, c.map_points,
                                 c.map_features, frame_geometry(c, size),
                                 view_yaws_rad(c.views)) if c.map_cells else None
         inputs = (len(c.views) * c.visual_features + c.goal_embedding + c.action_embedding
-                  + (c.offset_embedding if c.camera_offsets else 0) + (c.map_features if c.map_cells else 0))
+                  + (c.offset_embedding if c.camera_offsets else 0)
+                  + (CROP_NET.map_features + CROP_NET.heading_embedding if c.camera_inputs else 0)
+                  + (c.map_features if c.map_cells else 0))
         self.gru = nn.GRUCell(inputs, c.hidden)
         for name, p in self.gru.named_parameters():
             (nn.init.orthogonal_ if "weight" in name else nn.init.zeros_)(p)
@@ -216,8 +235,9 @@ class NavNet(nn.Module):
 
     def encode(self, obs: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
         """(B, features) of B observations (depth, goal_mask (B, V, S, S) uint8; goal, prev_action and,
-        with camera_offsets, camera_offset (B,) int64) and the visual trunk's (B * V, F, h, w)
-        feature maps (before the encoder's FC layer)."""
+        with camera_offsets, camera_offset (B,) int64; with camera_inputs, crop (B, C, 50, 50)
+        uint8 and heuristic_bin (B,) int64) and the visual trunk's (B * V, F, h, w) feature maps
+        (before the encoder's FC layer)."""
         b, v, s, _ = obs["depth"].shape
         images = torch.stack([obs["depth"].float() / 255.0, obs["goal_mask"].float()], dim=2)  # (B, V, 2, S, S)
         # channels-last activations and weights: torch's CPU convolutions run them ~1.6x faster
@@ -228,6 +248,9 @@ class NavNet(nn.Module):
         parts = [visual, self.goal_embed(obs["goal"]), self.action_embed(obs["prev_action"])]
         if self.offset_embed is not None:
             parts.append(self.offset_embed(obs["camera_offset"]))
+        if self.config.camera_inputs:
+            cells = one_hot_cells(obs["crop"], CROP_NET, self.crop_index)
+            parts += [self.crop_fc(self.crop_convs(cells)), self.heading_embed(obs["heuristic_bin"])]
         return torch.cat(parts, dim=1), trunk
 
     def forward_obs(self, obs: dict[str, torch.Tensor], hidden: torch.Tensor, masks: torch.Tensor):
@@ -273,13 +296,15 @@ e^-3, the two camera variants of a motion take ~9% of its probability at the sta
 
 
 @torch.no_grad()
-def joint_from_fixed(fixed: NavNet, variant_logit_offset: float = CAMERA_VARIANT_LOGIT_OFFSET) -> NavNet:
+def joint_from_fixed(fixed: NavNet, variant_logit_offset: float = CAMERA_VARIANT_LOGIT_OFFSET,
+                     camera_inputs: bool = False) -> NavNet:
     """A joint-action network that starts as the fixed-camera network `fixed` (its warm start,
     `train-nav --camera joint --init-from`): the same encoder, embeddings, map (multion), GRU and
     critic; joint action FIXED_TO_JOINT[a] takes the actor row and the previous-action embedding
     of fixed action a, the other joint actions of the same body motion the same row with
     `variant_logit_offset` (default CAMERA_VARIANT_LOGIT_OFFSET) added to its bias and that
-    motion's embedding; the camera-offset input starts unread (its GRU input weights zero). So,
+    motion's embedding; the camera-offset input and, with `camera_inputs`, the camera policy's
+    inputs start unread (their GRU input weights zero). So,
     fed the same frames (and poses) and the joint counterparts of the same previous actions, it
     has the fixed network's recurrent state and value, and its logits of the FIXED_TO_JOINT
     actions are the fixed network's."""
@@ -287,13 +312,14 @@ def joint_from_fixed(fixed: NavNet, variant_logit_offset: float = CAMERA_VARIANT
     if (c.camera, c.views, c.camera_offsets) != ("fixed", ("front",), 0):
         raise ValueError("a joint network starts from a one-view fixed-camera network")
     joint = NavNet(NavNetConfig(**{**asdict(c), "camera": "joint", "num_actions": ACTION_SPACES["joint"],
-                                   "camera_offsets": offset_bins("joint")}))
+                                   "camera_offsets": offset_bins("joint"), "camera_inputs": camera_inputs}))
     for name in ("encoder", "goal_embed", "critic", *(("map",) if c.map_cells else ())):
         getattr(joint, name).load_state_dict(getattr(fixed, name).state_dict())
     joint.gru.weight_hh.copy_(fixed.gru.weight_hh)
     joint.gru.bias_ih.copy_(fixed.gru.bias_ih)
     joint.gru.bias_hh.copy_(fixed.gru.bias_hh)
-    # GRU inputs (encode, forward_obs): visual, goal, action, [offset, joint only], [map, multion]
+    # GRU inputs (encode, forward_obs): visual, goal, action, [offset, joint only], [crop, heading: camera
+    # inputs], [map, multion]
     width = fixed.gru.weight_ih.shape[1] - (c.map_features if c.map_cells else 0)
     joint.gru.weight_ih.zero_()
     joint.gru.weight_ih[:, :width] = fixed.gru.weight_ih[:, :width]

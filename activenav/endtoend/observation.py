@@ -61,13 +61,15 @@ def relative_pose(x_m: float, y_m: float, yaw_rad: float, camera_yaw_rad: float,
 
 
 def encode_observation(obs, prev_action: int, max_depth_m: float, offset_bins: int = 0,
-                       origin_m=None) -> dict[str, np.ndarray]:
+                       origin_m=None, camera_inputs=None) -> dict[str, np.ndarray]:
     """The network's input of one step from an agent `Observation` (activenav.agent): its own
     camera's frame then its extra views (`encode_views`), the goal to find now, the previous
     action, with `offset_bins` where the camera looks relative to the body
     (`camera_offset_bin`: an agent that moves its camera apart from the body is told where it
-    points) and, with an `origin_m` (x, y), the pose relative to it (`relative_pose`). What the
-    training env returns and what the agents feed their network."""
+    points), with an `origin_m` (x, y), the pose relative to it (`relative_pose`) and, with
+    `camera_inputs` (`endtoend.camera_inputs.CameraInputs`, its mapper fed this frame), the camera
+    policy's crop and heuristic direction at the pose. What the training env returns and what
+    the agents feed their network."""
     views = encode_views([obs.depth, *(v.depth for v in obs.extra_views)],
                          [obs.semantic, *(v.semantic for v in obs.extra_views)], obs.goal, max_depth_m)
     views["goal"], views["prev_action"] = np.int64(obs.goal), np.int64(prev_action)
@@ -76,4 +78,6 @@ def encode_observation(obs, prev_action: int, max_depth_m: float, offset_bins: i
     if origin_m is not None:
         p = obs.pose
         views["pose"] = relative_pose(p.x_m, p.y_m, p.yaw_rad, p.camera_yaw_rad, origin_m)
+    if camera_inputs is not None:
+        views.update(camera_inputs(obs.pose))
     return views

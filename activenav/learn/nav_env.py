@@ -11,8 +11,10 @@ Observation (`endtoend.observation.encode_views`): depth and the current goal's 
 view in `views` — the agent's own camera first ("front"), the others rendered at fixed offsets
 from the body (the 4-camera rig) — the current goal's category and the previous action (in the
 agent's action space) and, with the joint action space, the camera's offset from the body
-(`endtoend.observation.camera_offset_bin`) and, with `pose`, the body's pose relative to the
-episode's first observation (`endtoend.observation.relative_pose`: the map agent's input). The
+(`endtoend.observation.camera_offset_bin`), with `pose`, the body's pose relative to the
+episode's first observation (`endtoend.observation.relative_pose`: the map agent's input) and,
+with `camera_inputs` (joint only), the camera policy's crop and heuristic direction from a mapper
+of the episode (`endtoend.camera_inputs`). The
 first `SWEEP_STEPS` steps are forced (body left + camera left, as the
 official code forces them); `reset()` runs them and returns the observation after them, with
 the sweep's action as the previous one. They count toward the task's step budget.
@@ -34,6 +36,7 @@ import numpy as np
 
 from activenav.endtoend.actions import (ACTION_SPACES, JOINT_ACTIONS, SWEEP_ACTION, SWEEP_STEPS, offset_bins,
                                        simulator_action, sweep_previous_action)
+from activenav.endtoend.camera_inputs import CameraInputs
 from activenav.endtoend.observation import E2E_ROBOT, VIEW_OFFSETS_RAD, encode_observation, view_yaws_rad
 from activenav.episode_loop import task_observation
 from activenav.learn.episode_draw import EpisodeDrawer
@@ -68,6 +71,9 @@ class NavEnvConfig:
     """Reward of a goal found (MultiON's SUBSUCCESS_REWARD and SUCCESS_REWARD)."""
     progress_weight: float = 1.0
     """Weight of the geodesic progress in metres."""
+    camera_inputs: bool = False
+    """Observe the camera policy's inputs too (joint only; `endtoend.camera_inputs`): a mapper fed
+    every frame of the episode, the sweep's included."""
 
 
 class NavTrainingEnv:
@@ -82,6 +88,8 @@ class NavTrainingEnv:
         if robot.camera.pan_deg != 30.0 or robot.body.turn_deg != 30.0:
             raise ValueError("the end-to-end action spaces assume the default robot's 30 deg turn and pan steps "
                              "(the fixed camera turns with the body by one pan step; 12 camera-offset bins)")
+        if config.camera_inputs and config.camera != "joint":
+            raise ValueError("only the joint action space observes the camera policy's inputs")
         if config.task.max_steps <= SWEEP_STEPS:
             raise ValueError(f"max_steps {config.task.max_steps}: the forced sweep alone takes {SWEEP_STEPS} steps")
         self.config = config
@@ -90,6 +98,7 @@ class NavTrainingEnv:
         self._drawer = EpisodeDrawer(scene_ids, config.num_goals, config.task, config.episodes, robot.body, robot.camera)
         self._goal_left_m = 0.0
         self._origin_m = None
+        self._camera_inputs = CameraInputs(robot.mapper()) if config.camera_inputs else None
 
     @property
     def task(self):
@@ -100,10 +109,15 @@ class NavTrainingEnv:
         episode = self._drawer.draw(rng)
         frame = self.task.reset(episode)
         self._origin_m = (frame.pose.x_m, frame.pose.y_m) if self.config.pose else None
+        if self._camera_inputs is not None:
+            self._camera_inputs.mapper.reset()
+            self._camera_inputs.reset()
+        self._map(frame)
         for _ in range(SWEEP_STEPS):
             if self.task.done:
                 break
             frame = self.task.step(*JOINT_ACTIONS[SWEEP_ACTION]).observation
+            self._map(frame)
         self._goal_left_m = self._distance_m(self.task.goal_index)
         return self._observe(frame, sweep_previous_action(self.config.camera))
 
@@ -113,10 +127,16 @@ class NavTrainingEnv:
         d = self.task.distance_to_goal_m(index)
         return d if math.isfinite(d) else math.nan
 
+    def _map(self, frame) -> None:
+        """The frame into the camera inputs' mapper (with them)."""
+        if self._camera_inputs is not None:
+            pose = frame.pose
+            self._camera_inputs.mapper.update(frame.depth, frame.semantic, (pose.x_m, pose.y_m, pose.camera_yaw_rad))
+
     def _observe(self, frame, prev_action: int) -> dict:
         obs = task_observation(self.task, frame, self._extra_views_rad)
         return encode_observation(obs, prev_action, self.robot.camera.max_depth_m, offset_bins(self.config.camera),
-                                  self._origin_m)
+                                  self._origin_m, self._camera_inputs)
 
     def step(self, action: int):
         if self.task.done:  # only when the episode ended inside the sweep
@@ -124,6 +144,7 @@ class NavTrainingEnv:
         cfg = self.config
         index = self.task.goal_index
         result = self.task.step(*simulator_action(cfg.camera, action))
+        self._map(result.observation)
         progress_m = self._goal_left_m - self._distance_m(index)
         if result.found_goal:
             self._goal_left_m = self._distance_m(self.task.goal_index)

@@ -38,7 +38,8 @@ def net_config_for(env: NavEnvConfig, agent: str = "ddppo") -> NavNetConfig:
     mapped = {"map_cells": MULTION_MAP_CELLS, "hfov_deg": camera.hfov_deg, "min_depth_m": camera.min_depth_m,
               "max_depth_m": camera.max_depth_m} if agent == "multion" else {}
     return NavNetConfig(agent=agent, camera=env.camera, views=env.views, num_actions=ACTION_SPACES[env.camera],
-                        camera_offsets=offset_bins(env.camera), image_px=E2E_ROBOT.camera.width_px, **mapped)
+                        camera_offsets=offset_bins(env.camera), image_px=E2E_ROBOT.camera.width_px,
+                        camera_inputs=env.camera_inputs, **mapped)
 
 
 def train_nav(cfg: PPOConfig, factory: NavEnvFactory, out_dir: str | Path, agent: str = "ddppo", resume: bool = False,
@@ -52,7 +53,7 @@ def train_nav(cfg: PPOConfig, factory: NavEnvFactory, out_dir: str | Path, agent
     seeded(cfg)
     net = NavNet(net_config)
     if init_from is not None:
-        net = joint_from_fixed(init_from, init_variant_logit_offset)
+        net = joint_from_fixed(init_from, init_variant_logit_offset, factory.config.camera_inputs)
         if net.config != net_config:
             raise ValueError(f"the warm-started network {net.config} is not the one the env asks for ({net_config})")
     files = PolicyFiles(save_nav_checkpoint, read_nav_checkpoint,
