@@ -10,6 +10,11 @@ in MultiON, whose camera is fixed: without it the agent would have to count its 
 everything is concatenated into a one-layer GRU, whose output feeds the actor (orthogonal init,
 gain 0.01) and the critic (orthogonal, gain 1).
 
+A joint network may also read the camera policy's inputs (`camera_inputs`, the paper's joint
+agent: "the camera policy's inputs as well as the navigation inputs"; `endtoend.camera_inputs`):
+the 50 x 50 sampled map crop through EXPO's map encoder (`camera.expo.map_encoder_layers`, FC 256)
+and the heuristic direction's 36 bins through an embedding of 32, into the GRU beside the rest.
+
 Where a CPU budget made it smaller than the papers': 64 x 64 images instead of 256 x 256 (the
 first convolution's stride 4 is kept, so the feature map is 4 x 4 instead of 28 x 28); visual
 features 256 instead of 512 and a GRU of 256 instead of MultiON's 768 (DD-PPO's 512); depth only,

@@ -98,6 +98,8 @@ def test_checkpoint_round_trip(tmp_path):
     (lambda p: p["net_config"].update(agent="rnn"), "not one this version knows"),
     (lambda p: p["net_config"].update(num_actions=10), "the fixed action space has 4"),
     (lambda p: p["net_config"].update(views=["left"]), "front first"),
+    (lambda p: p["net_config"].update(camera_inputs=1), "camera_inputs 1 is not false"),
+    (lambda p: p["net_config"].update(camera_inputs=True), "true with the joint camera"),
     (lambda p: p["model"].pop("actor.weight"), "does not match the navigation network"),
 ])
 def test_malformed_checkpoints_are_one_line_errors(tmp_path, change, message):
@@ -184,3 +186,46 @@ def test_a_joint_network_started_from_a_fixed_one_acts_as_it(agent, offset):
         torch.testing.assert_close(j_logits[..., j], f_logits[..., nav_action] + (offset or CAMERA_VARIANT_LOGIT_OFFSET))
     with pytest.raises(ValueError, match="one-view fixed-camera"):
         joint_from_fixed(joint)
+
+
+def _inputs(t: int, n: int, seed: int) -> dict:
+    g = torch.Generator().manual_seed(seed)
+    return {"crop": (torch.rand(t, n, 3, 50, 50, generator=g) < 0.3).to(torch.uint8),
+            "heuristic_bin": torch.randint(0, 36, (t, n), generator=g)}
+
+
+def test_the_network_reads_the_crop_and_the_heuristic_direction():
+    net = built(5, NavNetConfig(camera="joint", num_actions=10, camera_offsets=12, camera_inputs=True))
+    obs = {**observations(1, 2), "prev_action": torch.tensor([[5, 5]]), "camera_offset": torch.zeros(1, 2, dtype=torch.long)}
+    base = _inputs(1, 2, 0)
+    values = [net.forward_obs({**obs, **change}, net.initial_state(2), torch.ones(1, 2))[1]
+              for change in (base, {**base, "crop": _inputs(1, 2, 1)["crop"]},
+                             {**base, "heuristic_bin": (base["heuristic_bin"] + 18) % 36})]
+    assert not torch.allclose(values[0], values[1]) and not torch.allclose(values[0], values[2])
+    with pytest.raises(ValueError, match="joint"):
+        built(0, NavNetConfig(camera_inputs=True))
+
+
+@pytest.mark.parametrize("agent", ["ddppo", "multion"])
+def test_a_joint_network_started_from_a_fixed_one_does_not_read_them_at_first(agent):
+    """joint_from_fixed(camera_inputs=True): whatever the crops and directions, the fixed network's
+    values, states and fixed-camera logits; the new encoder is EXPO's (its layers' shapes)."""
+    from activenav.endtoend.actions import FIXED_TO_JOINT
+    from activenav.endtoend.nets import MULTION_MAP_CELLS, joint_from_fixed
+
+    fixed = built(3, NavNetConfig(agent=agent, map_cells=MULTION_MAP_CELLS if agent == "multion" else 0))
+    joint = joint_from_fixed(fixed, camera_inputs=True)
+    assert joint.config.camera_inputs and joint.crop_fc[1].in_features == 32 * 10 * 10
+    t, n = 4, 2
+    obs = observations(t, n, seed=2)
+    if agent == "multion":
+        obs["pose"] = torch.randn(t, n, 4, generator=torch.Generator().manual_seed(4))
+    to_joint = torch.tensor([FIXED_TO_JOINT[nav] for nav in sorted(FIXED_TO_JOINT)])
+    joint_obs = {**obs, "prev_action": to_joint[obs["prev_action"]], "camera_offset": torch.zeros(t, n, dtype=torch.long)}
+    masks = torch.ones(t, n)
+    f_logits, f_values, f_hidden = fixed.forward_obs(obs, fixed.initial_state(n), masks)
+    for seed in (0, 1):
+        j_logits, j_values, j_hidden = joint.forward_obs({**joint_obs, **_inputs(t, n, seed)}, joint.initial_state(n), masks)
+        torch.testing.assert_close(j_values, f_values)
+        torch.testing.assert_close(j_hidden, f_hidden)
+        torch.testing.assert_close(j_logits[..., to_joint], f_logits)

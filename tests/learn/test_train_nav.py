@@ -151,3 +151,29 @@ def test_a_joint_run_starts_from_a_fixed_model(room, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--camera-variant-drop: sets the start of a network warm-started with --init-from" in err
     assert len(err.strip().splitlines()) == 1 and not (tmp_path / "z").exists()
+
+
+def test_a_joint_run_with_the_camera_inputs(room, tmp_path, capsys):
+    """--camera-inputs: the run's network reads the crop and the heuristic direction (its
+    checkpoint and run.json say so), started from the fixed model with the new inputs unread
+    and moved by one update; with another camera it is a one-line error with nothing written."""
+    from activenav.endtoend.agent import shipped_checkpoint
+    from activenav.endtoend.nets import joint_from_fixed, load_nav_net
+
+    fixed_path = shipped_checkpoint("ddppo", "fixed")
+    out = tmp_path / "inputs"
+    args = ["train-nav", "--total-steps", "256", "--num-envs", "2", "--workers", "1", "--procedural", "2",
+            "--num-goals", "1", "--camera-inputs"]
+    assert main([*args, "--out", str(out), "--camera", "joint", "--init-from", str(fixed_path)]) == 0
+    assert json.loads((out / "run.json").read_text())["camera_inputs"] is True
+    net = load_nav_net(out / "checkpoint.pt")
+    assert net.config.camera_inputs
+    start = joint_from_fixed(load_nav_net(fixed_path), camera_inputs=True).state_dict()
+    trained = net.state_dict()
+    assert (trained["crop_convs.0.weight"] - start["crop_convs.0.weight"]).abs().max() > 0  # it learns from them
+    assert (trained["gru.weight_ih"] - start["gru.weight_ih"]).abs().max() < 0.1
+    capsys.readouterr()
+    assert main([*args, "--out", str(tmp_path / "x"), "--camera", "fixed"]) == 2
+    err = capsys.readouterr().err
+    assert "--camera-inputs: feeds the camera policy's inputs to a joint network; --camera is fixed" in err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "x").exists()
