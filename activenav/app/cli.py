@@ -68,6 +68,13 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _probability(text: str) -> float:
+    value = float(text)
+    if not 0.0 < value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be a probability in (0, 1], got {text}")
+    return value
+
+
 def _output_file(text: str) -> Path:
     """A file to write: its folder must exist and be writable (nothing is created on the way)."""
     path = Path(text)
@@ -253,6 +260,10 @@ def build_parser() -> argparse.ArgumentParser:
     tn.add_argument("--camera-variant-drop", type=_non_negative_float, default=None, metavar="NATS",
                     help="with --init-from: how far below its body motion's logit each camera variant starts "
                          "(default 3: the two variants take ~9%% of the motion's probability)")
+    tn.add_argument("--random-pan", type=_probability, default=None, metavar="P",
+                    help="with --camera fixed: pan the camera one step at random with probability P per step (back "
+                         "toward the body otherwise) and observe its offset: a fixed model for --init-from that has "
+                         "seen off-body views")
     tn.add_argument("--camera-inputs", action="store_true",
                     help="with --camera joint: the network reads the camera policy's inputs too (EXPO's map crop and "
                          "heuristic direction, from a mapper of the episode), as the paper's joint agent")

@@ -163,22 +163,27 @@ def train_nav_command(args: argparse.Namespace) -> int:
     camera, views = MODEL_SETTINGS[args.camera]
     if args.camera_inputs and args.camera != "joint":
         raise InputError("--camera-inputs", f"feeds the camera policy's inputs to a joint network; --camera is {args.camera}")
+    if args.random_pan is not None and args.camera != "fixed":
+        raise InputError("--random-pan", f"pans the camera of a fixed-camera run; --camera is {args.camera}")
     env = NavEnvConfig(num_goals=args.num_goals, task=TaskConfig(max_steps=args.max_steps), camera=camera, views=views,
-                       pose=args.agent == "multion", camera_inputs=args.camera_inputs)
+                       pose=args.agent == "multion", camera_inputs=args.camera_inputs, random_pan=args.random_pan or 0.0)
     settings = {"agent": args.agent, "camera": args.camera, "num_goals": args.num_goals, "max_steps": args.max_steps,
                 "scenes": len(ids), "scenes_sha256": hashlib.sha256("\n".join(ids).encode()).hexdigest(),
                 "total_steps": args.total_steps, "learning_rate": args.learning_rate, "anneal_lr": not args.constant_lr,
                 "ent_coef": args.entropy_coef}
-    if args.camera_inputs:  # recorded only when set: the settings of the runs from before it stay as they were
+    if args.camera_inputs:  # recorded only when set: the settings of the runs from before them stay as they were
         settings["camera_inputs"] = True
+    if args.random_pan is not None:
+        settings["random_pan"] = args.random_pan
     init_from, variant_offset = None, CAMERA_VARIANT_LOGIT_OFFSET
     if args.init_from is not None:
         from activenav.endtoend.agent import load_setting_model
         from activenav.endtoend.observation import E2E_ROBOT
         from activenav.io.model_files import file_digest
 
-        if args.camera != "joint":
-            raise InputError("--init-from", f"starts a joint network from a fixed-camera model; --camera is {args.camera}")
+        if args.camera != "joint" and args.random_pan is None:
+            raise InputError("--init-from", f"starts a joint network (or a fixed one with --random-pan) from a "
+                                            f"fixed-camera model; --camera is {args.camera}")
         init_from = load_setting_model(args.agent, "fixed", args.init_from, E2E_ROBOT)
         settings["init_from_sha256"] = file_digest(args.init_from)
         if args.camera_variant_drop is not None:

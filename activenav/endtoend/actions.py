@@ -82,3 +82,21 @@ def offset_bins(space: str) -> int:
     """Bins of the camera-offset input of a network of action space `space` (0: none): the joint
     space moves the camera apart from the body by 30 deg pan steps, 12 to the circle."""
     return 12 if space == "joint" else 0
+
+
+def returning_camera(nav: NavAction, offset_steps: int, pan: int) -> CameraAction:
+    """The world-frame camera action with body motion `nav` that changes the camera's offset from
+    the body (`offset_steps` pan steps, anticlockwise positive) by `pan` (+1 / -1: one pan step
+    left / right of where the body takes it) or, with `pan` 0, by one step back toward the body
+    (none when it is on the body): the fixed-camera training's random pans (`train-nav
+    --random-pan`). One pan step at most (a body turn and a change the same way need two: one is
+    made); FOUND takes no camera action, as in the joint space."""
+    if pan not in (-1, 0, 1):
+        raise ValueError(f"pan {pan}: one of -1, 0, 1")
+    nav = NavAction(nav)
+    if nav == NavAction.FOUND:
+        return CameraAction.NONE
+    body = {NavAction.TURN_LEFT: 1, NavAction.TURN_RIGHT: -1}.get(nav, 0)
+    change = pan if pan else -(offset_steps > 0) + (offset_steps < 0)
+    world = max(-1, min(1, change + body))
+    return (CameraAction.RIGHT, CameraAction.NONE, CameraAction.LEFT)[world + 1]

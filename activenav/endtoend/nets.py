@@ -300,6 +300,33 @@ motion's fixed-camera action, in a network started from a fixed-camera one (`joi
 e^-3, the two camera variants of a motion take ~9% of its probability at the start."""
 
 
+def _warm_started(fixed: NavNet, config: NavNetConfig) -> NavNet:
+    """A network of `config` with `fixed`'s encoder, goal embedding, map (multion), camera-offset
+    embedding (when `fixed` reads the offset), GRU and critic; the GRU's input weights of the
+    inputs `fixed` lacks start zero (unread). Its actor and action embedding are the caller's."""
+    c = fixed.config
+    net = NavNet(config)
+    for name in ("encoder", "goal_embed", "critic", *(("map",) if c.map_cells else ()),
+                 *(("offset_embed",) if c.camera_offsets else ())):
+        getattr(net, name).load_state_dict(getattr(fixed, name).state_dict())
+    net.gru.weight_hh.copy_(fixed.gru.weight_hh)
+    net.gru.bias_ih.copy_(fixed.gru.bias_ih)
+    net.gru.bias_hh.copy_(fixed.gru.bias_hh)
+    # GRU inputs (encode, forward_obs): visual, goal, action, [offset], [crop, heading: camera inputs], [map, multion]
+    width = fixed.gru.weight_ih.shape[1] - (c.map_features if c.map_cells else 0)
+    net.gru.weight_ih.zero_()
+    net.gru.weight_ih[:, :width] = fixed.gru.weight_ih[:, :width]
+    if c.map_cells:
+        net.gru.weight_ih[:, -c.map_features:] = fixed.gru.weight_ih[:, width:]
+    return net
+
+
+def _check_start(fixed: NavNet) -> None:
+    c = fixed.config
+    if (c.camera, c.views) != ("fixed", ("front",)) or c.camera_offsets not in (0, offset_bins("joint")):
+        raise ValueError("a warm start is from a one-view fixed-camera network")
+
+
 @torch.no_grad()
 def joint_from_fixed(fixed: NavNet, variant_logit_offset: float = CAMERA_VARIANT_LOGIT_OFFSET,
                      camera_inputs: bool = False) -> NavNet:
@@ -308,28 +335,16 @@ def joint_from_fixed(fixed: NavNet, variant_logit_offset: float = CAMERA_VARIANT
     critic; joint action FIXED_TO_JOINT[a] takes the actor row and the previous-action embedding
     of fixed action a, the other joint actions of the same body motion the same row with
     `variant_logit_offset` (default CAMERA_VARIANT_LOGIT_OFFSET) added to its bias and that
-    motion's embedding; the camera-offset input and, with `camera_inputs`, the camera policy's
-    inputs start unread (their GRU input weights zero). So,
-    fed the same frames (and poses) and the joint counterparts of the same previous actions, it
-    has the fixed network's recurrent state and value, and its logits of the FIXED_TO_JOINT
-    actions are the fixed network's."""
-    c = fixed.config
-    if (c.camera, c.views, c.camera_offsets) != ("fixed", ("front",), 0):
-        raise ValueError("a joint network starts from a one-view fixed-camera network")
-    joint = NavNet(NavNetConfig(**{**asdict(c), "camera": "joint", "num_actions": ACTION_SPACES["joint"],
-                                   "camera_offsets": offset_bins("joint"), "camera_inputs": camera_inputs}))
-    for name in ("encoder", "goal_embed", "critic", *(("map",) if c.map_cells else ())):
-        getattr(joint, name).load_state_dict(getattr(fixed, name).state_dict())
-    joint.gru.weight_hh.copy_(fixed.gru.weight_hh)
-    joint.gru.bias_ih.copy_(fixed.gru.bias_ih)
-    joint.gru.bias_hh.copy_(fixed.gru.bias_hh)
-    # GRU inputs (encode, forward_obs): visual, goal, action, [offset, joint only], [crop, heading: camera
-    # inputs], [map, multion]
-    width = fixed.gru.weight_ih.shape[1] - (c.map_features if c.map_cells else 0)
-    joint.gru.weight_ih.zero_()
-    joint.gru.weight_ih[:, :width] = fixed.gru.weight_ih[:, :width]
-    if c.map_cells:
-        joint.gru.weight_ih[:, -c.map_features:] = fixed.gru.weight_ih[:, width:]
+    motion's embedding; the camera-offset input (unless `fixed` reads it: a model trained with
+    random pans) and, with `camera_inputs`, the camera policy's inputs start unread (their GRU
+    input weights zero). So, fed the same frames (and poses) and the joint counterparts of the
+    same previous actions, it has the fixed network's recurrent state and value, and its logits
+    of the FIXED_TO_JOINT actions are the fixed network's."""
+    _check_start(fixed)
+    joint = _warm_started(fixed, NavNetConfig(**{**asdict(fixed.config), "camera": "joint",
+                                                 "num_actions": ACTION_SPACES["joint"],
+                                                 "camera_offsets": offset_bins("joint"),
+                                                 "camera_inputs": camera_inputs}))
     for j, (nav, _) in enumerate(JOINT_ACTIONS):
         source = int(nav)  # the fixed-camera action of the same body motion (actions.simulator_action)
         variant = FIXED_TO_JOINT[nav] != j
@@ -337,6 +352,20 @@ def joint_from_fixed(fixed: NavNet, variant_logit_offset: float = CAMERA_VARIANT
         joint.actor.bias[j] = fixed.actor.bias[source] + (variant_logit_offset if variant else 0.0)
         joint.action_embed.weight[j] = fixed.action_embed.weight[source]
     return joint
+
+
+@torch.no_grad()
+def offsets_from_fixed(fixed: NavNet) -> NavNet:
+    """The fixed-camera network `fixed` reading the camera's offset from the body too, unread at
+    first (its GRU input weights zero): the start of a fixed-camera run with random pans
+    (`train-nav --camera fixed --random-pan --init-from`). Fed the same frames it acts as `fixed`."""
+    _check_start(fixed)
+    if fixed.config.camera_offsets:
+        raise ValueError("the network reads the camera offset already")
+    net = _warm_started(fixed, replace(fixed.config, camera_offsets=offset_bins("joint")))
+    net.actor.load_state_dict(fixed.actor.state_dict())
+    net.action_embed.load_state_dict(fixed.action_embed.state_dict())
+    return net
 
 
 def save_nav_checkpoint(path: str | Path, net: NavNet, **extra) -> None:

@@ -35,9 +35,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from activenav.endtoend.actions import (ACTION_SPACES, JOINT_ACTIONS, SWEEP_ACTION, SWEEP_STEPS, offset_bins,
-                                       simulator_action, sweep_previous_action)
+                                       returning_camera, simulator_action, sweep_previous_action)
 from activenav.endtoend.camera_inputs import CameraInputs
-from activenav.endtoend.observation import E2E_ROBOT, VIEW_OFFSETS_RAD, encode_observation, view_yaws_rad
+from activenav.endtoend.observation import (E2E_ROBOT, VIEW_OFFSETS_RAD, camera_offset_bin, encode_observation,
+                                           view_yaws_rad)
 from activenav.episode_loop import task_observation
 from activenav.learn.episode_draw import EpisodeDrawer
 from activenav.robot import RobotConfig
@@ -71,9 +72,21 @@ class NavEnvConfig:
     """Reward of a goal found (MultiON's SUBSUCCESS_REWARD and SUCCESS_REWARD)."""
     progress_weight: float = 1.0
     """Weight of the geodesic progress in metres."""
+    random_pan: float = 0.0
+    """Fixed action space only: the probability per step of a random pan of the camera (one step
+    left or right of the body's motion, `actions.returning_camera`); on the other steps an
+    off-body camera pans one step back toward the body. The camera's offset is then observed
+    (as the joint space's): a fixed-camera model that has seen the off-body views a joint start
+    makes (`train-nav --random-pan`)."""
     camera_inputs: bool = False
     """Observe the camera policy's inputs too (joint only; `endtoend.camera_inputs`): a mapper fed
     every frame of the episode, the sweep's included."""
+
+
+def observed_offset_bins(config: NavEnvConfig) -> int:
+    """Bins of the camera-offset input the env observes: the joint space's, or the fixed one's
+    with random pans (`NavEnvConfig.random_pan`)."""
+    return offset_bins("joint") if config.random_pan else offset_bins(config.camera)
 
 
 class NavTrainingEnv:
@@ -90,6 +103,8 @@ class NavTrainingEnv:
                              "(the fixed camera turns with the body by one pan step; 12 camera-offset bins)")
         if config.camera_inputs and config.camera != "joint":
             raise ValueError("only the joint action space observes the camera policy's inputs")
+        if not 0.0 <= config.random_pan <= 1.0 or (config.random_pan and config.camera != "fixed"):
+            raise ValueError(f"random_pan {config.random_pan}: a probability, with the fixed action space only")
         if config.task.max_steps <= SWEEP_STEPS:
             raise ValueError(f"max_steps {config.task.max_steps}: the forced sweep alone takes {SWEEP_STEPS} steps")
         self.config = config
@@ -99,13 +114,16 @@ class NavTrainingEnv:
         self._goal_left_m = 0.0
         self._origin_m = None
         self._camera_inputs = CameraInputs(robot.mapper()) if config.camera_inputs else None
+        self._offset_bins = observed_offset_bins(config)
+        self._rng = None
+        self._pose = None
 
     @property
     def task(self):
         return self._drawer.task
 
     def reset(self, seed: int) -> dict:
-        rng = np.random.default_rng(seed)
+        rng = self._rng = np.random.default_rng(seed)  # the episode, then the random pans
         episode = self._drawer.draw(rng)
         frame = self.task.reset(episode)
         self._origin_m = (frame.pose.x_m, frame.pose.y_m) if self.config.pose else None
@@ -134,8 +152,9 @@ class NavTrainingEnv:
             self._camera_inputs.mapper.update(frame.depth, frame.semantic, (pose.x_m, pose.y_m, pose.camera_yaw_rad))
 
     def _observe(self, frame, prev_action: int) -> dict:
+        self._pose = frame.pose
         obs = task_observation(self.task, frame, self._extra_views_rad)
-        return encode_observation(obs, prev_action, self.robot.camera.max_depth_m, offset_bins(self.config.camera),
+        return encode_observation(obs, prev_action, self.robot.camera.max_depth_m, self._offset_bins,
                                   self._origin_m, self._camera_inputs)
 
     def step(self, action: int):
@@ -143,7 +162,12 @@ class NavTrainingEnv:
             raise RuntimeError("the episode is over; call reset(seed)")
         cfg = self.config
         index = self.task.goal_index
-        result = self.task.step(*simulator_action(cfg.camera, action))
+        nav, camera = simulator_action(cfg.camera, action)
+        if cfg.random_pan:
+            pan = int(self._rng.choice((-1, 1))) if self._rng.random() < cfg.random_pan else 0
+            offset = camera_offset_bin(self._pose, self._offset_bins)
+            camera = returning_camera(nav, offset - self._offset_bins if offset > self._offset_bins // 2 else offset, pan)
+        result = self.task.step(nav, camera)
         self._map(result.observation)
         progress_m = self._goal_left_m - self._distance_m(index)
         if result.found_goal:

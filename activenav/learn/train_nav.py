@@ -8,11 +8,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from activenav.endtoend.actions import ACTION_SPACES, offset_bins
+from activenav.endtoend.actions import ACTION_SPACES
 from activenav.endtoend.observation import E2E_ROBOT
 from activenav.endtoend.nets import (CAMERA_VARIANT_LOGIT_OFFSET, MULTION_MAP_CELLS, NavNet, NavNetConfig,
-                                    joint_from_fixed, read_nav_checkpoint, save_nav_checkpoint)
-from activenav.learn.nav_env import STATS, TERMS, NavEnvConfig
+                                    joint_from_fixed, offsets_from_fixed, read_nav_checkpoint,
+                                    save_nav_checkpoint)
+from activenav.learn.nav_env import STATS, TERMS, NavEnvConfig, observed_offset_bins
 from activenav.learn.ppo import PolicyFiles, PPOConfig, seeded, train_policy
 
 
@@ -38,7 +39,7 @@ def net_config_for(env: NavEnvConfig, agent: str = "ddppo") -> NavNetConfig:
     mapped = {"map_cells": MULTION_MAP_CELLS, "hfov_deg": camera.hfov_deg, "min_depth_m": camera.min_depth_m,
               "max_depth_m": camera.max_depth_m} if agent == "multion" else {}
     return NavNetConfig(agent=agent, camera=env.camera, views=env.views, num_actions=ACTION_SPACES[env.camera],
-                        camera_offsets=offset_bins(env.camera), image_px=E2E_ROBOT.camera.width_px,
+                        camera_offsets=observed_offset_bins(env), image_px=E2E_ROBOT.camera.width_px,
                         camera_inputs=env.camera_inputs, **mapped)
 
 
@@ -47,13 +48,14 @@ def train_nav(cfg: PPOConfig, factory: NavEnvFactory, out_dir: str | Path, agent
               init_variant_logit_offset: float = CAMERA_VARIANT_LOGIT_OFFSET) -> NavNet:
     """Train (or resume) an end-to-end agent; files as `train_policy`'s (checkpoint.pt of format
     nets.CHECKPOINT_FORMAT, metrics.jsonl). `init_from`: a fixed-camera network the joint network
-    of a new run starts as (`nets.joint_from_fixed` with `init_variant_logit_offset`; a resumed run
+    (or the fixed one with random pans, `nets.offsets_from_fixed`) of a new run starts as (`nets.joint_from_fixed` with `init_variant_logit_offset`; a resumed run
     starts from its checkpoint)."""
     net_config = net_config_for(factory.config, agent)
     seeded(cfg)
     net = NavNet(net_config)
     if init_from is not None:
-        net = joint_from_fixed(init_from, init_variant_logit_offset, factory.config.camera_inputs)
+        net = joint_from_fixed(init_from, init_variant_logit_offset, factory.config.camera_inputs) \
+            if factory.config.camera == "joint" else offsets_from_fixed(init_from)
         if net.config != net_config:
             raise ValueError(f"the warm-started network {net.config} is not the one the env asks for ({net_config})")
     files = PolicyFiles(save_nav_checkpoint, read_nav_checkpoint,

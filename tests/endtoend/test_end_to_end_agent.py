@@ -178,25 +178,30 @@ def test_the_shipped_models_are_their_settings_and_their_logs_name_them():
 def test_the_experiment_models_are_what_docs_training_md_says_made_them():
     """The joint models of the ablations kept in checkpoints/nav (not shipped; docs/training.md
     gives each one's command) load as joint models, each beside its run settings and log; the
-    drop-6 and drop-4.5 runs started from their agent's 3-ON fixed model, byte for byte, with the
-    camera variants that far below their motion, with the entropy weight 0.001; the run from
+    drop-6, drop-4.5 and camera-inputs runs started from their agent's 3-ON fixed model, byte for
+    byte, with the camera variants that far below their motion (the default 3 unrecorded), with
+    the entropy weight 0.001, and only the camera-inputs run's network reads them; the run from
     scratch from nothing."""
     from pathlib import Path
 
     from activenav.endtoend.agent import DATA
+    from activenav.endtoend.nets import load_nav_net
     from activenav.io.model_files import file_digest
 
     folder = Path(__file__).resolve().parents[2] / "checkpoints" / "nav"
-    runs = {"ddppo_joint_scratch": ("ddppo", 1, 1_000_000, None),
-            "ddppo_joint_3on_drop6": ("ddppo", 3, 600_000, -6.0),
-            "ddppo_joint_3on_drop6_1200k": ("ddppo", 3, 1_200_000, -6.0),
-            "ddppo_joint_3on_drop45": ("ddppo", 3, 600_000, -4.5),
-            "multion_joint_3on_drop6": ("multion", 3, 600_000, -6.0)}
+    runs = {"ddppo_joint_scratch": ("ddppo", 1, 1_000_000, None, False),
+            "ddppo_joint_3on_drop6": ("ddppo", 3, 600_000, -6.0, True),
+            "ddppo_joint_3on_drop6_1200k": ("ddppo", 3, 1_200_000, -6.0, True),
+            "ddppo_joint_3on_drop45": ("ddppo", 3, 600_000, -4.5, True),
+            "ddppo_joint_3on_caminputs": ("ddppo", 3, 600_000, None, True),
+            "multion_joint_3on_drop6": ("multion", 3, 600_000, -6.0, True)}
     assert sorted(p.stem for p in folder.glob("*.pt")) == sorted(runs)
-    for stem, (agent, goals, total_steps, offset) in runs.items():
+    for stem, (agent, goals, total_steps, offset, warm) in runs.items():
         run = _model_beside_its_run(folder / f"{stem}.pt", agent, "joint", goals)
         assert run["total_steps"] == total_steps and run.get("init_variant_logit_offset") == offset
-        if offset is None:
+        inputs = stem.endswith("_caminputs")
+        assert run.get("camera_inputs", False) == inputs == load_nav_net(folder / f"{stem}.pt").config.camera_inputs
+        if not warm:
             assert "init_from_sha256" not in run and run["ent_coef"] == 0.01
         else:
             assert run["init_from_sha256"] == file_digest(DATA / f"{agent}_fixed_3on.pt") and run["ent_coef"] == 0.001

@@ -138,7 +138,7 @@ def test_a_joint_run_starts_from_a_fixed_model(room, tmp_path, capsys):
     capsys.readouterr()
     assert main([*args, "--out", str(tmp_path / "x"), "--camera", "fixed", "--init-from", str(fixed_path)]) == 2
     err = capsys.readouterr().err
-    assert "--init-from: starts a joint network from a fixed-camera model" in err and len(err.strip().splitlines()) == 1
+    assert "--init-from: starts a joint network (or a fixed one with --random-pan) from a fixed-camera model" in err and len(err.strip().splitlines()) == 1
     assert main([*args, "--out", str(tmp_path / "y"), "--init-from", str(out / "checkpoint.pt")]) == 2
     assert "not ddppo with --camera fixed" in capsys.readouterr().err
     assert main([*args, "--out", str(tmp_path / "drop"), "--init-from", str(fixed_path), "--camera-variant-drop", "6"]) == 0
