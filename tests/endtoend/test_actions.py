@@ -7,7 +7,7 @@ import math
 import pytest
 
 from activenav.endtoend.actions import (ACTION_SPACES, FIXED_TO_JOINT, JOINT_ACTIONS, SWEEP_ACTION, joint_index,
-                                        simulator_action)
+                                        returning_camera, simulator_action)
 from activenav.sim.actions import CameraAction as C
 from activenav.sim.actions import NavAction as N
 
@@ -73,3 +73,19 @@ def test_the_simulator_executes_each_joint_action_as_the_official_code():
             assert math.degrees(pose.yaw_rad) == pytest.approx(body, abs=1e-9), OFFICIAL[index]
             assert math.degrees(pose.camera_yaw_rad) == pytest.approx(camera, abs=1e-9), OFFICIAL[index]
             assert pose.x_m == pytest.approx(0.25 if nav == N.FORWARD else 0.0, abs=1e-6), OFFICIAL[index]
+
+
+@pytest.mark.parametrize("nav,offset,pan,expected", [
+    (N.FORWARD, 0, 0, C.NONE), (N.TURN_LEFT, 0, 0, C.LEFT), (N.TURN_RIGHT, 0, 0, C.RIGHT),  # the fixed camera
+    (N.FORWARD, 0, 1, C.LEFT), (N.FORWARD, 0, -1, C.RIGHT),  # a pan off the body
+    (N.TURN_LEFT, 0, -1, C.NONE), (N.TURN_RIGHT, 0, 1, C.NONE),  # off the turning body: the camera stays
+    (N.TURN_LEFT, 0, 1, C.LEFT), (N.TURN_RIGHT, 0, -1, C.RIGHT),  # two steps asked, one made
+    (N.FORWARD, 2, 0, C.RIGHT), (N.FORWARD, -1, 0, C.LEFT), (N.FORWARD, 6, 0, C.RIGHT),  # back toward the body
+    (N.TURN_LEFT, 1, 0, C.NONE), (N.TURN_RIGHT, -1, 0, C.NONE),  # the body turns back under the camera
+    (N.FOUND, 0, 1, C.NONE), (N.FOUND, 3, 0, C.NONE)])
+def test_a_returning_camera_by_hand(nav, offset, pan, expected):
+    """The offset changes by the world pan minus the body's turn (one step each, anticlockwise
+    positive): the pan asked for, or one step back toward the body."""
+    assert returning_camera(nav, offset, pan) == expected
+    with pytest.raises(ValueError):
+        returning_camera(nav, offset, 2)

@@ -229,3 +229,35 @@ def test_a_joint_network_started_from_a_fixed_one_does_not_read_them_at_first(ag
         torch.testing.assert_close(j_values, f_values)
         torch.testing.assert_close(j_hidden, f_hidden)
         torch.testing.assert_close(j_logits[..., to_joint], f_logits)
+
+
+def test_a_fixed_network_with_the_offset_input_starts_as_the_fixed_one_and_a_joint_one_keeps_its_reading():
+    """offsets_from_fixed (the start of a --random-pan run): for any camera offset, the fixed
+    network's logits, values and states; then joint_from_fixed of it (after training moved the
+    offset weights) keeps reading the offset as it does."""
+    from activenav.endtoend.actions import FIXED_TO_JOINT
+    from activenav.endtoend.nets import joint_from_fixed, offsets_from_fixed
+
+    fixed = built(3)
+    panned = offsets_from_fixed(fixed)
+    assert panned.config.camera == "fixed" and panned.config.camera_offsets == 12
+    t, n = 4, 2
+    obs, masks = observations(t, n, seed=6), torch.ones(t, n)
+    expected = fixed.forward_obs(obs, fixed.initial_state(n), masks)
+    for offset in (0, 5):
+        got = panned.forward_obs({**obs, "camera_offset": torch.full((t, n), offset)}, panned.initial_state(n), masks)
+        for x, y in zip(got, expected):
+            torch.testing.assert_close(x, y)
+    with torch.no_grad():  # as after a run with random pans: the offset is read
+        panned.gru.weight_ih.add_(0.05 * torch.randn(panned.gru.weight_ih.shape, generator=torch.Generator().manual_seed(1)))
+    joint = joint_from_fixed(panned)
+    to_joint = torch.tensor([FIXED_TO_JOINT[nav] for nav in sorted(FIXED_TO_JOINT)])
+    for offset in (0, 5):
+        p_obs = {**obs, "camera_offset": torch.full((t, n), offset)}
+        p_logits, p_values, _ = panned.forward_obs(p_obs, panned.initial_state(n), masks)
+        j_logits, j_values, _ = joint.forward_obs({**p_obs, "prev_action": to_joint[obs["prev_action"]]},
+                                                  joint.initial_state(n), masks)
+        torch.testing.assert_close(j_values, p_values)
+        torch.testing.assert_close(j_logits[..., to_joint], p_logits)
+    with pytest.raises(ValueError, match="already"):
+        offsets_from_fixed(panned)

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from activenav.endtoend.observation import camera_offset_bin
 from activenav.learn.nav_env import TERMS, NavEnvConfig, NavTrainingEnv
 from activenav.sim.actions import NavAction
 from activenav.task.episodes import Episode
@@ -105,6 +106,35 @@ def test_joint_actions_move_the_camera_apart_from_the_body(room):
     assert "camera_offset" not in env_on(room).reset(0)  # the fixed camera has no offset input
 
 
+def test_random_pans_move_the_fixed_camera_one_step_and_it_comes_back(room):
+    """random_pan 1: every FORWARD pans the camera one step (the offset observed changes by one
+    bin each step; `actions.returning_camera` with a turn); random_pan 0.2: the camera is mostly on the body and
+    never far off it (each pan is undone one step at a time); the same seed, the same pans."""
+    env = env_on(room, num_goals=1, random_pan=1.0)
+    obs = env.reset(1)
+    assert int(obs["camera_offset"]) == 0
+    for _ in range(40):
+        before = int(obs["camera_offset"])
+        obs, _, done, _ = env.step(1)  # FORWARD
+        assert (int(obs["camera_offset"]) - before) % 12 in (1, 11)
+        assert int(obs["camera_offset"]) == camera_offset_bin(env.task.world.pose, 12)
+        if done:
+            break
+    runs = []
+    for _ in range(2):
+        env = env_on(room, num_goals=1, random_pan=0.2)
+        offsets = [int(env.reset(3)["camera_offset"])]
+        rng = np.random.default_rng(0)
+        for _ in range(150):
+            obs, _, done, _ = env.step(int(rng.integers(1, 4)))
+            offsets.append(int(obs["camera_offset"]))
+            if done:
+                break
+        runs.append(offsets)
+    signed = [o - 12 if o > 6 else o for o in runs[0]]
+    assert runs[0] == runs[1] and 0.5 < signed.count(0) / len(signed) < 0.95 and max(map(abs, signed)) <= 3
+
+
 def test_the_map_agent_observes_its_pose_from_the_first_frame(room):
     env = env_on(room, pose=True)
     obs = env.reset(2)
@@ -145,7 +175,10 @@ def test_the_episode_ends_at_the_budget_with_its_statistics(room):
 
 @pytest.mark.parametrize("config,message", [({"camera": "world"}, "camera"), ({"views": ("left",)}, "front first"),
                                             ({"views": ("front", "front")}, "distinct"),
-                                            ({"task": TaskConfig(max_steps=3)}, "the forced sweep alone")])
+                                            ({"task": TaskConfig(max_steps=3)}, "the forced sweep alone"),
+                                            ({"camera": "joint", "random_pan": 0.1}, "fixed action space only"),
+                                            ({"random_pan": 1.5}, "a probability"),
+                                            ({"camera_inputs": True}, "only the joint action space")])
 def test_bad_configs_are_refused(room, config, message):
     with pytest.raises(ValueError, match=message):
         NavTrainingEnv([room], NavEnvConfig(**config))

@@ -177,3 +177,28 @@ def test_a_joint_run_with_the_camera_inputs(room, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--camera-inputs: feeds the camera policy's inputs to a joint network; --camera is fixed" in err
     assert len(err.strip().splitlines()) == 1 and not (tmp_path / "x").exists()
+
+
+def test_a_fixed_run_with_random_pans(room, tmp_path, capsys):
+    """--random-pan: a fixed-camera run started from the fixed model reads the camera offset (its
+    run.json records the probability); with the joint camera, or a probability out of (0, 1], it
+    is a one-line error with nothing written."""
+    from activenav.endtoend.agent import shipped_checkpoint
+    from activenav.endtoend.nets import load_nav_net
+
+    fixed_path = shipped_checkpoint("ddppo", "fixed")
+    out = tmp_path / "panned"
+    args = ["train-nav", "--total-steps", "256", "--num-envs", "2", "--workers", "1", "--procedural", "2",
+            "--num-goals", "1", "--init-from", str(fixed_path)]
+    assert main([*args, "--out", str(out), "--camera", "fixed", "--random-pan", "0.2"]) == 0
+    assert json.loads((out / "run.json").read_text())["random_pan"] == 0.2
+    net = load_nav_net(out / "checkpoint.pt")
+    assert (net.config.camera, net.config.camera_offsets) == ("fixed", 12)
+    capsys.readouterr()
+    assert main([*args, "--out", str(tmp_path / "x"), "--camera", "joint", "--random-pan", "0.2"]) == 2
+    err = capsys.readouterr().err
+    assert "--random-pan: pans the camera of a fixed-camera run; --camera is joint" in err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "x").exists()
+    with pytest.raises(SystemExit) as exit_:
+        main([*args, "--out", str(tmp_path / "y"), "--camera", "fixed", "--random-pan", "0"])
+    assert exit_.value.code == 2 and "a probability in (0, 1]" in capsys.readouterr().err
