@@ -49,7 +49,12 @@ def camera_offset_bin(pose, num_bins: int) -> int:
     """The camera's heading relative to the body in `num_bins` equal sectors of the circle (bin 0
     centred on the body heading, counting anticlockwise): with one pan step per bin, the offset
     in pan steps, mod the circle."""
-    offset = math.remainder(pose.camera_yaw_rad - pose.yaw_rad, 2 * math.pi)
+    return offset_bin(pose.camera_yaw_rad - pose.yaw_rad, num_bins)
+
+
+def offset_bin(offset_rad: float, num_bins: int) -> int:
+    """`camera_offset_bin` of the camera's heading minus the body's, `offset_rad`."""
+    offset = math.remainder(offset_rad, 2 * math.pi)
     return int(round(offset / (2 * math.pi / num_bins))) % num_bins
 
 

@@ -4,8 +4,9 @@
 it runs FBE, and a camera policy of the modular stack chooses the camera apart (the paper's naive
 camera, and "separated": the EXPO policy on the agent's map, crop and heuristic direction). The
 network sees the agent's own camera frame (`observe_frame`, the latest before its decision), the
-goal to find and its previous navigation action and, the multion model, the pose relative to the
-first frame's, exactly as in training; it gets no map of the agent's (and the camera policy beside
+goal to find and its previous navigation action, the multion model the pose relative to the
+first frame's and a model trained with random pans the camera's offset from the body, exactly as
+in training; it gets no map of the agent's (and the camera policy beside
 it must take no extra views: every frame is the agent's own camera). The agent's forced sweep
 comes before its first decision, which starts from a zero state with the sweep's action as the
 previous one. Actions are sampled from the network's distribution with the
@@ -20,7 +21,7 @@ import numpy as np
 
 from activenav.endtoend.actions import sweep_previous_action
 from activenav.endtoend.nets import NavNet, NetStepper
-from activenav.endtoend.observation import encode_views, relative_pose
+from activenav.endtoend.observation import encode_views, offset_bin, relative_pose
 from planners.policy import NavigationPolicy
 
 
@@ -57,5 +58,7 @@ class NetNavigationPolicy(NavigationPolicy):
         obs["goal"], obs["prev_action"] = np.int64(goal), np.int64(self._prev)
         if self.net.config.map_cells:
             obs["pose"] = relative_pose(pose[0], pose[1], pose[2], camera_yaw_rad, self._origin_m)
+        if self.net.config.camera_offsets:  # a model trained with random pans (`train-nav --random-pan`)
+            obs["camera_offset"] = np.int64(offset_bin(camera_yaw_rad - pose[2], self.net.config.camera_offsets))
         self._prev = self._stepper.decide(obs)
         return self._prev

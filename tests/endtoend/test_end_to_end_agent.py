@@ -38,25 +38,29 @@ def test_the_camera_settings_are_the_registry_s():
     assert set(END_TO_END_CAMERAS) == set(MODEL_SETTINGS) | set(CAMERA_POLICIES)
 
 
-@pytest.mark.parametrize("agent_name,camera,inputs", [
-    *(("ddppo", c, False) for c in ("fixed", "multi-fixed", "joint", "naive", "separated")),
-    *(("multion", c, False) for c in ("fixed", "multi-fixed", "joint", "naive")),
-    ("ddppo", "joint", True), ("multion", "joint", True)])
-def test_the_agent_sees_what_the_training_env_gives(room, tmp_path, agent_name, camera, inputs, monkeypatch):
+@pytest.mark.parametrize("agent_name,camera,variant", [
+    *(("ddppo", c, "") for c in ("fixed", "multi-fixed", "joint", "naive", "separated")),
+    *(("multion", c, "") for c in ("fixed", "multi-fixed", "joint", "naive")),
+    ("ddppo", "joint", "inputs"), ("multion", "joint", "inputs"), ("ddppo", "fixed", "pans"),
+    ("ddppo", "separated", "pans"), ("multion", "naive", "pans")])
+def test_the_agent_sees_what_the_training_env_gives(room, tmp_path, agent_name, camera, variant, monkeypatch):
     """Same episode: the batch the agent feeds its network at its first decision (after the sweep)
     equals the training env's observation after reset (multion's pose and, with the camera inputs,
-    the crop and heuristic direction of the mapper fed the sweep's frames included); the sweep's
-    three steps are body + camera left. naive and separated run the fixed model inside the modular
-    agent loop."""
+    the crop and heuristic direction of the mapper fed the sweep's frames included, and a model
+    trained with random pans the camera offset); the sweep's three steps are body + camera left.
+    naive and separated run the fixed model inside the modular agent loop."""
     space, views = MODEL_SETTINGS[model_setting(camera)]
+    inputs = variant == "inputs"
     env = NavTrainingEnv([room], NavEnvConfig(num_goals=1, camera=space, views=views, pose=agent_name == "multion",
-                                              camera_inputs=inputs))
+                                              camera_inputs=inputs, random_pan=0.2 if variant == "pans" else 0.0))
     expected = env.reset(4)
     assert ("pose" in expected) == (agent_name == "multion") and ("crop" in expected) == inputs
     if inputs:  # the sweep's frames are in the map
         assert (expected["crop"][1] > 0).sum() > 100
     episode = env.task.episode
-    path = model(tmp_path, model_setting(camera), agent_name, **({"camera_inputs": True} if inputs else {}))
+    changes = {"inputs": {"camera_inputs": True}, "pans": {"camera_offsets": 12}, "": {}}[variant]
+    assert ("camera_offset" in expected) == (space == "joint" or variant == "pans")
+    path = model(tmp_path, model_setting(camera), agent_name, **changes)
     agent = make_end_to_end_agent(agent_name, camera, path, E2E_ROBOT, np.random.default_rng(0))
     assert isinstance(agent, Agent) == (camera in CAMERA_POLICIES)
     seen, actions = [], []
