@@ -14,7 +14,10 @@ agent's action space) and, with the joint action space, the camera's offset from
 (`endtoend.observation.camera_offset_bin`), with `pose`, the body's pose relative to the
 episode's first observation (`endtoend.observation.relative_pose`: the map agent's input) and,
 with `camera_inputs` (joint only), the camera policy's crop and heuristic direction from a mapper
-of the episode (`endtoend.camera_inputs`). The
+of the episode (`endtoend.camera_inputs`). With
+`random_pan` (fixed action space only) the env moves the camera itself: a random pan with that
+probability per step, otherwise one step back toward the body (`actions.returning_camera`), and
+the camera's offset is observed as the joint space's. The
 first `SWEEP_STEPS` steps are forced (body left + camera left, as the
 official code forces them); `reset()` runs them and returns the observation after them, with
 the sweep's action as the previous one. They count toward the task's step budget.
