@@ -180,12 +180,13 @@ def test_the_shipped_models_are_their_settings_and_their_logs_name_them():
 
 
 def test_the_experiment_models_are_what_docs_training_md_says_made_them():
-    """The joint models of the ablations kept in checkpoints/nav (not shipped; docs/training.md
-    gives each one's command) load as joint models, each beside its run settings and log; the
-    drop-6, drop-4.5 and camera-inputs runs started from their agent's 3-ON fixed model, byte for
-    byte, with the camera variants that far below their motion (the default 3 unrecorded), with
-    the entropy weight 0.001, and only the camera-inputs run's network reads them; the run from
-    scratch from nothing."""
+    """The models of the ablations kept in checkpoints/nav (not shipped; docs/training.md gives
+    each one's command) load as the models of their setting, each beside its run settings and
+    log; the warm-started runs started from the model named (their agent's 3-ON fixed model, or
+    the fixed model trained with random pans), byte for byte, with the camera variants as far
+    below their motion as recorded (the default 3 unrecorded), with the entropy weight 0.001;
+    only the camera-inputs run's network reads the camera policy's inputs and only the random-pan
+    models read the camera offset with the fixed camera; the run from scratch from nothing."""
     from pathlib import Path
 
     from activenav.endtoend.agent import DATA
@@ -193,19 +194,23 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
     from activenav.io.model_files import file_digest
 
     folder = Path(__file__).resolve().parents[2] / "checkpoints" / "nav"
-    runs = {"ddppo_joint_scratch": ("ddppo", 1, 1_000_000, None, False),
-            "ddppo_joint_3on_drop6": ("ddppo", 3, 600_000, -6.0, True),
-            "ddppo_joint_3on_drop6_1200k": ("ddppo", 3, 1_200_000, -6.0, True),
-            "ddppo_joint_3on_drop45": ("ddppo", 3, 600_000, -4.5, True),
-            "ddppo_joint_3on_caminputs": ("ddppo", 3, 600_000, None, True),
-            "multion_joint_3on_drop6": ("multion", 3, 600_000, -6.0, True)}
+    fixed_3on = {agent: DATA / f"{agent}_fixed_3on.pt" for agent in ("ddppo", "multion")}
+    runs = {"ddppo_joint_scratch": ("ddppo", "joint", 1, 1_000_000, None, None),
+            "ddppo_joint_3on_drop6": ("ddppo", "joint", 3, 600_000, -6.0, fixed_3on["ddppo"]),
+            "ddppo_joint_3on_drop6_1200k": ("ddppo", "joint", 3, 1_200_000, -6.0, fixed_3on["ddppo"]),
+            "ddppo_joint_3on_drop45": ("ddppo", "joint", 3, 600_000, -4.5, fixed_3on["ddppo"]),
+            "ddppo_joint_3on_caminputs": ("ddppo", "joint", 3, 600_000, None, fixed_3on["ddppo"]),
+            "ddppo_fixed_3on_randpan": ("ddppo", "fixed", 3, 400_000, None, fixed_3on["ddppo"]),
+            "multion_joint_3on_drop6": ("multion", "joint", 3, 600_000, -6.0, fixed_3on["multion"])}
     assert sorted(p.stem for p in folder.glob("*.pt")) == sorted(runs)
-    for stem, (agent, goals, total_steps, offset, warm) in runs.items():
-        run = _model_beside_its_run(folder / f"{stem}.pt", agent, "joint", goals)
+    for stem, (agent, setting, goals, total_steps, offset, start) in runs.items():
+        run = _model_beside_its_run(folder / f"{stem}.pt", agent, setting, goals)
+        config = load_nav_net(folder / f"{stem}.pt").config
         assert run["total_steps"] == total_steps and run.get("init_variant_logit_offset") == offset
-        inputs = stem.endswith("_caminputs")
-        assert run.get("camera_inputs", False) == inputs == load_nav_net(folder / f"{stem}.pt").config.camera_inputs
-        if not warm:
+        assert run.get("camera_inputs", False) == stem.endswith("_caminputs") == config.camera_inputs
+        assert (run.get("random_pan"), config.camera_offsets) == ((0.2, 12) if stem.endswith("_randpan")
+                                                                  else (None, 12 if setting == "joint" else 0))
+        if start is None:
             assert "init_from_sha256" not in run and run["ent_coef"] == 0.01
         else:
-            assert run["init_from_sha256"] == file_digest(DATA / f"{agent}_fixed_3on.pt") and run["ent_coef"] == 0.001
+            assert run["init_from_sha256"] == file_digest(start) and run["ent_coef"] == 0.001
