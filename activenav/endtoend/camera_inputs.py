@@ -9,8 +9,6 @@ EXPO does), and the heuristic direction's 36-bin index in the camera frame
 (`camera.heuristic.MapHeuristic`). EXPO's third input, the planner's next navigation action, has
 no counterpart: the joint agent chooses the body motion itself. So the heuristic's fallback (no
 reachable unexplored candidate) is the body's heading now, the fallback of a FORWARD.
-
-Cost per step, besides the mapper: one crop (~0.1 ms) and one heuristic search (~0.5 ms).
 """
 
 from __future__ import annotations
@@ -23,10 +21,6 @@ from activenav.camera.heuristic import HeuristicConfig, MapHeuristic
 CROP_NET = ExpoNetConfig()
 """The crop settings the joint network's map encoder shares with EXPO's (crop_size, resized,
 channels)."""
-
-KEYS = ("crop", "heuristic_bin")
-"""The observation keys of the camera inputs."""
-
 
 class CameraInputs:
     """{"crop": (C, 50, 50) uint8, "heuristic_bin": int64} of the mapper's maps at a pose; one
