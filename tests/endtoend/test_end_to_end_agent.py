@@ -201,6 +201,7 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
             "ddppo_joint_3on_drop45": ("ddppo", "joint", 3, 600_000, -4.5, fixed_3on["ddppo"]),
             "ddppo_joint_3on_caminputs": ("ddppo", "joint", 3, 600_000, None, fixed_3on["ddppo"]),
             "ddppo_fixed_3on_randpan": ("ddppo", "fixed", 3, 400_000, None, fixed_3on["ddppo"]),
+            "ddppo_joint_3on_randpan": ("ddppo", "joint", 3, 600_000, None, folder / "ddppo_fixed_3on_randpan.pt"),
             "multion_joint_3on_drop6": ("multion", "joint", 3, 600_000, -6.0, fixed_3on["multion"])}
     assert sorted(p.stem for p in folder.glob("*.pt")) == sorted(runs)
     for stem, (agent, setting, goals, total_steps, offset, start) in runs.items():
@@ -208,8 +209,8 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
         config = load_nav_net(folder / f"{stem}.pt").config
         assert run["total_steps"] == total_steps and run.get("init_variant_logit_offset") == offset
         assert run.get("camera_inputs", False) == stem.endswith("_caminputs") == config.camera_inputs
-        assert (run.get("random_pan"), config.camera_offsets) == ((0.2, 12) if stem.endswith("_randpan")
-                                                                  else (None, 12 if setting == "joint" else 0))
+        panned = 0.2 if stem == "ddppo_fixed_3on_randpan" else None
+        assert (run.get("random_pan"), config.camera_offsets) == (panned, 12 if setting == "joint" or panned else 0)
         if start is None:
             assert "init_from_sha256" not in run and run["ent_coef"] == 0.01
         else:
