@@ -58,6 +58,13 @@ def offset_bin(offset_rad: float, num_bins: int) -> int:
     return int(round(offset / (2 * math.pi / num_bins))) % num_bins
 
 
+def offset_steps(offset_rad: float, num_bins: int) -> int:
+    """`offset_bin` as a signed count of sectors: anticlockwise positive, half the circle (bin
+    num_bins / 2) counted positive."""
+    b = offset_bin(offset_rad, num_bins)
+    return b - num_bins if b > num_bins // 2 else b
+
+
 def relative_pose(x_m: float, y_m: float, yaw_rad: float, camera_yaw_rad: float, origin_m) -> np.ndarray:
     """float32 (4,) "pose" input of the map agent (`projmap.POSE_KEYS`): the body's position
     relative to `origin_m` (x, y of the body at the episode's first observation; world axes,

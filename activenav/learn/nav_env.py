@@ -40,7 +40,7 @@ import numpy as np
 from activenav.endtoend.actions import (ACTION_SPACES, JOINT_ACTIONS, SWEEP_ACTION, SWEEP_STEPS, offset_bins,
                                        returning_camera, simulator_action, sweep_previous_action)
 from activenav.endtoend.camera_inputs import CameraInputs
-from activenav.endtoend.observation import (E2E_ROBOT, VIEW_OFFSETS_RAD, camera_offset_bin, encode_observation,
+from activenav.endtoend.observation import (E2E_ROBOT, VIEW_OFFSETS_RAD, encode_observation, offset_steps,
                                            view_yaws_rad)
 from activenav.episode_loop import task_observation
 from activenav.learn.episode_draw import EpisodeDrawer
@@ -119,7 +119,6 @@ class NavTrainingEnv:
         self._camera_inputs = CameraInputs(robot.mapper()) if config.camera_inputs else None
         self._offset_bins = observed_offset_bins(config)
         self._rng = None
-        self._pose = None
 
     @property
     def task(self):
@@ -155,7 +154,6 @@ class NavTrainingEnv:
             self._camera_inputs.mapper.update(frame.depth, frame.semantic, (pose.x_m, pose.y_m, pose.camera_yaw_rad))
 
     def _observe(self, frame, prev_action: int) -> dict:
-        self._pose = frame.pose
         obs = task_observation(self.task, frame, self._extra_views_rad)
         return encode_observation(obs, prev_action, self.robot.camera.max_depth_m, self._offset_bins,
                                   self._origin_m, self._camera_inputs)
@@ -168,8 +166,8 @@ class NavTrainingEnv:
         nav, camera = simulator_action(cfg.camera, action)
         if cfg.random_pan:
             pan = int(self._rng.choice((-1, 1))) if self._rng.random() < cfg.random_pan else 0
-            offset = camera_offset_bin(self._pose, self._offset_bins)
-            camera = returning_camera(nav, offset - self._offset_bins if offset > self._offset_bins // 2 else offset, pan)
+            pose = self.task.world.pose
+            camera = returning_camera(nav, offset_steps(pose.camera_yaw_rad - pose.yaw_rad, self._offset_bins), pan)
         result = self.task.step(nav, camera)
         self._map(result.observation)
         progress_m = self._goal_left_m - self._distance_m(index)

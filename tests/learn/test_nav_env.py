@@ -160,6 +160,10 @@ def test_camera_offset_bins_by_hand():
                                        (10, 24, 0), (10, 26, 1)):
         pose = AgentPose(0.0, 0.0, math.radians(yaw_deg), math.radians(cam_deg))
         assert camera_offset_bin(pose, 12) == expected, (yaw_deg, cam_deg)
+    from activenav.endtoend.observation import offset_steps
+
+    for offset_deg, expected in ((30, 1), (-30, -1), (-150, -5), (180, 6), (-180, 6), (200, -5)):
+        assert offset_steps(math.radians(offset_deg), 12) == expected, offset_deg
 
 
 def test_the_episode_ends_at_the_budget_with_its_statistics(room):
