@@ -267,6 +267,9 @@ def build_parser() -> argparse.ArgumentParser:
     tn.add_argument("--camera-inputs", action="store_true",
                     help="with --camera joint: the network reads the camera policy's inputs too (EXPO's map crop and "
                          "heuristic direction, from a mapper of the episode), as the paper's joint agent")
+    tn.add_argument("--area-reward", type=_non_negative_float, default=None, metavar="PER_M2",
+                    help="add EXPO's area term to MultiON's reward: PER_M2 per m^2 a step's frame newly explores "
+                         "on a mapper of the episode (default: none)")
 
     to = sub.add_parser("train-occant", help="train the OccAnt-style anticipation model on simulator ground truth")
     _add_train_occant_args(to)

@@ -25,7 +25,8 @@ TERM_LABELS = {"area": "dA (m^2)", "heading": "heading", "turn": "turn penalty",
                "total": "total"}
 """Legend of each camera reward term (camera.reward.RewardTerms fields) and of their sum."""
 
-NAV_TERM_LABELS = {"progress": "geodesic progress (m)", "goal": "goals found (3 each)", "slack": "slack", "total": "total"}
+NAV_TERM_LABELS = {"progress": "geodesic progress (m)", "goal": "goals found (3 each)", "slack": "slack",
+                   "area": "explored area (EXPO's term)", "total": "total"}
 """Legend of each navigation reward term (learn.nav_env.TERMS) and of their sum."""
 
 

@@ -166,7 +166,8 @@ def train_nav_command(args: argparse.Namespace) -> int:
     if args.random_pan is not None and args.camera != "fixed":
         raise InputError("--random-pan", f"pans the camera of a fixed-camera run; --camera is {args.camera}")
     env = NavEnvConfig(num_goals=args.num_goals, task=TaskConfig(max_steps=args.max_steps), camera=camera, views=views,
-                       pose=args.agent == "multion", camera_inputs=args.camera_inputs, random_pan=args.random_pan or 0.0)
+                       pose=args.agent == "multion", camera_inputs=args.camera_inputs, random_pan=args.random_pan or 0.0,
+                       area_weight=args.area_reward or 0.0)
     settings = {"agent": args.agent, "camera": args.camera, "num_goals": args.num_goals, "max_steps": args.max_steps,
                 "scenes": len(ids), "scenes_sha256": hashlib.sha256("\n".join(ids).encode()).hexdigest(),
                 "total_steps": args.total_steps, "learning_rate": args.learning_rate, "anneal_lr": not args.constant_lr,
@@ -175,6 +176,8 @@ def train_nav_command(args: argparse.Namespace) -> int:
         settings["camera_inputs"] = True
     if args.random_pan is not None:
         settings["random_pan"] = args.random_pan
+    if args.area_reward is not None:
+        settings["area_weight"] = args.area_reward
     init_from, variant_offset = None, CAMERA_VARIANT_LOGIT_OFFSET
     if args.init_from is not None:
         from activenav.endtoend.agent import load_setting_model

@@ -25,8 +25,11 @@ the sweep's action as the previous one. They count toward the task's step budget
 Reward (MultiON's `NavRLEnv`): a slack of -0.01 per step, plus the decrease of the geodesic
 distance to the current goal (for the step that finds a goal, the distance to that goal after
 the step; the next goal's distance is the reference from then on), plus 3.0 per goal found (the
-last one included). Goals are found by the task's oracle rule (DESIGN.md section 4): FOUND is in
-the action space, as MultiON's, and does nothing. The episode ends when the task ends.
+last one included), plus, with `area_weight` (not in MultiON's reward; issue 14), that weight times
+the area (m^2) the step's frame newly explored on a mapper of the episode (EXPO's area term: what a
+pan reveals is paid at the step that panned). Goals are found by the task's oracle rule (DESIGN.md
+section 4): FOUND is in the action space, as MultiON's, and does nothing. The episode ends when the
+task ends.
 """
 
 from __future__ import annotations
@@ -48,7 +51,7 @@ from activenav.robot import RobotConfig
 from activenav.task.episodes import EpisodeConfig
 from activenav.task.multion import TaskConfig
 
-TERMS = ("progress", "goal", "slack")
+TERMS = ("progress", "goal", "slack", "area")
 """Reward terms of the navigation env, in the trainer's order."""
 
 STATS = ("success", "spl", "progress", "goals_found")
@@ -84,6 +87,9 @@ class NavEnvConfig:
     camera_inputs: bool = False
     """Observe the camera policy's inputs too (joint only; `endtoend.camera_inputs`): a mapper fed
     every frame of the episode, the sweep's included."""
+    area_weight: float = 0.0
+    """Reward per m^2 newly explored by a step's frame on a mapper of the episode (the sweep's
+    frames are not paid); 0: MultiON's reward."""
 
 
 def observed_offset_bins(config: NavEnvConfig) -> int:
@@ -108,6 +114,8 @@ class NavTrainingEnv:
             raise ValueError("only the joint action space observes the camera policy's inputs")
         if not 0.0 <= config.random_pan <= 1.0 or (config.random_pan and config.camera != "fixed"):
             raise ValueError(f"random_pan {config.random_pan}: a probability, with the fixed action space only")
+        if not (config.area_weight >= 0.0 and math.isfinite(config.area_weight)):
+            raise ValueError(f"area_weight {config.area_weight}: a finite weight >= 0")
         if config.task.max_steps <= SWEEP_STEPS:
             raise ValueError(f"max_steps {config.task.max_steps}: the forced sweep alone takes {SWEEP_STEPS} steps")
         self.config = config
@@ -116,7 +124,8 @@ class NavTrainingEnv:
         self._drawer = EpisodeDrawer(scene_ids, config.num_goals, config.task, config.episodes, robot.body, robot.camera)
         self._goal_left_m = 0.0
         self._origin_m = None
-        self._camera_inputs = CameraInputs(robot.mapper()) if config.camera_inputs else None
+        self._mapper = robot.mapper() if config.camera_inputs or config.area_weight else None
+        self._camera_inputs = CameraInputs(self._mapper) if config.camera_inputs else None
         self._offset_bins = observed_offset_bins(config)
         self._rng = None
 
@@ -129,8 +138,9 @@ class NavTrainingEnv:
         episode = self._drawer.draw(rng)
         frame = self.task.reset(episode)
         self._origin_m = (frame.pose.x_m, frame.pose.y_m) if self.config.pose else None
+        if self._mapper is not None:
+            self._mapper.reset()
         if self._camera_inputs is not None:
-            self._camera_inputs.mapper.reset()
             self._camera_inputs.reset()
         self._map(frame)
         for _ in range(SWEEP_STEPS):
@@ -148,10 +158,10 @@ class NavTrainingEnv:
         return d if math.isfinite(d) else math.nan
 
     def _map(self, frame) -> None:
-        """The frame into the camera inputs' mapper (with them)."""
-        if self._camera_inputs is not None:
+        """The frame into the episode's mapper (with one)."""
+        if self._mapper is not None:
             pose = frame.pose
-            self._camera_inputs.mapper.update(frame.depth, frame.semantic, (pose.x_m, pose.y_m, pose.camera_yaw_rad))
+            self._mapper.update(frame.depth, frame.semantic, (pose.x_m, pose.y_m, pose.camera_yaw_rad))
 
     def _observe(self, frame, prev_action: int) -> dict:
         obs = task_observation(self.task, frame, self._extra_views_rad)
@@ -169,14 +179,17 @@ class NavTrainingEnv:
             pose = self.task.world.pose
             camera = returning_camera(nav, offset_steps(pose.camera_yaw_rad - pose.yaw_rad, self._offset_bins), pan)
         result = self.task.step(nav, camera)
+        explored_before_m2 = self._mapper.explored_area_m2 if self._mapper is not None else 0.0
         self._map(result.observation)
+        area_m2 = self._mapper.explored_area_m2 - explored_before_m2 if self._mapper is not None else 0.0
         progress_m = self._goal_left_m - self._distance_m(index)
         if result.found_goal:
             self._goal_left_m = self._distance_m(self.task.goal_index)
         else:
             self._goal_left_m = self._distance_m(index)
         terms = {"progress": cfg.progress_weight * (progress_m if math.isfinite(progress_m) else 0.0),
-                 "goal": cfg.goal_reward * float(result.found_goal), "slack": cfg.slack_reward}
+                 "goal": cfg.goal_reward * float(result.found_goal), "slack": cfg.slack_reward,
+                 "area": cfg.area_weight * area_m2}
         done = self.task.done
         info: dict = {}
         if done:

@@ -48,11 +48,30 @@ def test_reward_by_hand_in_an_empty_room(room):
     for action in (0, 2):  # FOUND does nothing; a turn in place makes no progress
         pose = task.world.pose
         obs, terms, _, _ = env.step(action)
-        assert terms == {"progress": pytest.approx(0.0, abs=1e-9), "goal": 0.0, "slack": -0.01}
+        assert terms == {"progress": pytest.approx(0.0, abs=1e-9), "goal": 0.0, "slack": -0.01, "area": 0.0}
         assert int(obs["prev_action"]) == action
     assert task.world.pose.yaw_rad == pytest.approx(pose.yaw_rad + math.radians(30))
     assert task.world.pose.camera_yaw_rad == pytest.approx(task.world.pose.yaw_rad)  # fixed to the body
     assert tuple(terms) == TERMS
+
+
+def test_the_area_term_pays_what_each_step_newly_explores(room):
+    """area_weight 0.5 in the empty 8 x 6 m room: FOUND changes no view and pays exactly 0; panning
+    the camera left toward the unseen +y half pays; nothing is ever negative, and the sweep's area
+    plus every step's area is the episode's explored area (each frame paid once, the sweep's not)."""
+    env = env_on(room, camera="joint", area_weight=0.5)
+    env.reset(0)
+    after_sweep_m2 = env._mapper.explored_area_m2
+    assert 0.0 < after_sweep_m2 < 8 * 6
+    paid = []
+    for action in (0, 2, 2, 2, 0, 1, 7, 7, 4, 1):  # FOUND; forward + camera left x3; ...; body left
+        _, terms, _, _ = env.step(action)
+        paid.append(terms["area"] / 0.5)
+    assert paid[0] == 0.0 and paid[4] == 0.0  # FOUND: the same frame again
+    assert paid[1] > 0.5 and sum(paid[1:4]) > 3.0  # the camera turns 30, 60, 90 deg left into unseen floor
+    assert min(paid) >= 0.0
+    assert after_sweep_m2 + sum(paid) == pytest.approx(env._mapper.explored_area_m2, abs=1e-9)
+    assert env._mapper.explored_area_m2 < 8.5 * 6.5  # the room and its walls, at most
 
 
 def test_observation_is_the_rendered_views(room):
@@ -182,7 +201,9 @@ def test_the_episode_ends_at_the_budget_with_its_statistics(room):
                                             ({"task": TaskConfig(max_steps=3)}, "the forced sweep alone"),
                                             ({"camera": "joint", "random_pan": 0.1}, "fixed action space only"),
                                             ({"random_pan": 1.5}, "a probability"),
-                                            ({"camera_inputs": True}, "only the joint action space")])
+                                            ({"camera_inputs": True}, "only the joint action space"),
+                                            ({"area_weight": -0.1}, "a finite weight"),
+                                            ({"area_weight": math.inf}, "a finite weight")])
 def test_bad_configs_are_refused(room, config, message):
     with pytest.raises(ValueError, match=message):
         NavTrainingEnv([room], NavEnvConfig(**config))

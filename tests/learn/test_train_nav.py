@@ -202,3 +202,23 @@ def test_a_fixed_run_with_random_pans(room, tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_:
         main([*args, "--out", str(tmp_path / "y"), "--camera", "fixed", "--random-pan", "0"])
     assert exit_.value.code == 2 and "a probability in (0, 1]" in capsys.readouterr().err
+
+
+def test_a_run_with_the_area_reward(room, tmp_path, capsys):
+    """--area-reward: run.json records the weight and the metrics log the area term, paid (> 0)
+    with the weight and 0 without it (MultiON's reward, its run.json as before); a negative
+    weight is a one-line usage error."""
+    args = ["train-nav", "--total-steps", "256", "--num-envs", "2", "--workers", "1", "--procedural", "2",
+            "--num-goals", "1", "--camera", "joint"]
+    paid = {}
+    for name, extra in (("area", ["--area-reward", "0.05"]), ("plain", [])):
+        out = tmp_path / name
+        assert main([*args, "--out", str(out), *extra]) == 0
+        run = json.loads((out / "run.json").read_text())
+        assert run.get("area_weight") == (0.05 if extra else None)
+        paid[name] = [json.loads(line)["reward_area"] for line in (out / "metrics.jsonl").read_text().splitlines()]
+    assert min(paid["area"]) > 0.0 and paid["plain"] == [0.0] * len(paid["plain"])
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exit_:
+        main([*args, "--out", str(tmp_path / "y"), "--area-reward", "-1"])
+    assert exit_.value.code == 2 and "a finite number >= 0" in capsys.readouterr().err
