@@ -201,6 +201,7 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
             "ddppo_joint_3on_drop6_1200k": ("ddppo", "joint", 3, 1_200_000, -6.0, fixed_3on["ddppo"]),
             "ddppo_joint_3on_drop45": ("ddppo", "joint", 3, 600_000, -4.5, fixed_3on["ddppo"]),
             "ddppo_joint_3on_caminputs": ("ddppo", "joint", 3, 600_000, None, fixed_3on["ddppo"]),
+            "ddppo_joint_3on_caminputs_drop6": ("ddppo", "joint", 3, 600_000, -6.0, fixed_3on["ddppo"]),
             "ddppo_joint_3on_area": ("ddppo", "joint", 3, 600_000, None, fixed_3on["ddppo"]),
             "ddppo_joint_3on_area_drop6": ("ddppo", "joint", 3, 600_000, -6.0, fixed_3on["ddppo"]),
             "ddppo_joint_3on_area02_drop6": ("ddppo", "joint", 3, 600_000, -6.0, fixed_3on["ddppo"]),
@@ -213,7 +214,7 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
         config = load_nav_net(folder / f"{stem}.pt").config
         assert run["total_steps"] == total_steps and run.get("init_variant_logit_offset") == offset
         paid_area = stem.startswith("ddppo_joint_3on_area")
-        read_inputs = stem == "ddppo_joint_3on_caminputs" or paid_area
+        read_inputs = stem.startswith("ddppo_joint_3on_caminputs") or paid_area
         assert run.get("camera_inputs", False) == read_inputs == config.camera_inputs
         assert run.get("area_weight") == ((0.2 if "area02" in stem else 0.05) if paid_area else None)
         panned = 0.2 if stem == "ddppo_fixed_3on_randpan" else None
