@@ -179,9 +179,8 @@ class NavTrainingEnv:
             pose = self.task.world.pose
             camera = returning_camera(nav, offset_steps(pose.camera_yaw_rad - pose.yaw_rad, self._offset_bins), pan)
         result = self.task.step(nav, camera)
-        explored_before_m2 = self._mapper.explored_area_m2 if self._mapper is not None else 0.0
         self._map(result.observation)
-        area_m2 = self._mapper.explored_area_m2 - explored_before_m2 if self._mapper is not None else 0.0
+        area_m2 = self._mapper.last_gain_m2 if self._mapper is not None else 0.0
         progress_m = self._goal_left_m - self._distance_m(index)
         if result.found_goal:
             self._goal_left_m = self._distance_m(self.task.goal_index)
