@@ -254,9 +254,10 @@ def build_parser() -> argparse.ArgumentParser:
     tn.add_argument("--num-goals", type=_positive_int, default=3, help="goals per training episode (default 3)")
     tn.add_argument("--entropy-coef", type=_non_negative_float, default=0.01, help="entropy bonus weight (MultiON: 0.01)")
     tn.add_argument("--init-from", type=_existing_path, default=None, metavar="FIXED_MODEL",
-                    help="with --camera joint: start the joint network as this fixed-camera model of --agent (its "
-                         "actions mapped as the official code does, the camera variants less likely; "
-                         "default: a fresh network)")
+                    help="with --camera joint or fixed: start the network as this fixed-camera model of --agent "
+                         "(joint: its actions mapped as the official code does, the camera variants less likely; "
+                         "fixed: trained on, reading the inputs --random-pan / --camera-inputs add, unread at "
+                         "first; default: a fresh network)")
     tn.add_argument("--camera-variant-drop", type=_non_negative_float, default=None, metavar="NATS",
                     help="with --init-from: how far below its body motion's logit each camera variant starts "
                          "(default 3: the two variants take ~9%% of the motion's probability)")
@@ -265,8 +266,9 @@ def build_parser() -> argparse.ArgumentParser:
                          "toward the body otherwise) and observe its offset: a fixed model for --init-from that has "
                          "seen off-body views")
     tn.add_argument("--camera-inputs", action="store_true",
-                    help="with --camera joint: the network reads the camera policy's inputs too (EXPO's map crop and "
-                         "heuristic direction, from a mapper of the episode), as the paper's joint agent")
+                    help="the network reads the camera policy's inputs too (EXPO's map crop and heuristic "
+                         "direction, from a mapper of the episode), as the paper's joint agent (with --camera fixed: "
+                         "its control, which sees the same without the free camera)")
     tn.add_argument("--area-reward", type=_non_negative_float, default=None, metavar="PER_M2",
                     help="add EXPO's area term to MultiON's reward: PER_M2 per m^2 a step's frame newly explores "
                          "on a mapper of the episode (default: none)")

@@ -161,8 +161,6 @@ def train_nav_command(args: argparse.Namespace) -> int:
     workers = _workers(args)
     ids = training_scene_ids(args.scenes, args.procedural, args.houses)
     camera, views = MODEL_SETTINGS[args.camera]
-    if args.camera_inputs and args.camera != "joint":
-        raise InputError("--camera-inputs", f"feeds the camera policy's inputs to a joint network; --camera is {args.camera}")
     if args.random_pan is not None and args.camera != "fixed":
         raise InputError("--random-pan", f"pans the camera of a fixed-camera run; --camera is {args.camera}")
     env = NavEnvConfig(num_goals=args.num_goals, task=TaskConfig(max_steps=args.max_steps), camera=camera, views=views,
@@ -184,12 +182,15 @@ def train_nav_command(args: argparse.Namespace) -> int:
         from activenav.endtoend.observation import E2E_ROBOT
         from activenav.io.model_files import file_digest
 
-        if args.camera != "joint" and args.random_pan is None:
-            raise InputError("--init-from", f"starts a joint network (or a fixed one with --random-pan) from a "
-                                            f"fixed-camera model; --camera is {args.camera}")
+        if args.camera not in ("joint", "fixed"):
+            raise InputError("--init-from", f"starts a joint or fixed-camera network from a fixed-camera model; "
+                                            f"--camera is {args.camera}")
         init_from = load_setting_model(args.agent, "fixed", args.init_from, E2E_ROBOT)
         settings["init_from_sha256"] = file_digest(args.init_from)
         if args.camera_variant_drop is not None:
+            if args.camera != "joint":
+                raise InputError("--camera-variant-drop", f"sets the camera variants of a joint start; --camera is "
+                                                          f"{args.camera}")
             variant_offset = settings["init_variant_logit_offset"] = -args.camera_variant_drop
     elif args.camera_variant_drop is not None:
         raise InputError("--camera-variant-drop", "sets the start of a network warm-started with --init-from")

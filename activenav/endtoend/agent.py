@@ -7,8 +7,8 @@ also the pose relative to the episode's first observation, as in training): the 
 the simulator's (nav, camera) pair by the network's action space (`endtoend.actions`). The first
 `SWEEP_STEPS` steps are the forced sweep, as in training (the network does not see them; its
 first step starts from a zero state). The mapper measures the explored area for the records and
-figures; only a joint model that reads the camera policy's inputs (`endtoend.camera_inputs`)
-sees it, as in training.
+figures; only a model that reads the camera policy's inputs (`endtoend.camera_inputs`) sees it,
+as in training.
 
 Models are files of `activenav train-nav` (`nets.CHECKPOINT_FORMAT`); `shipped_checkpoint`
 names the one shipped for an agent and camera setting.
@@ -128,6 +128,9 @@ def make_end_to_end_agent(agent: str, camera: str, checkpoint: Path | None, robo
     torch.set_num_threads(1)
     if camera not in CAMERA_POLICIES:
         return EndToEndAgent(net, robot)
+    if net.config.camera_inputs:
+        raise InputError(checkpoint or shipped_checkpoint(agent, model_setting(camera)),
+                         f"reads the camera policy's inputs, which --camera {camera} does not give its model")
     from activenav.agent import Agent
     from activenav.camera import make_camera_policy
     from activenav.endtoend.policy import NetNavigationPolicy

@@ -10,10 +10,12 @@ in MultiON, whose camera is fixed: without it the agent would have to count its 
 everything is concatenated into a one-layer GRU, whose output feeds the actor (orthogonal init,
 gain 0.01) and the critic (orthogonal, gain 1).
 
-A joint network may also read the camera policy's inputs (`camera_inputs`, the paper's joint
-agent: "the camera policy's inputs as well as the navigation inputs"; `endtoend.camera_inputs`):
-the 50 x 50 sampled map crop through EXPO's map encoder (`camera.expo.map_encoder_layers`, FC 256)
+A network may also read the camera policy's inputs (`camera_inputs`, the paper's joint agent:
+"the camera policy's inputs as well as the navigation inputs"; `endtoend.camera_inputs`): the
+50 x 50 sampled map crop through EXPO's map encoder (`camera.expo.map_encoder_layers`, FC 256)
 and the heuristic direction's 36 bins through an embedding of 32, into the GRU beside the rest.
+A fixed-camera network with them is the joint agent's control: it sees and (with the area
+reward) is paid what the joint one is, without the free camera.
 
 Where a CPU budget made it smaller than the papers': 64 x 64 images instead of 256 x 256 (the
 first convolution's stride 4 is kept, so the feature map is 4 x 4 instead of 28 x 28); visual
@@ -123,8 +125,8 @@ class NavNetConfig:
     max_depth_m: float = 5.0
     """The camera's far clip, the depth input's full scale (pixels at it project nothing)."""
     camera_inputs: bool = False
-    """Read the camera policy's inputs too (joint only; `endtoend.camera_inputs`): the crop through
-    EXPO's map encoder and the heuristic direction through EXPO's embedding (`CROP_NET`'s sizes)."""
+    """Read the camera policy's inputs too (`endtoend.camera_inputs`): the crop through EXPO's map
+    encoder and the heuristic direction through EXPO's embedding (`CROP_NET`'s sizes)."""
 
     @classmethod
     def from_dict(cls, raw, source: str | Path) -> "NavNetConfig":
@@ -143,9 +145,8 @@ class NavNetConfig:
         if values["agent"] not in AGENTS or values["camera"] not in ("fixed", "joint"):
             raise CheckpointError(source, f"net_config is agent {values['agent']!r} with camera {values['camera']!r}, "
                                           "not one this version knows")
-        if not isinstance(values["camera_inputs"], bool) or (values["camera_inputs"] and values["camera"] != "joint"):
-            raise CheckpointError(source, f"net_config camera_inputs {values['camera_inputs']!r} is not false, or true "
-                                          "with the joint camera")
+        if not isinstance(values["camera_inputs"], bool):
+            raise CheckpointError(source, f"net_config camera_inputs {values['camera_inputs']!r} is not true or false")
         not_ints = ("agent", "camera", "views", "camera_offsets", "map_cells", "camera_inputs", *_FLOATS)
         ints = [v for k, v in values.items() if k not in not_ints for v in (v if isinstance(v, tuple) else (v,))]
         counts = [values["camera_offsets"], values["map_cells"]]
@@ -211,8 +212,6 @@ class NavNet(nn.Module):
         self.action_embed = nn.Embedding(c.num_actions, c.action_embedding)
         self.offset_embed = nn.Embedding(c.camera_offsets, c.offset_embedding) if c.camera_offsets else None
         c.check_map()
-        if c.camera_inputs and c.camera != "joint":
-            raise ValueError("only a joint network reads the camera policy's inputs")
         if c.camera_inputs:  # EXPO's map encoder (PyTorch's default init, as EXPO's) and heading embedding
             self.register_buffer("crop_index", torch.from_numpy(resize_index(CROP_NET)), persistent=False)
             self.crop_convs, self.crop_fc = map_encoder_layers(CROP_NET)
@@ -300,24 +299,42 @@ motion's fixed-camera action, in a network started from a fixed-camera one (`joi
 e^-3, the two camera variants of a motion take ~9% of its probability at the start."""
 
 
+def _gru_inputs(c: NavNetConfig) -> list[tuple[str, int]]:
+    """The GRU's input blocks (name, width) in the order `encode` and `forward_obs` concatenate them."""
+    blocks = [("visual", len(c.views) * c.visual_features), ("goal", c.goal_embedding), ("action", c.action_embedding)]
+    if c.camera_offsets:
+        blocks.append(("offset", c.offset_embedding))
+    if c.camera_inputs:
+        blocks += [("crop", CROP_NET.map_features), ("heading", CROP_NET.heading_embedding)]
+    if c.map_cells:
+        blocks.append(("map", c.map_features))
+    return blocks
+
+
 def _warm_started(fixed: NavNet, config: NavNetConfig) -> NavNet:
     """A network of `config` with `fixed`'s encoder, goal embedding, map (multion), camera-offset
-    embedding (when `fixed` reads the offset), GRU and critic; the GRU's input weights of the
-    inputs `fixed` lacks start zero (unread). Its actor and action embedding are the caller's."""
+    embedding and camera-input encoders (those `fixed` has), GRU and critic; the GRU's input weights
+    of the inputs `fixed` lacks start zero (unread). Its actor and action embedding are the caller's.
+    ValueError when `config` drops an input `fixed` reads."""
     c = fixed.config
+    if (c.camera_offsets and not config.camera_offsets) or (c.camera_inputs and not config.camera_inputs):
+        raise ValueError("a warm start keeps every input of the network it starts from")
     net = NavNet(config)
     for name in ("encoder", "goal_embed", "critic", *(("map",) if c.map_cells else ()),
-                 *(("offset_embed",) if c.camera_offsets else ())):
+                 *(("offset_embed",) if c.camera_offsets else ()),
+                 *(("crop_convs", "crop_fc", "heading_embed") if c.camera_inputs else ())):
         getattr(net, name).load_state_dict(getattr(fixed, name).state_dict())
     net.gru.weight_hh.copy_(fixed.gru.weight_hh)
     net.gru.bias_ih.copy_(fixed.gru.bias_ih)
     net.gru.bias_hh.copy_(fixed.gru.bias_hh)
-    # GRU inputs (encode, forward_obs): visual, goal, action, [offset], [crop, heading: camera inputs], [map, multion]
-    width = fixed.gru.weight_ih.shape[1] - (c.map_features if c.map_cells else 0)
     net.gru.weight_ih.zero_()
-    net.gru.weight_ih[:, :width] = fixed.gru.weight_ih[:, :width]
-    if c.map_cells:
-        net.gru.weight_ih[:, -c.map_features:] = fixed.gru.weight_ih[:, width:]
+    columns, start = {}, 0
+    for name, width in _gru_inputs(config):
+        columns[name], start = slice(start, start + width), start + width
+    start = 0
+    for name, width in _gru_inputs(c):
+        net.gru.weight_ih[:, columns[name]] = fixed.gru.weight_ih[:, start:start + width]
+        start += width
     return net
 
 
@@ -336,8 +353,8 @@ def joint_from_fixed(fixed: NavNet, variant_logit_offset: float = CAMERA_VARIANT
     of fixed action a, the other joint actions of the same body motion the same row with
     `variant_logit_offset` (default CAMERA_VARIANT_LOGIT_OFFSET) added to its bias and that
     motion's embedding; the camera-offset input (unless `fixed` reads it: a model trained with
-    random pans) and, with `camera_inputs`, the camera policy's inputs start unread (their GRU
-    input weights zero). So, fed the same frames (and poses) and the joint counterparts of the
+    random pans) and, with `camera_inputs`, the camera policy's inputs (unless `fixed` reads them)
+    start unread (their GRU input weights zero). So, fed the same frames (and poses) and the joint counterparts of the
     same previous actions, it has the fixed network's recurrent state and value, and its logits
     of the FIXED_TO_JOINT actions are the fixed network's."""
     _check_start(fixed)
@@ -355,14 +372,16 @@ def joint_from_fixed(fixed: NavNet, variant_logit_offset: float = CAMERA_VARIANT
 
 
 @torch.no_grad()
-def offsets_from_fixed(fixed: NavNet) -> NavNet:
-    """The fixed-camera network `fixed` reading the camera's offset from the body too, unread at
-    first (its GRU input weights zero): the start of a fixed-camera run with random pans
-    (`train-nav --camera fixed --random-pan --init-from`). Fed the same frames it acts as `fixed`."""
+def fixed_from_fixed(fixed: NavNet, camera_offsets: bool = False, camera_inputs: bool = False) -> NavNet:
+    """The fixed-camera network `fixed`, reading the camera's offset from the body (`camera_offsets`:
+    the start of a run with random pans, `train-nav --random-pan`) and the camera policy's inputs
+    (`camera_inputs`) too, those it does not read yet unread at first (their GRU input weights
+    zero): the start of a fixed-camera run with `--init-from`. Fed the same frames it acts as
+    `fixed`; with neither input added it is a copy (a run that trains `fixed` on)."""
     _check_start(fixed)
-    if fixed.config.camera_offsets:
-        raise ValueError("the network reads the camera offset already")
-    net = _warm_started(fixed, replace(fixed.config, camera_offsets=offset_bins("joint")))
+    c = fixed.config
+    net = _warm_started(fixed, replace(c, camera_offsets=offset_bins("joint") if camera_offsets else c.camera_offsets,
+                                       camera_inputs=camera_inputs or c.camera_inputs))
     net.actor.load_state_dict(fixed.actor.state_dict())
     net.action_embed.load_state_dict(fixed.action_embed.state_dict())
     return net

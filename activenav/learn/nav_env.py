@@ -13,7 +13,7 @@ from the body (the 4-camera rig) — the current goal's category and the previou
 agent's action space) and, with the joint action space, the camera's offset from the body
 (`endtoend.observation.camera_offset_bin`), with `pose`, the body's pose relative to the
 episode's first observation (`endtoend.observation.relative_pose`: the map agent's input) and,
-with `camera_inputs` (joint only), the camera policy's crop and heuristic direction from a mapper
+with `camera_inputs`, the camera policy's crop and heuristic direction from a mapper
 of the episode (`endtoend.camera_inputs`). With
 `random_pan` (fixed action space only) the env moves the camera itself: a random pan with that
 probability per step, otherwise one step back toward the body (`actions.returning_camera`), and
@@ -85,7 +85,7 @@ class NavEnvConfig:
     (as the joint space's): a fixed-camera model that has seen the off-body views a joint start
     makes (`train-nav --random-pan`)."""
     camera_inputs: bool = False
-    """Observe the camera policy's inputs too (joint only; `endtoend.camera_inputs`): a mapper fed
+    """Observe the camera policy's inputs too (`endtoend.camera_inputs`): a mapper fed
     every frame of the episode, the sweep's included."""
     area_weight: float = 0.0
     """Reward per m^2 newly explored by a step's frame on a mapper of the episode (the sweep's
@@ -110,8 +110,6 @@ class NavTrainingEnv:
         if robot.camera.pan_deg != 30.0 or robot.body.turn_deg != 30.0:
             raise ValueError("the end-to-end action spaces assume the default robot's 30 deg turn and pan steps "
                              "(the fixed camera turns with the body by one pan step; 12 camera-offset bins)")
-        if config.camera_inputs and config.camera != "joint":
-            raise ValueError("only the joint action space observes the camera policy's inputs")
         if not 0.0 <= config.random_pan <= 1.0 or (config.random_pan and config.camera != "fixed"):
             raise ValueError(f"random_pan {config.random_pan}: a probability, with the fixed action space only")
         if not (config.area_weight >= 0.0 and math.isfinite(config.area_weight)):

@@ -11,7 +11,7 @@ from pathlib import Path
 from activenav.endtoend.actions import ACTION_SPACES
 from activenav.endtoend.observation import E2E_ROBOT
 from activenav.endtoend.nets import (CAMERA_VARIANT_LOGIT_OFFSET, MULTION_MAP_CELLS, NavNet, NavNetConfig,
-                                    joint_from_fixed, offsets_from_fixed, read_nav_checkpoint,
+                                    fixed_from_fixed, joint_from_fixed, read_nav_checkpoint,
                                     save_nav_checkpoint)
 from activenav.learn.nav_env import STATS, TERMS, NavEnvConfig, observed_offset_bins
 from activenav.learn.ppo import PolicyFiles, PPOConfig, seeded, train_policy
@@ -47,15 +47,17 @@ def train_nav(cfg: PPOConfig, factory: NavEnvFactory, out_dir: str | Path, agent
               stop_after_updates: int | None = None, on_update=None, init_from: NavNet | None = None,
               init_variant_logit_offset: float = CAMERA_VARIANT_LOGIT_OFFSET) -> NavNet:
     """Train (or resume) an end-to-end agent; files as `train_policy`'s (checkpoint.pt of format
-    nets.CHECKPOINT_FORMAT, metrics.jsonl). `init_from`: a fixed-camera network the joint network
-    (or the fixed one with random pans, `nets.offsets_from_fixed`) of a new run starts as (`nets.joint_from_fixed` with `init_variant_logit_offset`; a resumed run
-    starts from its checkpoint)."""
+    nets.CHECKPOINT_FORMAT, metrics.jsonl). `init_from`: a fixed-camera network the network of a
+    new run starts as (a joint one: `nets.joint_from_fixed` with `init_variant_logit_offset`; a
+    fixed one: `nets.fixed_from_fixed`, reading the inputs the env adds; a resumed run starts from
+    its checkpoint)."""
     net_config = net_config_for(factory.config, agent)
     seeded(cfg)
     net = NavNet(net_config)
     if init_from is not None:
-        net = joint_from_fixed(init_from, init_variant_logit_offset, factory.config.camera_inputs) \
-            if factory.config.camera == "joint" else offsets_from_fixed(init_from)
+        env = factory.config
+        net = joint_from_fixed(init_from, init_variant_logit_offset, env.camera_inputs) if env.camera == "joint" \
+            else fixed_from_fixed(init_from, net_config.camera_offsets > 0, env.camera_inputs)
         if net.config != net_config:
             raise ValueError(f"the warm-started network {net.config} is not the one the env asks for ({net_config})")
     files = PolicyFiles(save_nav_checkpoint, read_nav_checkpoint,

@@ -98,8 +98,8 @@ def test_checkpoint_round_trip(tmp_path):
     (lambda p: p["net_config"].update(agent="rnn"), "not one this version knows"),
     (lambda p: p["net_config"].update(num_actions=10), "the fixed action space has 4"),
     (lambda p: p["net_config"].update(views=["left"]), "front first"),
-    (lambda p: p["net_config"].update(camera_inputs=1), "camera_inputs 1 is not false"),
-    (lambda p: p["net_config"].update(camera_inputs=True), "true with the joint camera"),
+    (lambda p: p["net_config"].update(camera_inputs=1), "camera_inputs 1 is not true or false"),
+    (lambda p: p["net_config"].update(camera_inputs=True), "does not match the navigation network"),
     (lambda p: p["model"].pop("actor.weight"), "does not match the navigation network"),
 ])
 def test_malformed_checkpoints_are_one_line_errors(tmp_path, change, message):
@@ -194,16 +194,19 @@ def _inputs(t: int, n: int, seed: int) -> dict:
             "heuristic_bin": torch.randint(0, 36, (t, n), generator=g)}
 
 
-def test_the_network_reads_the_crop_and_the_heuristic_direction():
-    net = built(5, NavNetConfig(camera="joint", num_actions=10, camera_offsets=12, camera_inputs=True))
-    obs = {**observations(1, 2), "prev_action": torch.tensor([[5, 5]]), "camera_offset": torch.zeros(1, 2, dtype=torch.long)}
+@pytest.mark.parametrize("camera", ["joint", "fixed"])
+def test_the_network_reads_the_crop_and_the_heuristic_direction(camera):
+    joint = camera == "joint"
+    net = built(5, NavNetConfig(camera=camera, num_actions=10 if joint else 4, camera_offsets=12 if joint else 0,
+                                camera_inputs=True))
+    obs = observations(1, 2)
+    if joint:
+        obs.update(prev_action=torch.tensor([[5, 5]]), camera_offset=torch.zeros(1, 2, dtype=torch.long))
     base = _inputs(1, 2, 0)
     values = [net.forward_obs({**obs, **change}, net.initial_state(2), torch.ones(1, 2))[1]
               for change in (base, {**base, "crop": _inputs(1, 2, 1)["crop"]},
                              {**base, "heuristic_bin": (base["heuristic_bin"] + 18) % 36})]
     assert not torch.allclose(values[0], values[1]) and not torch.allclose(values[0], values[2])
-    with pytest.raises(ValueError, match="joint"):
-        built(0, NavNetConfig(camera_inputs=True))
 
 
 @pytest.mark.parametrize("agent", ["ddppo", "multion"])
@@ -232,14 +235,14 @@ def test_a_joint_network_started_from_a_fixed_one_does_not_read_them_at_first(ag
 
 
 def test_a_fixed_network_with_the_offset_input_starts_as_the_fixed_one_and_a_joint_one_keeps_its_reading():
-    """offsets_from_fixed (the start of a --random-pan run): for any camera offset, the fixed
+    """fixed_from_fixed(camera_offsets=True) (the start of a --random-pan run): for any camera offset, the fixed
     network's logits, values and states; then joint_from_fixed of it (after training moved the
     offset weights) keeps reading the offset as it does."""
     from activenav.endtoend.actions import FIXED_TO_JOINT
-    from activenav.endtoend.nets import joint_from_fixed, offsets_from_fixed
+    from activenav.endtoend.nets import fixed_from_fixed, joint_from_fixed
 
     fixed = built(3)
-    panned = offsets_from_fixed(fixed)
+    panned = fixed_from_fixed(fixed, camera_offsets=True)
     assert panned.config.camera == "fixed" and panned.config.camera_offsets == 12
     t, n = 4, 2
     obs, masks = observations(t, n, seed=6), torch.ones(t, n)
@@ -259,5 +262,40 @@ def test_a_fixed_network_with_the_offset_input_starts_as_the_fixed_one_and_a_joi
                                                   joint.initial_state(n), masks)
         torch.testing.assert_close(j_values, p_values)
         torch.testing.assert_close(j_logits[..., to_joint], p_logits)
-    with pytest.raises(ValueError, match="already"):
-        offsets_from_fixed(panned)
+    again = fixed_from_fixed(panned, camera_offsets=True)  # a run that trains it on: a copy
+    assert again.config == panned.config
+    for key, value in panned.state_dict().items():
+        torch.testing.assert_close(again.state_dict()[key], value, rtol=0, atol=0)
+
+
+def test_a_fixed_network_with_the_camera_inputs_starts_as_the_fixed_one_and_a_joint_one_keeps_its_reading():
+    """fixed_from_fixed(camera_inputs=True) (the joint agent's fixed-camera control, `train-nav
+    --camera fixed --camera-inputs --init-from`): whatever the crops and directions, the fixed
+    network's logits, values and states; after training moved the new weights, joint_from_fixed of
+    it reads the inputs as it does, and a start that would drop them is refused."""
+    from activenav.endtoend.actions import FIXED_TO_JOINT
+    from activenav.endtoend.nets import fixed_from_fixed, joint_from_fixed
+
+    fixed = built(3)
+    seeing = fixed_from_fixed(fixed, camera_inputs=True)
+    assert seeing.config == NavNetConfig(camera_inputs=True) and seeing.crop_fc[1].in_features == 32 * 10 * 10
+    t, n = 4, 2
+    obs, masks = observations(t, n, seed=6), torch.ones(t, n)
+    expected = fixed.forward_obs(obs, fixed.initial_state(n), masks)
+    for seed in (0, 1):
+        got = seeing.forward_obs({**obs, **_inputs(t, n, seed)}, seeing.initial_state(n), masks)
+        for x, y in zip(got, expected):
+            torch.testing.assert_close(x, y)
+    with torch.no_grad():  # as after a run: the inputs are read
+        seeing.gru.weight_ih.add_(0.05 * torch.randn(seeing.gru.weight_ih.shape, generator=torch.Generator().manual_seed(1)))
+    joint = joint_from_fixed(seeing, camera_inputs=True)
+    to_joint = torch.tensor([FIXED_TO_JOINT[nav] for nav in sorted(FIXED_TO_JOINT)])
+    s_obs = {**obs, **_inputs(t, n, 0)}
+    s_logits, s_values, _ = seeing.forward_obs(s_obs, seeing.initial_state(n), masks)
+    j_logits, j_values, _ = joint.forward_obs({**s_obs, "prev_action": to_joint[obs["prev_action"]],
+                                               "camera_offset": torch.zeros(t, n, dtype=torch.long)},
+                                              joint.initial_state(n), masks)
+    torch.testing.assert_close(j_values, s_values)
+    torch.testing.assert_close(j_logits[..., to_joint], s_logits)
+    with pytest.raises(ValueError, match="keeps every input"):
+        joint_from_fixed(seeing, camera_inputs=False)

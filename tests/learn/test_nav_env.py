@@ -201,7 +201,6 @@ def test_the_episode_ends_at_the_budget_with_its_statistics(room):
                                             ({"task": TaskConfig(max_steps=3)}, "the forced sweep alone"),
                                             ({"camera": "joint", "random_pan": 0.1}, "fixed action space only"),
                                             ({"random_pan": 1.5}, "a probability"),
-                                            ({"camera_inputs": True}, "only the joint action space"),
                                             ({"area_weight": -0.1}, "a finite weight"),
                                             ({"area_weight": math.inf}, "a finite weight")])
 def test_bad_configs_are_refused(room, config, message):

@@ -116,8 +116,8 @@ def test_a_joint_run_starts_from_a_fixed_model(room, tmp_path, capsys):
     """--init-from: the joint run's network after one update is the warm start moved by one PPO
     update, far closer to it than to a fresh network (with --camera-variant-drop, to the start
     with that drop); run.json names the model's SHA-256 (and the drop); a model of another
-    setting, --init-from without --camera joint, or --camera-variant-drop without --init-from, is
-    a one-line error."""
+    setting, --init-from with --camera multi-fixed, or --camera-variant-drop without --init-from
+    or with a fixed start, is a one-line error."""
     from activenav.endtoend.agent import shipped_checkpoint
     from activenav.endtoend.nets import joint_from_fixed, load_nav_net
     from activenav.io.model_files import file_digest
@@ -136,9 +136,15 @@ def test_a_joint_run_starts_from_a_fixed_model(room, tmp_path, capsys):
         moved = (trained[key] - start[key]).abs().mean()
         assert moved < 0.1 * (fresh[key] - start[key]).abs().mean(), key
     capsys.readouterr()
-    assert main([*args, "--out", str(tmp_path / "x"), "--camera", "fixed", "--init-from", str(fixed_path)]) == 2
+    assert main([*args, "--out", str(tmp_path / "x"), "--camera", "multi-fixed", "--init-from", str(fixed_path)]) == 2
     err = capsys.readouterr().err
-    assert "--init-from: starts a joint network (or a fixed one with --random-pan) from a fixed-camera model" in err and len(err.strip().splitlines()) == 1
+    assert "--init-from: starts a joint or fixed-camera network from a fixed-camera model; --camera is multi-fixed" \
+        in err and len(err.strip().splitlines()) == 1 and not (tmp_path / "x").exists()
+    assert main([*args, "--out", str(tmp_path / "v"), "--camera", "fixed", "--init-from", str(fixed_path),
+                 "--camera-variant-drop", "6"]) == 2
+    err = capsys.readouterr().err
+    assert "--camera-variant-drop: sets the camera variants of a joint start; --camera is fixed" in err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "v").exists()
     assert main([*args, "--out", str(tmp_path / "y"), "--init-from", str(out / "checkpoint.pt")]) == 2
     assert "not ddppo with --camera fixed" in capsys.readouterr().err
     assert main([*args, "--out", str(tmp_path / "drop"), "--init-from", str(fixed_path), "--camera-variant-drop", "6"]) == 0
@@ -153,30 +159,28 @@ def test_a_joint_run_starts_from_a_fixed_model(room, tmp_path, capsys):
     assert len(err.strip().splitlines()) == 1 and not (tmp_path / "z").exists()
 
 
-def test_a_joint_run_with_the_camera_inputs(room, tmp_path, capsys):
+@pytest.mark.parametrize("camera", ["joint", "fixed"])
+def test_a_run_with_the_camera_inputs(room, tmp_path, camera):
     """--camera-inputs: the run's network reads the crop and the heuristic direction (its
     checkpoint and run.json say so), started from the fixed model with the new inputs unread
-    and moved by one update; with another camera it is a one-line error with nothing written."""
+    and moved by one update: the joint agent, and its fixed-camera control."""
     from activenav.endtoend.agent import shipped_checkpoint
-    from activenav.endtoend.nets import joint_from_fixed, load_nav_net
+    from activenav.endtoend.nets import fixed_from_fixed, joint_from_fixed, load_nav_net
 
     fixed_path = shipped_checkpoint("ddppo", "fixed")
     out = tmp_path / "inputs"
     args = ["train-nav", "--total-steps", "256", "--num-envs", "2", "--workers", "1", "--procedural", "2",
             "--num-goals", "1", "--camera-inputs"]
-    assert main([*args, "--out", str(out), "--camera", "joint", "--init-from", str(fixed_path)]) == 0
+    assert main([*args, "--out", str(out), "--camera", camera, "--init-from", str(fixed_path)]) == 0
     assert json.loads((out / "run.json").read_text())["camera_inputs"] is True
     net = load_nav_net(out / "checkpoint.pt")
-    assert net.config.camera_inputs
-    start = joint_from_fixed(load_nav_net(fixed_path), camera_inputs=True).state_dict()
+    assert net.config.camera_inputs and net.config.camera == camera
+    fixed = load_nav_net(fixed_path)
+    start = (joint_from_fixed(fixed, camera_inputs=True) if camera == "joint"
+             else fixed_from_fixed(fixed, camera_inputs=True)).state_dict()
     trained = net.state_dict()
     assert (trained["crop_convs.0.weight"] - start["crop_convs.0.weight"]).abs().max() > 0  # it learns from them
     assert (trained["gru.weight_ih"] - start["gru.weight_ih"]).abs().max() < 0.1
-    capsys.readouterr()
-    assert main([*args, "--out", str(tmp_path / "x"), "--camera", "fixed"]) == 2
-    err = capsys.readouterr().err
-    assert "--camera-inputs: feeds the camera policy's inputs to a joint network; --camera is fixed" in err
-    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "x").exists()
 
 
 def test_a_fixed_run_with_random_pans(room, tmp_path, capsys):
