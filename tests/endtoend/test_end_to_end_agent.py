@@ -190,8 +190,9 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
     log; the warm-started runs started from the model named (their agent's 3-ON fixed model, or
     the fixed model trained with random pans), byte for byte, with the camera variants as far
     below their motion as recorded (the default 3 unrecorded), with the entropy weight 0.001;
-    only the camera-inputs and area-reward runs' networks read the camera policy's inputs, only the
-    area-reward runs were paid EXPO's area term (0.05 per m², 0.2 for area02), and only the random-pan
+    only the camera-inputs and area-reward runs' networks read the camera policy's inputs (the
+    joint ones' and their fixed-camera control's), only the area-reward runs were paid EXPO's area
+    term (0.05 per m², 0.2 for area02), and only the random-pan
     models read the camera offset with the fixed camera; the run from scratch from nothing."""
     from pathlib import Path
 
@@ -210,6 +211,7 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
             "ddppo_joint_3on_area": ("ddppo", "joint", 3, 600_000, None, fixed_3on["ddppo"]),
             "ddppo_joint_3on_area_drop6": ("ddppo", "joint", 3, 600_000, -6.0, fixed_3on["ddppo"]),
             "ddppo_joint_3on_area02_drop6": ("ddppo", "joint", 3, 600_000, -6.0, fixed_3on["ddppo"]),
+            "ddppo_fixed_3on_caminputs_area": ("ddppo", "fixed", 3, 600_000, None, fixed_3on["ddppo"]),
             "ddppo_fixed_3on_randpan": ("ddppo", "fixed", 3, 400_000, None, fixed_3on["ddppo"]),
             "ddppo_joint_3on_randpan": ("ddppo", "joint", 3, 600_000, None, folder / "ddppo_fixed_3on_randpan.pt"),
             "multion_joint_3on_drop6": ("multion", "joint", 3, 600_000, -6.0, fixed_3on["multion"])}
@@ -218,8 +220,8 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
         run = _model_beside_its_run(folder / f"{stem}.pt", agent, setting, goals)
         config = load_nav_net(folder / f"{stem}.pt").config
         assert run["total_steps"] == total_steps and run.get("init_variant_logit_offset") == offset
-        paid_area = stem.startswith("ddppo_joint_3on_area")
-        read_inputs = stem.startswith("ddppo_joint_3on_caminputs") or paid_area
+        paid_area = "_area" in stem
+        read_inputs = "_caminputs" in stem or paid_area
         assert run.get("camera_inputs", False) == read_inputs == config.camera_inputs
         assert run.get("area_weight") == ((0.2 if "area02" in stem else 0.05) if paid_area else None)
         panned = 0.2 if stem == "ddppo_fixed_3on_randpan" else None
