@@ -186,6 +186,11 @@ def train_nav_command(args: argparse.Namespace) -> int:
             raise InputError("--init-from", f"starts a joint or fixed-camera network from a fixed-camera model; "
                                             f"--camera is {args.camera}")
         init_from = load_setting_model(args.agent, "fixed", args.init_from, E2E_ROBOT)
+        if init_from.config.camera_inputs and not args.camera_inputs:  # a warm start keeps every input
+            raise InputError(args.init_from, "reads the camera policy's inputs; a run from it needs --camera-inputs")
+        if init_from.config.camera_offsets and args.camera == "fixed" and args.random_pan is None:
+            raise InputError(args.init_from, "reads the camera offset (a model trained with random pans); a fixed "
+                                             "run from it needs --random-pan")
         settings["init_from_sha256"] = file_digest(args.init_from)
         if args.camera_variant_drop is not None:
             if args.camera != "joint":

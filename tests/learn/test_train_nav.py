@@ -160,10 +160,11 @@ def test_a_joint_run_starts_from_a_fixed_model(room, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("camera", ["joint", "fixed"])
-def test_a_run_with_the_camera_inputs(room, tmp_path, camera):
+def test_a_run_with_the_camera_inputs(room, tmp_path, capsys, camera):
     """--camera-inputs: the run's network reads the crop and the heuristic direction (its
     checkpoint and run.json say so), started from the fixed model with the new inputs unread
-    and moved by one update: the joint agent, and its fixed-camera control."""
+    and moved by one update: the joint agent, and its fixed-camera control; a run without them
+    from a model that reads them is a one-line error with nothing written."""
     from activenav.endtoend.agent import shipped_checkpoint
     from activenav.endtoend.nets import fixed_from_fixed, joint_from_fixed, load_nav_net
 
@@ -181,12 +182,20 @@ def test_a_run_with_the_camera_inputs(room, tmp_path, camera):
     trained = net.state_dict()
     assert (trained["crop_convs.0.weight"] - start["crop_convs.0.weight"]).abs().max() > 0  # it learns from them
     assert (trained["gru.weight_ih"] - start["gru.weight_ih"]).abs().max() < 0.1
+    if camera == "fixed":  # a run from a model that reads them must read them too
+        capsys.readouterr()
+        no_inputs = [a for a in args if a != "--camera-inputs"]
+        assert main([*no_inputs, "--out", str(tmp_path / "x"), "--camera", "joint", "--init-from",
+                     str(out / "checkpoint.pt")]) == 2
+        err = capsys.readouterr().err
+        assert "checkpoint.pt: reads the camera policy's inputs; a run from it needs --camera-inputs" in err
+        assert len(err.strip().splitlines()) == 1 and not (tmp_path / "x").exists()
 
 
 def test_a_fixed_run_with_random_pans(room, tmp_path, capsys):
     """--random-pan: a fixed-camera run started from the fixed model reads the camera offset (its
-    run.json records the probability); with the joint camera, or a probability out of (0, 1], it
-    is a one-line error with nothing written."""
+    run.json records the probability); with the joint camera, or a probability out of (0, 1], or
+    a fixed run without it from that model, it is a one-line error with nothing written."""
     from activenav.endtoend.agent import shipped_checkpoint
     from activenav.endtoend.nets import load_nav_net
 
@@ -206,6 +215,11 @@ def test_a_fixed_run_with_random_pans(room, tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_:
         main([*args, "--out", str(tmp_path / "y"), "--camera", "fixed", "--random-pan", "0"])
     assert exit_.value.code == 2 and "a probability in (0, 1]" in capsys.readouterr().err
+    from_panned = [*args[:-1], str(out / "checkpoint.pt")]
+    assert main([*from_panned, "--out", str(tmp_path / "z"), "--camera", "fixed"]) == 2
+    err = capsys.readouterr().err
+    assert "reads the camera offset (a model trained with random pans); a fixed run from it needs --random-pan" in err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "z").exists()
 
 
 def test_a_run_with_the_area_reward(room, tmp_path, capsys):
