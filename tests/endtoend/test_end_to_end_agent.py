@@ -193,11 +193,12 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
     only the camera-inputs and area-reward runs' networks read the camera policy's inputs (the
     joint ones' and their fixed-camera control's), only the area-reward runs were paid EXPO's area
     term (0.05 per m², 0.2 for area02), and only the random-pan
-    models read the camera offset with the fixed camera; the run from scratch from nothing."""
+    models read the camera offset with the fixed camera; the run from scratch from nothing; every
+    run had train-nav's default seed 1 but the `_seed2` one."""
     from pathlib import Path
 
     from activenav.endtoend.agent import DATA
-    from activenav.endtoend.nets import load_nav_net
+    from activenav.endtoend.nets import load_nav_net, read_nav_checkpoint
     from activenav.io.model_files import file_digest
 
     folder = Path(__file__).resolve().parents[2] / "checkpoints" / "nav"
@@ -212,6 +213,7 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
             "ddppo_joint_3on_area_drop6": ("ddppo", "joint", 3, 600_000, -6.0, fixed_3on["ddppo"]),
             "ddppo_joint_3on_area02_drop6": ("ddppo", "joint", 3, 600_000, -6.0, fixed_3on["ddppo"]),
             "ddppo_fixed_3on_caminputs_area": ("ddppo", "fixed", 3, 600_000, None, fixed_3on["ddppo"]),
+            "ddppo_fixed_3on_caminputs_area_seed2": ("ddppo", "fixed", 3, 600_000, None, fixed_3on["ddppo"]),
             "ddppo_joint_3on_area_fromcontrol": ("ddppo", "joint", 3, 600_000, None,
                                                  folder / "ddppo_fixed_3on_caminputs_area.pt"),
             "ddppo_fixed_3on_randpan": ("ddppo", "fixed", 3, 400_000, None, fixed_3on["ddppo"]),
@@ -222,6 +224,7 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
         run = _model_beside_its_run(folder / f"{stem}.pt", agent, setting, goals)
         config = load_nav_net(folder / f"{stem}.pt").config
         assert run["total_steps"] == total_steps and run.get("init_variant_logit_offset") == offset
+        assert read_nav_checkpoint(folder / f"{stem}.pt")["ppo_config"]["seed"] == (2 if stem.endswith("_seed2") else 1)
         paid_area = "_area" in stem
         read_inputs = "_caminputs" in stem or paid_area
         assert run.get("camera_inputs", False) == read_inputs == config.camera_inputs
