@@ -212,6 +212,7 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
             "ddppo_joint_3on_area": ("ddppo", "joint", 3, 600_000, None, fixed_3on["ddppo"]),
             "ddppo_joint_3on_area_drop6": ("ddppo", "joint", 3, 600_000, -6.0, fixed_3on["ddppo"]),
             "ddppo_joint_3on_area02_drop6": ("ddppo", "joint", 3, 600_000, -6.0, fixed_3on["ddppo"]),
+            "ddppo_joint_3on_area_drop6_seed2": ("ddppo", "joint", 3, 600_000, -6.0, fixed_3on["ddppo"]),
             "ddppo_fixed_3on_caminputs_area": ("ddppo", "fixed", 3, 600_000, None, fixed_3on["ddppo"]),
             "ddppo_fixed_3on_caminputs_area_seed2": ("ddppo", "fixed", 3, 600_000, None, fixed_3on["ddppo"]),
             "ddppo_joint_3on_area_fromcontrol": ("ddppo", "joint", 3, 600_000, None,
