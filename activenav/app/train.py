@@ -150,10 +150,10 @@ def train_camera_command(args: argparse.Namespace) -> int:
 
 def train_nav_command(args: argparse.Namespace) -> int:
     from activenav.endtoend.actions import MODEL_SETTINGS, SWEEP_STEPS
-    from activenav.endtoend.nets import CAMERA_VARIANT_LOGIT_OFFSET, read_nav_checkpoint
+    from activenav.endtoend.nets import CAMERA_VARIANT_LOGIT_OFFSET, dropped_inputs, read_nav_checkpoint
     from activenav.learn.nav_env import NavEnvConfig
     from activenav.learn.ppo import PPOConfig
-    from activenav.learn.train_nav import NavEnvFactory, train_nav
+    from activenav.learn.train_nav import NavEnvFactory, net_config_for, train_nav
     from activenav.task.multion import TaskConfig
 
     if args.max_steps <= SWEEP_STEPS:
@@ -186,11 +186,11 @@ def train_nav_command(args: argparse.Namespace) -> int:
             raise InputError("--init-from", f"starts a joint or fixed-camera network from a fixed-camera model; "
                                             f"--camera is {args.camera}")
         init_from = load_setting_model(args.agent, "fixed", args.init_from, E2E_ROBOT)
-        if init_from.config.camera_inputs and not args.camera_inputs:  # a warm start keeps every input
-            raise InputError(args.init_from, "reads the camera policy's inputs; a run from it needs --camera-inputs")
-        if init_from.config.camera_offsets and args.camera == "fixed" and args.random_pan is None:
-            raise InputError(args.init_from, "reads the camera offset (a model trained with random pans); a fixed "
-                                             "run from it needs --random-pan")
+        dropped = dropped_inputs(init_from.config, net_config_for(env, args.agent))
+        if dropped:
+            raise InputError(args.init_from, f"reads the {' and the '.join(dropped)}, which this run does not give "
+                                             "(--camera-inputs gives the camera policy's inputs, --random-pan or "
+                                             "--camera joint the camera offset)")
         settings["init_from_sha256"] = file_digest(args.init_from)
         if args.camera_variant_drop is not None:
             if args.camera != "joint":

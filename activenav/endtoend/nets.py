@@ -311,14 +311,23 @@ def _gru_inputs(c: NavNetConfig) -> list[tuple[str, int]]:
     return blocks
 
 
+def dropped_inputs(start: NavNetConfig, config: NavNetConfig) -> list[str]:
+    """The inputs a network of `start` reads that one of `config` would not (a warm start from it
+    must keep them all): "camera offset", "camera policy's inputs"."""
+    return [name for name, read, kept in (("camera offset", start.camera_offsets, config.camera_offsets),
+                                          ("camera policy's inputs", start.camera_inputs, config.camera_inputs))
+            if read and not kept]
+
+
 def _warm_started(fixed: NavNet, config: NavNetConfig) -> NavNet:
     """A network of `config` with `fixed`'s encoder, goal embedding, map (multion), camera-offset
     embedding and camera-input encoders (those `fixed` has), GRU and critic; the GRU's input weights
     of the inputs `fixed` lacks start zero (unread). Its actor and action embedding are the caller's.
     ValueError when `config` drops an input `fixed` reads."""
     c = fixed.config
-    if (c.camera_offsets and not config.camera_offsets) or (c.camera_inputs and not config.camera_inputs):
-        raise ValueError("a warm start keeps every input of the network it starts from")
+    if dropped_inputs(c, config):
+        raise ValueError(f"a warm start keeps every input of the network it starts from "
+                         f"({', '.join(dropped_inputs(c, config))})")
     net = NavNet(config)
     for name in ("encoder", "goal_embed", "critic", *(("map",) if c.map_cells else ()),
                  *(("offset_embed",) if c.camera_offsets else ()),

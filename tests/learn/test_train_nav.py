@@ -188,7 +188,7 @@ def test_a_run_with_the_camera_inputs(room, tmp_path, capsys, camera):
         assert main([*no_inputs, "--out", str(tmp_path / "x"), "--camera", "joint", "--init-from",
                      str(out / "checkpoint.pt")]) == 2
         err = capsys.readouterr().err
-        assert "checkpoint.pt: reads the camera policy's inputs; a run from it needs --camera-inputs" in err
+        assert "checkpoint.pt: reads the camera policy's inputs, which this run does not give" in err
         assert len(err.strip().splitlines()) == 1 and not (tmp_path / "x").exists()
 
 
@@ -218,7 +218,7 @@ def test_a_fixed_run_with_random_pans(room, tmp_path, capsys):
     from_panned = [*args[:-1], str(out / "checkpoint.pt")]
     assert main([*from_panned, "--out", str(tmp_path / "z"), "--camera", "fixed"]) == 2
     err = capsys.readouterr().err
-    assert "reads the camera offset (a model trained with random pans); a fixed run from it needs --random-pan" in err
+    assert "checkpoint.pt: reads the camera offset, which this run does not give" in err
     assert len(err.strip().splitlines()) == 1 and not (tmp_path / "z").exists()
 
 
