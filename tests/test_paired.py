@@ -1,13 +1,16 @@
-"""Paired-difference report: numbers checked by hand, pairing by episode, the command's errors."""
+"""Paired-difference report: numbers checked by hand, pairing by episode, the command's errors; recipes
+compared over trainings (the two-level bootstrap by hand)."""
 
 import argparse
 import json
 
+import numpy as np
 import pytest
 
-from activenav.app.evaluation import report_command
 from activenav.app.paired import explored_at, paired_difference, paired_table
 from activenav.app.report import BootstrapConfig
+from activenav.app.report_command import report_command
+from activenav.app.trainings import hierarchical_difference, trainings_table
 from activenav.errors import InputError
 
 RUN = {"source": "procedural", "split": None, "goals": 3, "seed": 0, "max_steps": 500}
@@ -162,3 +165,83 @@ def test_report_against_run_pairs_the_same_method_across_folders(tmp_path, capsy
     (new / "ddppo-fixed.jsonl").unlink()
     with pytest.raises(InputError, match="nothing to pair"):
         report_command(_args([old, new], against="run", out=out))  # ddppo+naive is not in the first
+
+
+def test_without_training_spread_the_interval_is_the_episode_one():
+    """Identical trainings: resampling them changes nothing, and a constant per-episode gain has a
+    zero-width interval whatever the spread of the episodes."""
+    episodes = np.array([0.1, 0.9, 0.4, 0.6, 0.2])
+    a, b = np.stack([episodes + 0.1] * 3), np.stack([episodes] * 2)
+    est = hierarchical_difference(a, b, BootstrapConfig(resamples=500))
+    assert est["mean"] == pytest.approx(0.1) and est["low"] == pytest.approx(0.1) and est["high"] == pytest.approx(0.1)
+
+
+def test_the_interval_spans_the_luck_of_the_trainings_drawn():
+    """Recipe A's two trainings score 0.2 and 0.6 on every episode, B's two 0.4: no episode spread,
+    so the interval is the trainings' alone. A resample draws A's pair with replacement: mean 0.2
+    (1/4), 0.4 (1/2) or 0.6 (1/4), so the difference is -0.2, 0 or +0.2 and the 2.5% and 97.5%
+    quantiles are the extremes; resampling only episodes would give [0, 0]."""
+    a = np.array([[0.2] * 6, [0.6] * 6])
+    b = np.full((2, 6), 0.4)
+    est = hierarchical_difference(a, b, BootstrapConfig(resamples=4000))
+    assert est["mean"] == pytest.approx(0.0)
+    assert est["low"] == pytest.approx(-0.2) and est["high"] == pytest.approx(0.2)
+    with pytest.raises(ValueError, match="same episodes"):
+        hierarchical_difference(a, b[:, :5])
+
+
+def _training(label, planner, camera, spls):
+    return label, {i: rec(i, planner, camera, v) for i, v in enumerate(spls)}
+
+
+def test_table_rows_by_hand():
+    recipe = [_training("a1", "ddppo", "joint", [0.2, 0.2, 0.2]), _training("a2", "ddppo", "joint", [0.6, 0.6, 0.6])]
+    reference = [_training("b1", "ddppo", "fixed", [0.4, 0.4, 0.4, 0.9]), _training("b2", "ddppo", "fixed", [0.4, 0.4, 0.4])]
+    text = trainings_table(recipe, reference, 3, BootstrapConfig(resamples=2000))
+    lines = text.splitlines()
+    assert "on the 3 episodes all of them ran" in lines[0]  # b1's episode 3 has no partner elsewhere
+    assert "| a1 (ddppo+joint) | 100.0 | 20.0 | -20.0 [-20.0, -20.0] |" in lines
+    assert "| a2 (ddppo+joint) | 100.0 | 60.0 | +20.0 [+20.0, +20.0] |" in lines
+    # mean 40.0; SD of the trainings' means 0.2 and 0.6: sqrt(2 * 0.2**2 / 1) = 0.283
+    assert "| ddppo+joint (recipe) | 2 | 100.0 (0.0) | 40.0 (28.3) |" in lines
+    assert "| ddppo+fixed (reference) | 2 | 100.0 (0.0) | 40.0 (0.0) |" in lines
+    assert "| SPL | +0.0 | [+0.0, +0.0] | **[-20.0, +20.0]** |" in lines
+    with pytest.raises(ValueError, match="two or more trainings"):
+        trainings_table(recipe[:1], reference, 3)
+
+
+def _trainings_args(run_dirs, reference_runs, out):
+    return argparse.Namespace(run_dir=run_dirs, reference_runs=reference_runs, against="trainings",
+                              reference_camera="fixed", reference_planner="fbe", seed=0, out=out)
+
+
+def _folder(tmp_path, name, planner, camera, spls, sha):
+    folder = tmp_path / name
+    folder.mkdir()
+    models = {"nav_checkpoint": f"{name}.pt", "nav_sha256": sha}
+    (folder / f"{planner}-{camera}.jsonl").write_text(
+        "".join(json.dumps(dict(rec(i, planner, camera, v), models=models)) + "\n" for i, v in enumerate(spls)))
+    return folder
+
+
+def test_report_command_compares_recipes_and_refuses_what_is_not_two_sets_of_trainings(tmp_path, capsys):
+    a = [_folder(tmp_path, f"a{k}", "ddppo", "joint", [v] * 4, f"a{k}") for k, v in ((1, 0.3), (2, 0.5))]
+    b = [_folder(tmp_path, f"b{k}", "ddppo", "fixed", [0.4] * 4, f"b{k}") for k in (1, 2)]
+    out = tmp_path / "recipes.md"
+    assert report_command(_trainings_args(a, b, out)) == 0
+    assert "| SPL | +0.0 | [+0.0, +0.0] | **[-10.0, +10.0]** |" in out.read_text()
+    with pytest.raises(InputError, match="two or more trainings each"):
+        report_command(_trainings_args(a[:1], b, out))
+    with pytest.raises(InputError, match="give both"):
+        report_command(_trainings_args(a, [], out))
+    same = _folder(tmp_path, "same", "ddppo", "joint", [0.9] * 4, "a1")
+    with pytest.raises(InputError, match="same: ran the same model files as .*a1"):
+        report_command(_trainings_args([a[0], same], b, out))
+    other = _folder(tmp_path, "other", "ddppo", "naive", [0.9] * 4, "o")
+    with pytest.raises(InputError, match="holds ddppo\\+naive, the other trainings of its recipe ddppo\\+joint"):
+        report_command(_trainings_args([a[0], other], b, out))
+    (a[1] / "ddppo-fixed.jsonl").write_text((b[0] / "ddppo-fixed.jsonl").read_text())
+    with pytest.raises(InputError, match="a2: holds ddppo\\+fixed and ddppo\\+joint: a training's folder holds one method"):
+        report_command(_trainings_args(a, b, out))
+    with pytest.raises(InputError, match="reference recipe of --against trainings"):
+        report_command(argparse.Namespace(**dict(vars(_trainings_args(a, b, out)), against="camera")))

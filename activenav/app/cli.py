@@ -206,12 +206,17 @@ def build_parser() -> argparse.ArgumentParser:
                     help="folder of the JSONL results, summary.md/.json and figures (reruns resume)")
 
     rp = sub.add_parser("report", help="Table D and paired differences of eval runs (same episodes, 95%% intervals; "
-                                       "--against run: the paired differences only)")
+                                       "--against run: the paired differences only; --against trainings: two "
+                                       "recipes over several trainings each)")
     rp.add_argument("run_dir", type=Path, nargs="+",
-                    help="eval --out folder(s) (their <planner>-<camera>.jsonl files), e.g. one per m-ON")
-    rp.add_argument("--against", choices=("camera", "planner", "run"), default="camera",
+                    help="eval --out folder(s) (their <planner>-<camera>.jsonl files), e.g. one per m-ON; with "
+                         "--against trainings one per training of the recipe compared")
+    rp.add_argument("--against", choices=("camera", "planner", "run", "trainings"), default="camera",
                     help="compare each method with the same planner's reference camera, the reference planner, "
-                         "or (run) the same method in the first RUN_DIR, e.g. two models of one agent")
+                         "(run) the same method in the first RUN_DIR, e.g. two models of one agent, or "
+                         "(trainings) the RUN_DIRs' recipe with --reference-runs', intervals over episodes and trainings")
+    rp.add_argument("--reference-runs", type=Path, nargs="+", default=None, metavar="DIR",
+                    help="with --against trainings: the reference recipe's folders, one per training")
     rp.add_argument("--reference-camera", choices=CAMERAS, default="fixed", help="camera compared against")
     rp.add_argument("--reference-planner", choices=PLANNERS, default="fbe", help="planner compared against")
     rp.add_argument("--seed", type=_non_negative_int, default=0, help="seed of the bootstrap resampling")
@@ -334,7 +339,7 @@ def main(argv: list[str] | None = None) -> int:
 
             return eval_command(args)
         if args.command == "report":
-            from activenav.app.evaluation import report_command
+            from activenav.app.report_command import report_command
 
             return report_command(args)
         if args.command == "train-camera":

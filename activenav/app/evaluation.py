@@ -36,7 +36,7 @@ import numpy as np
 
 from activenav import registry
 from activenav.app.report import BootstrapConfig, method_table, report_markdown, summarise, table_d, write_figures
-from activenav.app.result_log import ResultLog, other_methods, read_records, source_key
+from activenav.app.result_log import ResultLog, other_methods
 from activenav.app.run import build_agent
 from activenav.episode_loop import EpisodeResult, run_episode
 from activenav.errors import InputError
@@ -215,65 +215,6 @@ def execute(jobs: list[EvalJob], setup: EvalSetup, workers: int | None, on_recor
                       initargs=(setup, logging.getLogger().level)) as pool:
         for outcome in pool.imap_unordered(_run_in_worker, jobs):
             on_record(raise_if_failed(outcome))
-
-
-def report_command(args: argparse.Namespace) -> int:
-    """`activenav report RUN_DIR [RUN_DIR ...]`: Table D and the paired-difference tables of the
-    eval runs in one or more folders (e.g. one per m-ON). Every run must hold the same settings
-    except the number of goals, and no two folders the same method at the same m-ON (with
-    --against run, each folder's methods are paired with the same methods in the first folder)."""
-    from activenav.app.paired import paired_runs_table, paired_table
-
-    resolved = [d.resolve() for d in args.run_dir]
-    for k, where in enumerate(resolved):
-        if where in resolved[:k]:
-            raise InputError(args.run_dir[k], f"is {args.run_dir[resolved.index(where)]} again: give each folder once")
-    if args.against == "run" and len(args.run_dir) < 2:
-        raise InputError("--against run", "pairs the first folder with the others: give two or more folders")
-    runs, owners, per_dir = {}, {}, []
-    for run_dir in args.run_dir:
-        if not run_dir.is_dir():
-            raise InputError(run_dir, "not a folder of eval results")
-        files = sorted(run_dir.glob("*.jsonl"))
-        if not files:
-            raise InputError(run_dir, "holds no <planner>-<camera>.jsonl results of activenav eval")
-        in_dir = []
-        for path in files:
-            found, _ = read_records(path)
-            for record in found.values():
-                run = dict(record.get("run") or {})
-                goals = run.pop("goals", None)
-                run.pop("checkpoint", None)  # kept by records older than "models": the methods still pair
-                run["source"] = source_key(run.get("source"))
-                runs.setdefault(json.dumps(run, sort_keys=True), path)
-                key = (record["planner"], record["camera"], goals if goals is not None else record["num_goals"])
-                owner = owners.setdefault((run_dir, *key) if args.against == "run" else key, path)
-                if owner != path:
-                    raise InputError(path, f"{owner} holds {key[0]}+{key[1]} {key[2]}-ON results too: "
-                                           "give each method and m-ON once")
-            in_dir.extend(found.values())
-        per_dir.append((str(run_dir), in_dir))
-    if len(runs) > 1:
-        first, second = list(runs.values())[:2]
-        raise InputError(second, f"holds runs with other settings than {first}: paired differences need the "
-                                 "same episodes")
-    config = BootstrapConfig(seed=args.seed)
-    if args.against == "run":
-        try:
-            table = paired_runs_table(per_dir, config)
-        except ValueError as err:
-            raise InputError(args.run_dir[1], str(err)) from None
-        text = f"## Paired differences with the first folder\n\n{table}"
-    else:
-        records = [r for _, in_dir in per_dir for r in in_dir]
-        paired = paired_table(records, args.against, args.reference_camera, args.reference_planner, config)
-        text = f"## Table D\n\n{table_d(summarise(records, config))}\n\n## Paired differences\n\n{paired}"
-    print(text)
-    out = args.out if args.out is not None else args.run_dir[0] / f"paired_{args.against}.md"
-    names = ", ".join(d.name for d in args.run_dir)
-    atomic.write_text(out, f"# activenav report: {names}\n\n{text}\n")
-    print(f"wrote {out}")
-    return 0
 
 
 def select_indices(suite: EpisodeSuite, episodes: int | None, from_dataset: bool) -> list[int]:
