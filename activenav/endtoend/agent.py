@@ -122,15 +122,13 @@ def make_end_to_end_agent(agent: str, camera: str, checkpoint: Path | None, robo
     """The agent of one episode: `agent` (nets.AGENTS) with the camera setting `camera` from
     `checkpoint` (`load_setting_model` of the setting's model, `actions.model_setting`). The
     naive and separated settings are an `activenav.agent.Agent` running the fixed-camera model as
-    its navigation policy (`endtoend.policy`) beside the naive or EXPO camera policy
-    (`expo_checkpoint`, None: the shipped one); the others an `EndToEndAgent`."""
+    its navigation policy (`endtoend.policy`; a model that reads the camera policy's inputs reads
+    them from the agent's mapper) beside the naive or EXPO camera policy (`expo_checkpoint`,
+    None: the shipped one); the others an `EndToEndAgent`."""
     net = load_setting_model(agent, model_setting(camera), checkpoint, robot)
     torch.set_num_threads(1)
     if camera not in CAMERA_POLICIES:
         return EndToEndAgent(net, robot)
-    if net.config.camera_inputs:
-        raise InputError(checkpoint or shipped_checkpoint(agent, model_setting(camera)),
-                         f"reads the camera policy's inputs, which --camera {camera} does not give its model")
     from activenav.agent import Agent
     from activenav.camera import make_camera_policy
     from activenav.endtoend.policy import NetNavigationPolicy
@@ -138,5 +136,10 @@ def make_end_to_end_agent(agent: str, camera: str, checkpoint: Path | None, robo
     policy = make_camera_policy(CAMERA_POLICIES[camera], rng=rng, checkpoint=expo_checkpoint, robot=robot)
     if policy.extra_views_rad:
         raise InputError("--camera", f"{camera}: a camera policy with extra views cannot run beside an end-to-end model")
-    return Agent(lambda context, grid, episode_rng: NetNavigationPolicy(net, episode_rng, robot.camera.max_depth_m),
-                 policy, robot=robot)
+
+    def navigation(context, grid, episode_rng):  # at each episode's first frame, on the agent's mapper
+        inputs = CameraInputs(modular.mapper) if net.config.camera_inputs else None
+        return NetNavigationPolicy(net, episode_rng, robot.camera.max_depth_m, inputs)
+
+    modular = Agent(navigation, policy, robot=robot)
+    return modular

@@ -42,7 +42,8 @@ def test_the_camera_settings_are_the_registry_s():
     *(("ddppo", c, "") for c in ("fixed", "multi-fixed", "joint", "naive", "separated")),
     *(("multion", c, "") for c in ("fixed", "multi-fixed", "joint", "naive")),
     ("ddppo", "joint", "inputs"), ("multion", "joint", "inputs"), ("ddppo", "fixed", "inputs"), ("ddppo", "fixed", "pans"),
-    ("ddppo", "separated", "pans"), ("multion", "naive", "pans")])
+    ("ddppo", "separated", "pans"), ("multion", "naive", "pans"), ("ddppo", "separated", "inputs"),
+    ("ddppo", "naive", "inputs")])
 def test_the_agent_sees_what_the_training_env_gives(room, tmp_path, agent_name, camera, variant, monkeypatch):
     """Same episode: the batch the agent feeds its network at its first decision (after the sweep)
     equals the training env's observation after reset (multion's pose and, with the camera inputs,
@@ -119,13 +120,10 @@ def test_eval_and_run_take_an_end_to_end_model(room, tmp_path, capsys):
     (["--planner", "ddppo", "--camera", "fixed", "--nav-checkpoint", "fixed=SMALL"], "sees 48 px images"),
     (["--planner", "multion", "--camera", "fixed", "--nav-checkpoint", "fixed=FIXED"], "not multion with --camera fixed"),
     (["--planner", "multion", "--camera", "fixed", "--nav-checkpoint", "fixed=NARROW"], "projects images of a 60.0 deg"),
-    (["--planner", "ddppo", "--camera", "separated", "--nav-checkpoint", "fixed=SEEING"],
-     "reads the camera policy's inputs, which --camera separated does not give its model"),
 ])
 def test_misfits_are_one_line_errors(tmp_path, capsys, argv, message):
     models = {"FIXED": lambda: model(tmp_path), "SMALL": lambda: model(tmp_path, image_px=48),
-              "NARROW": lambda: model(tmp_path, agent="multion", hfov_deg=60.0),
-              "SEEING": lambda: model(tmp_path, camera_inputs=True)}  # one file name: only the one named is made
+              "NARROW": lambda: model(tmp_path, agent="multion", hfov_deg=60.0)}  # one file name: only the one named is made
     for name, make in models.items():
         argv = [a.replace(name, str(make())) if name in a else a for a in argv]
     assert main(["eval", *argv, "--episodes", "1", "--out", str(tmp_path / "e")]) == 2
