@@ -150,7 +150,8 @@ def train_camera_command(args: argparse.Namespace) -> int:
 
 def train_nav_command(args: argparse.Namespace) -> int:
     from activenav.endtoend.actions import MODEL_SETTINGS, SWEEP_STEPS
-    from activenav.endtoend.nets import CAMERA_VARIANT_LOGIT_OFFSET, dropped_inputs, read_nav_checkpoint
+    from activenav.endtoend.nets import read_nav_checkpoint
+    from activenav.endtoend.warm_start import CAMERA_VARIANT_LOGIT_OFFSET, dropped_inputs
     from activenav.learn.nav_env import NavEnvConfig
     from activenav.learn.ppo import PPOConfig
     from activenav.learn.train_nav import NavEnvFactory, net_config_for, train_nav

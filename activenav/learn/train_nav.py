@@ -10,9 +10,8 @@ from pathlib import Path
 
 from activenav.endtoend.actions import ACTION_SPACES
 from activenav.endtoend.observation import E2E_ROBOT
-from activenav.endtoend.nets import (CAMERA_VARIANT_LOGIT_OFFSET, MULTION_MAP_CELLS, NavNet, NavNetConfig,
-                                    fixed_from_fixed, joint_from_fixed, read_nav_checkpoint,
-                                    save_nav_checkpoint)
+from activenav.endtoend.nets import MULTION_MAP_CELLS, NavNet, NavNetConfig, read_nav_checkpoint, save_nav_checkpoint
+from activenav.endtoend.warm_start import CAMERA_VARIANT_LOGIT_OFFSET, fixed_from_fixed, joint_from_fixed
 from activenav.learn.nav_env import STATS, TERMS, NavEnvConfig, observed_offset_bins
 from activenav.learn.ppo import PolicyFiles, PPOConfig, seeded, train_policy
 
@@ -48,8 +47,8 @@ def train_nav(cfg: PPOConfig, factory: NavEnvFactory, out_dir: str | Path, agent
               init_variant_logit_offset: float = CAMERA_VARIANT_LOGIT_OFFSET) -> NavNet:
     """Train (or resume) an end-to-end agent; files as `train_policy`'s (checkpoint.pt of format
     nets.CHECKPOINT_FORMAT, metrics.jsonl). `init_from`: a fixed-camera network the network of a
-    new run starts as (a joint one: `nets.joint_from_fixed` with `init_variant_logit_offset`; a
-    fixed one: `nets.fixed_from_fixed`, reading the inputs the env adds; a resumed run starts from
+    new run starts as (a joint one: `warm_start.joint_from_fixed` with `init_variant_logit_offset`; a
+    fixed one: `warm_start.fixed_from_fixed`, reading the inputs the env adds; a resumed run starts from
     its checkpoint)."""
     net_config = net_config_for(factory.config, agent)
     seeded(cfg)

@@ -160,7 +160,8 @@ def test_a_joint_network_started_from_a_fixed_one_acts_as_it(agent, offset):
     the fixed network's, and the two camera variants of each body motion sit exactly 3 below it
     (~9% of its mass together), or the offset asked for."""
     from activenav.endtoend.actions import FIXED_TO_JOINT
-    from activenav.endtoend.nets import CAMERA_VARIANT_LOGIT_OFFSET, MULTION_MAP_CELLS, joint_from_fixed
+    from activenav.endtoend.nets import MULTION_MAP_CELLS
+    from activenav.endtoend.warm_start import CAMERA_VARIANT_LOGIT_OFFSET, joint_from_fixed
 
     fixed = built(3, NavNetConfig(agent=agent, map_cells=MULTION_MAP_CELLS if agent == "multion" else 0))
     with torch.no_grad():  # non-zero biases, as after training
@@ -214,7 +215,8 @@ def test_a_joint_network_started_from_a_fixed_one_does_not_read_them_at_first(ag
     """joint_from_fixed(camera_inputs=True): whatever the crops and directions, the fixed network's
     values, states and fixed-camera logits; the new encoder is EXPO's (its layers' shapes)."""
     from activenav.endtoend.actions import FIXED_TO_JOINT
-    from activenav.endtoend.nets import MULTION_MAP_CELLS, joint_from_fixed
+    from activenav.endtoend.nets import MULTION_MAP_CELLS
+    from activenav.endtoend.warm_start import joint_from_fixed
 
     fixed = built(3, NavNetConfig(agent=agent, map_cells=MULTION_MAP_CELLS if agent == "multion" else 0))
     joint = joint_from_fixed(fixed, camera_inputs=True)
@@ -239,7 +241,7 @@ def test_a_fixed_network_with_the_offset_input_starts_as_the_fixed_one_and_a_joi
     network's logits, values and states; then joint_from_fixed of it (after training moved the
     offset weights) keeps reading the offset as it does."""
     from activenav.endtoend.actions import FIXED_TO_JOINT
-    from activenav.endtoend.nets import fixed_from_fixed, joint_from_fixed
+    from activenav.endtoend.warm_start import fixed_from_fixed, joint_from_fixed
 
     fixed = built(3)
     panned = fixed_from_fixed(fixed, camera_offsets=True)
@@ -274,7 +276,7 @@ def test_a_fixed_network_with_the_camera_inputs_starts_as_the_fixed_one_and_a_jo
     network's logits, values and states; after training moved the new weights, joint_from_fixed of
     it reads the inputs as it does, and a start that would drop them is refused."""
     from activenav.endtoend.actions import FIXED_TO_JOINT
-    from activenav.endtoend.nets import fixed_from_fixed, joint_from_fixed
+    from activenav.endtoend.warm_start import fixed_from_fixed, joint_from_fixed
 
     fixed = built(3)
     seeing = fixed_from_fixed(fixed, camera_inputs=True)

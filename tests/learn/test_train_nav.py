@@ -119,7 +119,8 @@ def test_a_joint_run_starts_from_a_fixed_model(room, tmp_path, capsys):
     setting, --init-from with --camera multi-fixed, or --camera-variant-drop without --init-from
     or with a fixed start, is a one-line error."""
     from activenav.endtoend.agent import shipped_checkpoint
-    from activenav.endtoend.nets import joint_from_fixed, load_nav_net
+    from activenav.endtoend.nets import load_nav_net
+    from activenav.endtoend.warm_start import joint_from_fixed
     from activenav.io.model_files import file_digest
 
     fixed_path = shipped_checkpoint("ddppo", "fixed")
@@ -166,7 +167,8 @@ def test_a_run_with_the_camera_inputs(room, tmp_path, capsys, camera):
     and moved by one update: the joint agent, and its fixed-camera control; a run without them
     from a model that reads them is a one-line error with nothing written."""
     from activenav.endtoend.agent import shipped_checkpoint
-    from activenav.endtoend.nets import fixed_from_fixed, joint_from_fixed, load_nav_net
+    from activenav.endtoend.nets import load_nav_net
+    from activenav.endtoend.warm_start import fixed_from_fixed, joint_from_fixed
 
     fixed_path = shipped_checkpoint("ddppo", "fixed")
     out = tmp_path / "inputs"
