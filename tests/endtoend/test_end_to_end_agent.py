@@ -192,7 +192,7 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
     joint ones' and their fixed-camera control's), only the area-reward runs were paid EXPO's area
     term (0.05 per m², 0.2 for area02), and only the random-pan
     models read the camera offset with the fixed camera; the run from scratch from nothing; every
-    run had train-nav's default seed 1 but the `_seed2` one."""
+    run had train-nav's default seed 1 but the `_seedN` ones (seed N)."""
     from pathlib import Path
 
     from activenav.endtoend.agent import DATA
@@ -211,8 +211,10 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
             "ddppo_joint_3on_area_drop6": ("ddppo", "joint", 3, 600_000, -6.0, fixed_3on["ddppo"]),
             "ddppo_joint_3on_area02_drop6": ("ddppo", "joint", 3, 600_000, -6.0, fixed_3on["ddppo"]),
             "ddppo_joint_3on_area_drop6_seed2": ("ddppo", "joint", 3, 600_000, -6.0, fixed_3on["ddppo"]),
+            "ddppo_joint_3on_area_drop6_seed3": ("ddppo", "joint", 3, 600_000, -6.0, fixed_3on["ddppo"]),
             "ddppo_fixed_3on_caminputs_area": ("ddppo", "fixed", 3, 600_000, None, fixed_3on["ddppo"]),
             "ddppo_fixed_3on_caminputs_area_seed2": ("ddppo", "fixed", 3, 600_000, None, fixed_3on["ddppo"]),
+            "ddppo_fixed_3on_caminputs_area_seed3": ("ddppo", "fixed", 3, 600_000, None, fixed_3on["ddppo"]),
             "ddppo_joint_3on_area_fromcontrol": ("ddppo", "joint", 3, 600_000, None,
                                                  folder / "ddppo_fixed_3on_caminputs_area.pt"),
             "ddppo_fixed_3on_randpan": ("ddppo", "fixed", 3, 400_000, None, fixed_3on["ddppo"]),
@@ -223,7 +225,8 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
         run = _model_beside_its_run(folder / f"{stem}.pt", agent, setting, goals)
         config = load_nav_net(folder / f"{stem}.pt").config
         assert run["total_steps"] == total_steps and run.get("init_variant_logit_offset") == offset
-        assert read_nav_checkpoint(folder / f"{stem}.pt")["ppo_config"]["seed"] == (2 if stem.endswith("_seed2") else 1)
+        seed = int(stem[-1]) if stem[:-1].endswith("_seed") else 1
+        assert read_nav_checkpoint(folder / f"{stem}.pt")["ppo_config"]["seed"] == seed
         paid_area = "_area" in stem
         read_inputs = "_caminputs" in stem or paid_area
         assert run.get("camera_inputs", False) == read_inputs == config.camera_inputs
