@@ -245,3 +245,42 @@ def test_report_command_compares_recipes_and_refuses_what_is_not_two_sets_of_tra
         report_command(_trainings_args(a, b, out))
     with pytest.raises(InputError, match="reference recipe of --against trainings"):
         report_command(argparse.Namespace(**dict(vars(_trainings_args(a, b, out)), against="camera")))
+
+
+def test_a_trainings_folders_of_other_m_on_are_one_training(tmp_path):
+    """eval writes one folder per m-ON: a training's 1-ON and 3-ON folders (the same model files)
+    are one training, so the report gives each m-ON the table the folders of that m-ON alone give;
+    the same model files twice at one m-ON, or in both recipes, are refused."""
+    def folders(name, camera, spl, sha):
+        made = []
+        for m in (1, 3):
+            folder = tmp_path / f"{name}-{m}on"
+            folder.mkdir()
+            models = {"nav_checkpoint": f"{name}.pt", "nav_sha256": sha}
+            (folder / f"ddppo-{camera}.jsonl").write_text("".join(
+                json.dumps(dict(rec(i, "ddppo", camera, spl + 0.1 * m, goals=m), models=models)) + "\n" for i in range(4)))
+            made.append(folder)
+        return made
+
+    a = [folders(f"a{k}", "joint", v, f"a{k}") for k, v in ((1, 0.3), (2, 0.5))]
+    b = [folders(f"b{k}", "fixed", 0.4, f"b{k}") for k in (1, 2)]
+    together = tmp_path / "together.md"
+    assert report_command(_trainings_args([f for t in a for f in t], [f for t in b for f in t], together)) == 0
+    text = together.read_text()
+    for k, m in enumerate((1, 3)):
+        alone = tmp_path / f"{m}on.md"
+        assert report_command(_trainings_args([t[k] for t in a], [t[k] for t in b], alone)) == 0
+        table = alone.read_text().split("## A recipe against a reference recipe, over trainings\n\n")[1]
+        assert table.split("\n\nValues in percent")[0] in text
+    # trainings 0.3/0.5 (+0.1 m) against 0.4: mean 0, trainings-only spread +-10 at both m-ON
+    assert text.count("| SPL | +0.0 | [+0.0, +0.0] | **[-10.0, +10.0]** |") == 2
+    with pytest.raises(InputError, match="a1-1on-again: ran the same model files as .*a1-1on"):
+        again = tmp_path / "a1-1on-again"
+        again.mkdir()
+        (again / "ddppo-joint.jsonl").write_text((a[0][0] / "ddppo-joint.jsonl").read_text())
+        report_command(_trainings_args([*a[0], again, *a[1]], [f for t in b for f in t], together))
+    twin = tmp_path / "twin"
+    twin.mkdir()
+    (twin / "ddppo-joint.jsonl").write_text((a[0][0] / "ddppo-joint.jsonl").read_text())
+    with pytest.raises(InputError, match="twin: ran the same model files as .*a1-1on"):
+        report_command(_trainings_args([*a[0], *a[1]], [twin, *b[1]], together))

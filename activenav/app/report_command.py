@@ -5,9 +5,9 @@
   folders together (e.g. one per m-ON);
 - `--against run`: each method of each folder after the first paired with the same method in the
   first (two models of one agent, evaluated apart);
-- `--against trainings --reference-runs DIR ...`: each folder one training (seed) of a recipe,
-  the RUN_DIRs against the reference recipe's folders, with intervals over episodes and over
-  trainings (activenav.app.trainings).
+- `--against trainings --reference-runs DIR ...`: each folder one training (seed) of a recipe
+  (a training's folders of other m-ON: the same model files), the RUN_DIRs against the reference
+  recipe's folders, with intervals over episodes and over trainings (activenav.app.trainings).
 Every folder must hold runs of the same settings (source, seed, max_steps, split), so that episode
 N is the same episode everywhere; a method and m-ON may appear once (per folder with run or
 trainings).
@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import json
-from collections import defaultdict
 from pathlib import Path
 
 from activenav.app.paired import by_method_and_m, paired_runs_table, paired_table
@@ -77,40 +76,42 @@ def _training(run_dir: Path, records: list[dict]) -> tuple[str, dict[int, dict[i
 
 def trainings_text(recipe: list[tuple[Path, list[dict]]], reference: list[tuple[Path, list[dict]]],
                    config: BootstrapConfig) -> str:
-    """The tables of `activenav.app.trainings` per m-ON every folder holds."""
+    """The tables of `activenav.app.trainings` per m-ON every training holds. Folders that ran the
+    same model files on different m-ON (one per m-ON, as `eval --out .../house-Mon` writes them) are
+    one training; the same model files twice on one m-ON, or on both sides, are refused."""
     sides = []
-    seen: dict[str, Path] = {}
-    for group in (recipe, reference):
-        if len(group) < 2:
-            raise InputError(group[0][0] if group else "--reference-runs",
-                             "--against trainings compares recipes of two or more trainings each (one folder per training)")
-        trainings, method = [], None
+    seen: dict[str, tuple[int, dict[int, Path]]] = {}  # model files -> (side, {m: folder})
+    for side, group in enumerate((recipe, reference)):
+        trainings: dict[str, dict[int, tuple[str, dict]]] = {}
+        method = None
         for run_dir, records in group:
             name, by_m, models = _training(run_dir, records)
             if method is not None and name != method:
                 raise InputError(run_dir, f"holds {name}, the other trainings of its recipe {method}")
             method = name
             digest = json.dumps(models, sort_keys=True)
-            if digest in seen:
-                raise InputError(run_dir, f"ran the same model files as {seen[digest]}: each folder must be "
-                                          "another training")
-            seen[digest] = run_dir
-            trainings.append((str(run_dir), by_m))
-        sides.append(trainings)
-    per_m = defaultdict(lambda: ([], []))
-    for side, trainings in enumerate(sides):
-        for label, by_m in trainings:
-            for m, episodes in by_m.items():
-                per_m[m][side].append((label, episodes))
+            owner_side, owners = seen.setdefault(digest, (side, {}))
+            again = [owners[m] for m in by_m if m in owners]
+            if owner_side != side or again or not models and owners:
+                first = again[0] if again else next(iter(owners.values()))
+                raise InputError(run_dir, f"ran the same model files as {first}: each training's folders must be "
+                                          "another training's or hold other m-ON")
+            owners.update({m: run_dir for m in by_m})
+            trainings.setdefault(digest, {}).update({m: (str(run_dir), episodes) for m, episodes in by_m.items()})
+        if len(trainings) < 2:
+            raise InputError(group[0][0] if group else "--reference-runs",
+                             "--against trainings compares recipes of two or more trainings each (one folder per "
+                             "training and m-ON)")
+        sides.append(list(trainings.values()))
     tables = []
-    for m, (a, b) in sorted(per_m.items()):
-        if len(a) == len(sides[0]) and len(b) == len(sides[1]):
+    for m in sorted({m for trainings in sides for by_m in trainings for m in by_m}):
+        if all(m in by_m for trainings in sides for by_m in trainings):
             try:
-                tables.append(trainings_table(a, b, m, config))
+                tables.append(trainings_table(*([by_m[m] for by_m in trainings] for trainings in sides), m, config))
             except ValueError as err:
                 raise InputError(recipe[0][0], str(err)) from None
     if not tables:
-        raise InputError(recipe[0][0], "no m-ON is held by every training's folder")
+        raise InputError(recipe[0][0], "no m-ON is held by every training")
     return "\n\n".join(tables) + TRAININGS_FOOTNOTE
 
 
