@@ -19,7 +19,7 @@ e^-3, the two camera variants of a motion take ~9% of its probability at the sta
 
 
 def _gru_inputs(c: NavNetConfig) -> list[tuple[str, int]]:
-    """The GRU's input blocks (name, width) in the order `encode` and `forward_obs` concatenate them."""
+    """The GRU's input blocks (name, width) in the order `NavNet.encode` and `NavNet.forward_obs` concatenate them."""
     blocks = [("visual", len(c.views) * c.visual_features), ("goal", c.goal_embedding), ("action", c.action_embedding)]
     if c.camera_offsets:
         blocks.append(("offset", c.offset_embedding))
