@@ -142,7 +142,7 @@ def report_command(args: argparse.Namespace) -> int:
         text = f"## Table D\n\n{table_d(summarise(records, config))}\n\n## Paired differences\n\n{paired}"
     print(text)
     out = args.out if args.out is not None else args.run_dir[0] / f"paired_{args.against}.md"
-    names = ", ".join(d.name for d in [*args.run_dir, *reference_runs])
+    names = ", ".join(dict.fromkeys(d.name for d in [*args.run_dir, *reference_runs]))  # each name once
     atomic.write_text(out, f"# activenav report: {names}\n\n{text}\n")
     print(f"wrote {out}")
     return 0
