@@ -62,8 +62,14 @@ def reference_of(method: str, against: str, reference_camera: str, reference_pla
     return None if ref == method else ref
 
 
-def _pct(value: float) -> str:
+def signed_pct(value: float) -> str:
+    """A difference of fractions in signed percentage points, one decimal."""
     return f"{100 * value:+.1f}"
+
+
+def interval_text(estimate: dict) -> str:
+    """"[low, high]" of a {low, high} estimate, as signed_pct."""
+    return f"[{signed_pct(estimate['low'])}, {signed_pct(estimate['high'])}]"
 
 
 def _header(m: int, what: str, ref_name: str) -> list[str]:
@@ -83,7 +89,7 @@ def _row(label: str, episodes: dict[int, dict], reference: dict[int, dict] | Non
     for k in PAIRED_METRICS:
         result = None if reference is None else paired_difference(episodes, reference, k, config)
         diffs.append("—" if result is None else
-                     f"{_pct(result[1]['mean'])} [{_pct(result[1]['low'])}, {_pct(result[1]['high'])}]"
+                     f"{signed_pct(result[1]['mean'])} {interval_text(result[1])}"
                      f" (n={result[0]})")
     explored = " / ".join(f"{np.mean([explored_at(r, s) for r in rows]):.1f}" for s in EXPLORED_AT_STEPS)
     return (f"| {label} | {len(rows)} | " + " | ".join(means) + " | " + " | ".join(diffs)

@@ -26,7 +26,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from activenav.app.paired import PAIRED_METRICS
+from activenav.app.paired import PAIRED_METRICS, interval_text, signed_pct
 from activenav.app.report import METRIC_TITLES, BootstrapConfig, bootstrap_mean
 
 
@@ -62,14 +62,6 @@ def hierarchical_difference(a: np.ndarray, b: np.ndarray, config: BootstrapConfi
     return {"mean": float(a.mean(axis=0).mean() - b.mean(axis=0).mean()), "low": float(low), "high": float(high)}
 
 
-def _pct(value: float) -> str:
-    return f"{100 * value:+.1f}"
-
-
-def _interval(estimate: dict) -> str:
-    return f"[{_pct(estimate['low'])}, {_pct(estimate['high'])}]"
-
-
 def trainings_table(recipe: Sequence[tuple[str, dict[int, dict]]], reference: Sequence[tuple[str, dict[int, dict]]],
                     m: int, config: BootstrapConfig = BootstrapConfig()) -> str:
     """Markdown tables of one m-ON: each training's Success and SPL and its SPL difference with the
@@ -95,7 +87,7 @@ def trainings_table(recipe: Sequence[tuple[str, dict[int, dict]]], reference: Se
         for row, (label, _) in enumerate(group):
             means = " | ".join(f"{100 * matrices[side][k][row].mean():.1f}" for k in PAIRED_METRICS)
             diff = bootstrap_mean(matrices[side]["spl"][row] - ref_spl, config).as_dict()
-            lines.append(f"| {label} ({names[side]}) | {means} | {_pct(diff['mean'])} {_interval(diff)} |")
+            lines.append(f"| {label} ({names[side]}) | {means} | {signed_pct(diff['mean'])} {interval_text(diff)} |")
     lines += ["", "| recipe | trainings | " + " | ".join(f"{t} (between-training SD)" for t in titles) + " |",
               "|---|---:|" + "---:|" * len(titles)]
     for side, group in (("recipe", recipe), ("reference", reference)):
@@ -108,7 +100,7 @@ def trainings_table(recipe: Sequence[tuple[str, dict[int, dict]]], reference: Se
         a, b = matrices["recipe"][k], matrices["reference"][k]
         episodes_only = bootstrap_mean(a.mean(axis=0) - b.mean(axis=0), config).as_dict()
         both = hierarchical_difference(a, b, config)
-        lines.append(f"| {title} | {_pct(both['mean'])} | {_interval(episodes_only)} | **{_interval(both)}** |")
+        lines.append(f"| {title} | {signed_pct(both['mean'])} | {interval_text(episodes_only)} | **{interval_text(both)}** |")
     return "\n".join(lines)
 
 
