@@ -191,8 +191,9 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
     only the camera-inputs and area-reward runs' networks read the camera policy's inputs (the
     joint ones' and their fixed-camera control's), only the area-reward runs were paid EXPO's area
     term (0.05 per m², 0.2 for area02), and only the random-pan
-    models read the camera offset with the fixed camera; the run from scratch from nothing; every
-    run had train-nav's default seed 1 but the `_seedN` ones (seed N)."""
+    models read the camera offset with the fixed camera; the runs from scratch (the joint one and
+    the plain fixed model's further trainings, ddppo_fixed_3on_seedN) from nothing; every run had
+    train-nav's default seed 1 but the `_seedN` ones (seed N)."""
     from pathlib import Path
 
     from activenav.endtoend.agent import DATA
@@ -215,6 +216,8 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
             "ddppo_fixed_3on_caminputs_area": ("ddppo", "fixed", 3, 600_000, None, fixed_3on["ddppo"]),
             "ddppo_fixed_3on_caminputs_area_seed2": ("ddppo", "fixed", 3, 600_000, None, fixed_3on["ddppo"]),
             "ddppo_fixed_3on_caminputs_area_seed3": ("ddppo", "fixed", 3, 600_000, None, fixed_3on["ddppo"]),
+            "ddppo_fixed_3on_seed2": ("ddppo", "fixed", 3, 1_000_000, None, None),
+            "ddppo_fixed_3on_seed3": ("ddppo", "fixed", 3, 1_000_000, None, None),
             "ddppo_joint_3on_area_fromcontrol": ("ddppo", "joint", 3, 600_000, None,
                                                  folder / "ddppo_fixed_3on_caminputs_area.pt"),
             "ddppo_fixed_3on_randpan": ("ddppo", "fixed", 3, 400_000, None, fixed_3on["ddppo"]),
@@ -235,5 +238,7 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
         assert (run.get("random_pan"), config.camera_offsets) == (panned, 12 if setting == "joint" or panned else 0)
         if start is None:
             assert "init_from_sha256" not in run and run["ent_coef"] == 0.01
+            if stem.startswith("ddppo_fixed_3on_seed"):  # the shipped model's settings, but for the seed
+                assert run == json.loads((DATA / "ddppo_fixed_3on_run.json").read_text())
         else:
             assert run["init_from_sha256"] == file_digest(start) and run["ent_coef"] == 0.001
