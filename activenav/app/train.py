@@ -27,7 +27,7 @@ def run_settings(args: argparse.Namespace, ids: list[str]) -> dict:
     return {"scenes": len(ids), "scenes_sha256": hashlib.sha256("\n".join(ids).encode()).hexdigest(),
             "max_steps": args.max_steps, "reward": asdict(reward_from_args(args)), "total_steps": args.total_steps,
             "action_frame": args.action_frame, "learning_rate": args.learning_rate,
-            "anneal_lr": not args.constant_lr}
+            "anneal_lr": not args.constant_lr, "seed": args.seed}
 
 
 def reward_from_args(args: argparse.Namespace) -> RewardConfig:
@@ -170,7 +170,7 @@ def train_nav_command(args: argparse.Namespace) -> int:
     settings = {"agent": args.agent, "camera": args.camera, "num_goals": args.num_goals, "max_steps": args.max_steps,
                 "scenes": len(ids), "scenes_sha256": hashlib.sha256("\n".join(ids).encode()).hexdigest(),
                 "total_steps": args.total_steps, "learning_rate": args.learning_rate, "anneal_lr": not args.constant_lr,
-                "ent_coef": args.entropy_coef}
+                "ent_coef": args.entropy_coef, "seed": args.seed}
     if args.camera_inputs:  # recorded only when set: the settings of the runs from before them stay as they were
         settings["camera_inputs"] = True
     if args.random_pan is not None:

@@ -73,6 +73,12 @@ def test_short_real_run_and_resume(tmp_path, capsys):
     assert "(learning_rate)" in capsys.readouterr().err
     assert main([*args, "--resume", "--constant-lr"]) == 2
     assert "(anneal_lr)" in capsys.readouterr().err
+    assert main([*args, "--resume", "--seed", "7"]) == 2  # the seed is kept too (a run.json without it: any)
+    assert "(seed)" in capsys.readouterr().err
+    (out / "run.json").write_text(json.dumps({k: v for k, v in settings.items() if k != "seed"}))
+    assert main([*args, "--resume", "--seed", "7"]) == 0  # written before the seed was kept: not held against it
+    capsys.readouterr()
+    (out / "run.json").write_text(json.dumps(settings))
     assert main([*args, "--resume"]) == 0
     assert "the run is finished (256 of 256 env steps); nothing to do" in capsys.readouterr().out
     # a run.json written before a reward term existed (checkpoints/expo_2m's lacks progress_weight)

@@ -86,6 +86,10 @@ def test_train_nav_command_runs_and_refuses_bad_input(room, tmp_path, capsys):
     assert main([*changed, "--resume"]) == 2
     err = capsys.readouterr().err
     assert "run.json" in err and "camera" in err and len(err.strip().splitlines()) == 1
+    assert json.loads((out / "run.json").read_text())["seed"] == 1  # train-nav's default
+    assert main([*args, "--seed", "2", "--resume"]) == 2  # another seed is another run
+    err = capsys.readouterr().err
+    assert "run.json" in err and "(seed)" in err and len(err.strip().splitlines()) == 1
     assert main(["train-nav", "--out", str(tmp_path / "new"), "--resume"]) == 2
     assert "no checkpoint to resume from" in capsys.readouterr().err
     assert main(["train-nav", "--out", str(tmp_path / "short"), "--max-steps", "3"]) == 2
