@@ -22,8 +22,8 @@ log = logging.getLogger(__name__)
 
 
 def run_settings(args: argparse.Namespace, ids: list[str]) -> dict:
-    """What decides a run's environments besides the PPO config (kept in OUT/run.json; a resume
-    must ask for the same)."""
+    """What decides a run's environments besides the PPO config, and its seed (kept in
+    OUT/run.json; a resume must ask for the same)."""
     return {"scenes": len(ids), "scenes_sha256": hashlib.sha256("\n".join(ids).encode()).hexdigest(),
             "max_steps": args.max_steps, "reward": asdict(reward_from_args(args)), "total_steps": args.total_steps,
             "action_frame": args.action_frame, "learning_rate": args.learning_rate,
