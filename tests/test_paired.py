@@ -245,6 +245,16 @@ def test_report_command_compares_recipes_and_refuses_what_is_not_two_sets_of_tra
         report_command(_trainings_args(a, b, out))
     with pytest.raises(InputError, match="reference recipe of --against trainings"):
         report_command(argparse.Namespace(**dict(vars(_trainings_args(a, b, out)), against="camera")))
+    # folders with no model files (a rule camera) cannot be told apart: one m-ON each is still refused
+    rules = []
+    for k, m in ((1, 1), (2, 3)):
+        rule = tmp_path / f"rule{k}"
+        rule.mkdir()
+        (rule / "ddppo-naive.jsonl").write_text("".join(json.dumps(rec(i, "ddppo", "naive", 0.2, goals=m)) + "\n"
+                                                        for i in range(4)))
+        rules.append(rule)
+    with pytest.raises(InputError, match="rule2: ran the same model files as .*rule1"):
+        report_command(_trainings_args(rules, b, out))
 
 
 def test_a_trainings_folders_of_other_m_on_are_one_training(tmp_path):

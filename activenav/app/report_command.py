@@ -74,6 +74,19 @@ def _training(run_dir: Path, records: list[dict]) -> tuple[str, dict[int, dict[i
     return methods[0], {m: episodes for (_, m), episodes in groups.items()}, models
 
 
+def _repeated_training(owners: dict[int, Path], same_side: bool, by_m: dict, has_models: bool) -> Path | None:
+    """The folder a new folder with the same model files as `owners` (the folders, per m-ON, that
+    ran them before) repeats, or None where it may join them as one training: it may not run an
+    m-ON they ran, stand on the other side of the comparison, or hold no model files at all (a
+    planner with a rule camera: nothing would tell its trainings apart)."""
+    if not owners:
+        return None
+    again = [owners[m] for m in by_m if m in owners]
+    if again:
+        return again[0]
+    return None if same_side and has_models else next(iter(owners.values()))
+
+
 def trainings_text(recipe: list[tuple[Path, list[dict]]], reference: list[tuple[Path, list[dict]]],
                    config: BootstrapConfig) -> str:
     """The tables of `activenav.app.trainings` per m-ON every training holds. Folders that ran the
@@ -91,9 +104,8 @@ def trainings_text(recipe: list[tuple[Path, list[dict]]], reference: list[tuple[
             method = name
             digest = json.dumps(models, sort_keys=True)
             owner_side, owners = seen.setdefault(digest, (side, {}))
-            again = [owners[m] for m in by_m if m in owners]
-            if owner_side != side or again or not models and owners:
-                first = again[0] if again else next(iter(owners.values()))
+            first = _repeated_training(owners, owner_side == side, by_m, bool(models))
+            if first is not None:
                 raise InputError(run_dir, f"ran the same model files as {first}: each training's folders must be "
                                           "another training's or hold other m-ON")
             owners.update({m: run_dir for m in by_m})

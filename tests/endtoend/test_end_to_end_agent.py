@@ -3,6 +3,7 @@ runs the forced sweep, and `activenav run` / `eval --planner ddppo` take its mod
 errors for what does not fit."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -231,7 +232,8 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
         run = _model_beside_its_run(folder / f"{stem}.pt", agent, setting, goals)
         config = load_nav_net(folder / f"{stem}.pt").config
         assert run["total_steps"] == total_steps and run.get("init_variant_logit_offset") == offset
-        seed = int(stem[-1]) if stem[:-1].endswith("_seed") else 1
+        named_seed = re.search(r"_seed(\d+)$", stem)
+        seed = int(named_seed.group(1)) if named_seed else 1
         assert read_nav_checkpoint(folder / f"{stem}.pt")["ppo_config"]["seed"] == seed
         paid_area = "_area" in stem
         read_inputs = "_caminputs" in stem or paid_area
