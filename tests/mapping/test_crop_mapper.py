@@ -1,6 +1,7 @@
 """Egocentric crop orientation and the Mapper: incremental explored area, memory, auto-centred grid."""
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -149,3 +150,22 @@ def test_changed_window_holds_every_change_since_it_was_taken():
     # The union of the three 61-cell windows, not one of them: the views look three ways.
     assert rows.stop - rows.start > 80 and cols.stop - cols.start > 80
     assert m.take_changed_window() is None  # taken: starts over
+
+
+def _rss_mb() -> float:
+    return int(open("/proc/self/status").read().split("VmRSS:")[1].split()[0]) / 1024
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/status"), reason="reads the resident set from Linux's /proc")
+def test_a_new_mappers_maps_are_zero_and_cost_no_memory_until_written():
+    """One agent per episode builds a Mapper: its 27 MB maps must not be cleared byte by byte
+    (the C allocator does that for a block it serves from its heap, as it does once a first such
+    block was freed), so building one after another leaves the resident set where it was."""
+    first = Mapper()
+    first._maps[:, :10, :10] = 1
+    del first
+    before = _rss_mb()
+    kept = [Mapper() for _ in range(3)]
+    assert _rss_mb() - before < 10        # 3 x 27 MB if each were cleared
+    kept[0]._maps[0, 5, 5] = 1
+    assert not kept[1].maps.any() and kept[0].maps.sum() == 1   # zero, and each its own pages
