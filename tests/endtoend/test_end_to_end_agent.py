@@ -226,7 +226,9 @@ def test_the_experiment_models_are_what_docs_training_md_says_made_them():
                                                  folder / "ddppo_fixed_3on_caminputs_area.pt"),
             "ddppo_fixed_3on_randpan": ("ddppo", "fixed", 3, 400_000, None, fixed_3on["ddppo"]),
             "ddppo_joint_3on_randpan": ("ddppo", "joint", 3, 600_000, None, folder / "ddppo_fixed_3on_randpan.pt"),
-            "multion_joint_3on_drop6": ("multion", "joint", 3, 600_000, -6.0, fixed_3on["multion"])}
+            "multion_joint_3on_drop6": ("multion", "joint", 3, 600_000, -6.0, fixed_3on["multion"]),
+            "multion_joint_3on_area_drop6": ("multion", "joint", 3, 600_000, -6.0, fixed_3on["multion"]),
+            "multion_fixed_3on_caminputs_area": ("multion", "fixed", 3, 600_000, None, fixed_3on["multion"])}
     assert sorted(p.stem for p in folder.glob("*.pt")) == sorted(runs)
     for stem, (agent, setting, goals, total_steps, offset, start) in runs.items():
         run = _model_beside_its_run(folder / f"{stem}.pt", agent, setting, goals)
