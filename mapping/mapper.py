@@ -16,15 +16,17 @@ from mapping.registration import RegistrationPlan, apply_registration, combine, 
 log = logging.getLogger(__name__)
 
 
-def zero_pages(shape: tuple[int, ...]) -> np.ndarray:
+def _zero_pages(shape: tuple[int, ...]) -> np.ndarray:
     """A zeroed uint8 array on fresh anonymous pages of its own, unmapped when it is freed.
 
     `np.zeros` of the 27 MB maps goes through the C allocator, which after the first free of such
-    a block raises its mmap threshold and serves the next from its heap, clearing every byte: one
-    memset of 27 MB per agent built, 5-90 ms in an episode loop, and resident pages the maps never
-    use. Fresh pages are zero by the kernel's guarantee and cost nothing until written."""
+    a block raises its mmap threshold and serves the next from its heap, clearing every byte: a
+    27 MB memset per agent built (1.7 ms median, up to 90 ms seen on a busy machine) and resident
+    pages the maps never use. Fresh pages are zero by the kernel's guarantee and cost nothing
+    until written."""
     size = int(np.prod(shape))
-    return np.frombuffer(mmap.mmap(-1, max(size, 1), flags=mmap.MAP_PRIVATE), dtype=np.uint8, count=size).reshape(shape)
+    private = {"flags": mmap.MAP_PRIVATE} if hasattr(mmap, "MAP_PRIVATE") else {}  # not on Windows
+    return np.frombuffer(mmap.mmap(-1, max(size, 1), **private), dtype=np.uint8, count=size).reshape(shape)
 
 
 class Mapper:
@@ -47,7 +49,7 @@ class Mapper:
             raise ValueError(f"grid resolution {grid.resolution_m} != local map resolution {local.resolution_m}")
         self.projector = Projector(sensor, local)
         self.crop_cells = crop_cells
-        self._maps = zero_pages((NUM_CHANNELS, *shape))
+        self._maps = _zero_pages((NUM_CHANNELS, *shape))
         self._local = np.zeros(self.projector.shape, dtype=np.uint8)
         self._explored_cells = 0
         self._gain_cells = 0
