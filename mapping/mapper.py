@@ -21,9 +21,9 @@ def _zero_pages(shape: tuple[int, ...]) -> np.ndarray:
 
     `np.zeros` of the 27 MB maps goes through the C allocator, which after the first free of such
     a block raises its mmap threshold and serves the next from its heap, clearing every byte: a
-    27 MB memset per agent built (1.7 ms median, up to 90 ms seen on a busy machine) and resident
-    pages the maps never use. Fresh pages are zero by the kernel's guarantee and cost nothing
-    until written."""
+    27 MB memset per agent built and resident pages the maps never use (an eval worker's peak
+    12-30 MB higher, `benchmarks/bench_eval.py`, docs/results.md). Fresh pages are zero by the
+    kernel's guarantee and cost nothing until written."""
     size = int(np.prod(shape))
     private = {"flags": mmap.MAP_PRIVATE} if hasattr(mmap, "MAP_PRIVATE") else {}  # not on Windows
     return np.frombuffer(mmap.mmap(-1, max(size, 1), **private), dtype=np.uint8, count=size).reshape(shape)

@@ -21,13 +21,18 @@ from activenav.learn.train_camera import DEFAULT_WORKERS, EnvFactory, minibatche
 log = logging.getLogger(__name__)
 
 
-def run_settings(args: argparse.Namespace, ids: list[str]) -> dict:
-    """What decides a run's environments besides the PPO config, and its seed (kept in
-    OUT/run.json; a resume must ask for the same)."""
+def _shared_settings(args: argparse.Namespace, ids: list[str]) -> dict:
+    """The run.json entries train-camera and train-nav both keep: scenes, episode length, budget,
+    learning-rate schedule and seed."""
     return {"scenes": len(ids), "scenes_sha256": hashlib.sha256("\n".join(ids).encode()).hexdigest(),
-            "max_steps": args.max_steps, "reward": asdict(reward_from_args(args)), "total_steps": args.total_steps,
-            "action_frame": args.action_frame, "learning_rate": args.learning_rate,
+            "max_steps": args.max_steps, "total_steps": args.total_steps, "learning_rate": args.learning_rate,
             "anneal_lr": not args.constant_lr, "seed": args.seed}
+
+
+def run_settings(args: argparse.Namespace, ids: list[str]) -> dict:
+    """What decides a camera run's environments besides the PPO config, and its seed (kept in
+    OUT/run.json; a resume must ask for the same)."""
+    return {**_shared_settings(args, ids), "reward": asdict(reward_from_args(args)), "action_frame": args.action_frame}
 
 
 def reward_from_args(args: argparse.Namespace) -> RewardConfig:
@@ -167,10 +172,8 @@ def train_nav_command(args: argparse.Namespace) -> int:
     env = NavEnvConfig(num_goals=args.num_goals, task=TaskConfig(max_steps=args.max_steps), camera=camera, views=views,
                        pose=args.agent == "multion", camera_inputs=args.camera_inputs, random_pan=args.random_pan or 0.0,
                        area_weight=args.area_reward or 0.0)
-    settings = {"agent": args.agent, "camera": args.camera, "num_goals": args.num_goals, "max_steps": args.max_steps,
-                "scenes": len(ids), "scenes_sha256": hashlib.sha256("\n".join(ids).encode()).hexdigest(),
-                "total_steps": args.total_steps, "learning_rate": args.learning_rate, "anneal_lr": not args.constant_lr,
-                "ent_coef": args.entropy_coef, "seed": args.seed}
+    settings = {"agent": args.agent, "camera": args.camera, "num_goals": args.num_goals, **_shared_settings(args, ids),
+                "ent_coef": args.entropy_coef}
     if args.camera_inputs:  # recorded only when set: the settings of the runs from before them stay as they were
         settings["camera_inputs"] = True
     if args.random_pan is not None:
